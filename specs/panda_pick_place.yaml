@@ -1,0 +1,75 @@
+# yaml-language-server: $schema=../schemas/taskc-spec.schema.json
+#
+# The built-in example: a Panda (shipped with PyBullet, nothing to download)
+# moves a 5 cm cube from one place on a table to another.
+version: 1
+name: panda_pick_place
+description: Panda picks a 5 cm cube at A on the table and places it at B, 0.30 m away.
+
+robots:
+  - name: panda
+    urdf: pybullet_data:franka_panda/panda.urdf
+    base_pose: {position: [0, 0, 0]}
+    locked_joints: {panda_finger_joint1: 0.04, panda_finger_joint2: 0.04}
+    grippers:
+      - name: gripper
+        link: panda_hand
+        # Between the finger pads; z points out of the hand (the approach direction).
+        pose: {position: [0, 0, 0.105]}
+        clearance: 0.05
+        bodies: [panda_hand, panda_leftfinger, panda_rightfinger]
+        joints:
+          - {joint: panda_finger_joint1, open: 0.04, closed: 0.0}
+          - {joint: panda_finger_joint2, open: 0.04, closed: 0.0}
+    camera:
+      name: wrist_camera
+      link: panda_hand
+      # 5 cm off the hand axis, looking along the approach direction.
+      pose: {position: [0.05, 0, 0.03], rpy: [0, 0, -1.5707963267948966]}
+      intrinsics: {width: 640, height: 480, fx: 600, fy: 600, cx: 320.5, cy: 239.5}
+
+objects:
+  - name: cube
+    shape: {type: box, size: [0.05, 0.05, 0.05]}
+    mass: 0.1
+    handles:
+      # Top grasps: handle z points down into the cube (the approach direction),
+      # fingers close along the handle y axis.
+      - name: top_x
+        pose: {position: [0, 0, 0], orientation: [1, 0, 0, 0]}
+        clearance: 0.025
+        approach_axis: [0, 0, 1]
+      - name: top_y
+        pose: {position: [0, 0, 0], orientation: [0.7071067811865476, 0.7071067811865476, 0, 0]}
+        clearance: 0.025
+        approach_axis: [0, 0, 1]
+    contact_surfaces:
+      - name: bottom   # normal -z, out of the cube
+        polygon: [[-0.025, -0.025, -0.025], [-0.025, 0.025, -0.025], [0.025, 0.025, -0.025], [0.025, -0.025, -0.025]]
+    tags:
+      - {id: 0, size: 0.04, pose: {position: [0, 0, 0.025]}}
+
+environment:
+  obstacles:
+    - name: table
+      shape: {type: box, size: [0.6, 1.2, 0.05]}
+      pose: {position: [0.5, 0, -0.025]}
+  contact_surfaces:
+    - name: table_top   # normal +z
+      polygon: [[0.2, -0.6, 0], [0.8, -0.6, 0], [0.8, 0.6, 0], [0.2, 0.6, 0]]
+
+task:
+  initial:
+    robots:
+      panda: {panda_joint1: 0.0, panda_joint2: -0.7853981633974483, panda_joint3: 0.0,
+              panda_joint4: -2.356194490192345, panda_joint5: 0.0, panda_joint6: 1.5707963267948966,
+              panda_joint7: 0.7853981633974483}
+    objects:
+      cube: {pose: {position: [0.45, -0.15, 0.025]}}
+  goal:
+    objects:
+      cube: {pose: {position: [0.45, 0.15, 0.025]}}
+
+planner:
+  seed: 0
+  timeout_s: 60

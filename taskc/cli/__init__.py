@@ -1,0 +1,9 @@
+"""Command-line interface: a thin skin over the library API.
+
+Each stage's commands live in their own module and register on the shared app.
+"""
+
+from taskc.cli.app import app
+from taskc.cli import spec_commands  # noqa: F401  (registers validate, schema)
+
+__all__ = ["app"]

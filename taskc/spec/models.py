@@ -1,0 +1,385 @@
+"""Typed model of a taskc spec (the YAML a user writes).
+
+Conventions, everywhere in taskc:
+
+* SI units (metres, radians, kilograms, seconds).
+* Quaternions are ``[x, y, z, w]`` as in Pinocchio and PyBullet.
+* A :class:`Pose` ``T_parent_child`` gives the child frame in its parent frame:
+  a point ``p_child`` maps to ``p_parent = R @ p_child + position``.
+* Names are scoped like HPP's: a gripper is ``"<robot>/<gripper>"``, a handle
+  ``"<object>/<handle>"``, an object surface ``"<object>/<surface>"``, an
+  environment surface ``"env/<surface>"``.
+
+The models only check what one field can know about itself (types, ranges,
+shapes). Checks that need the whole document or the URDF live in
+:mod:`taskc.spec.crosscheck`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+SPEC_VERSION = 1
+
+Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+Quat = Annotated[list[float], Field(min_length=4, max_length=4)]
+Name = Annotated[str, Field(pattern=r"^[A-Za-z_][A-Za-z0-9_\-]*$", min_length=1, max_length=64)]
+
+
+class StrictModel(BaseModel):
+    """Base of every spec model: unknown keys are errors, values are finite."""
+
+    model_config = ConfigDict(extra="forbid", validate_default=True, frozen=False)
+
+    @model_validator(mode="after")
+    def _finite(self):
+        for name, value in self:
+            for number in _numbers(value):
+                if not math.isfinite(number):
+                    raise ValueError(f"`{name}` must be finite, got {number}")
+        return self
+
+
+def _numbers(value):
+    if isinstance(value, float):
+        yield value
+    elif isinstance(value, list):
+        for item in value:
+            if isinstance(item, (float, list)):
+                yield from _numbers(item)
+
+
+class Pose(StrictModel):
+    """A rigid transform: ``position`` (m) and ``orientation`` as quaternion [x, y, z, w].
+
+    Instead of ``orientation`` one may give ``rpy`` (roll, pitch, yaw in rad,
+    URDF convention R = Rz(yaw) Ry(pitch) Rx(roll)). A quaternion that is not
+    unit is normalized (with a warning from ``taskc validate``); a zero one is an error.
+    """
+
+    position: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
+    orientation: Quat | None = Field(default=None, description="Quaternion [x, y, z, w].")
+    rpy: Vec3 | None = Field(default=None, description="Roll, pitch, yaw (rad), instead of orientation.")
+
+    @model_validator(mode="after")
+    def _one_rotation(self):
+        if self.orientation is not None and self.rpy is not None:
+            raise ValueError("give either `orientation` or `rpy`, not both")
+        if self.orientation is not None:
+            norm = math.sqrt(sum(c * c for c in self.orientation))
+            if norm < 1e-9:
+                raise ValueError("`orientation` is a zero quaternion; identity is [0, 0, 0, 1]")
+        return self
+
+    def quaternion(self) -> list[float]:
+        """Unit quaternion [x, y, z, w] of this pose."""
+        if self.rpy is not None:
+            roll, pitch, yaw = self.rpy
+            cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+            cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+            cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+            return [
+                sr * cp * cy - cr * sp * sy,
+                cr * sp * cy + sr * cp * sy,
+                cr * cp * sy - sr * sp * cy,
+                cr * cp * cy + sr * sp * sy,
+            ]
+        if self.orientation is None:
+            return [0.0, 0.0, 0.0, 1.0]
+        norm = math.sqrt(sum(c * c for c in self.orientation))
+        return [c / norm for c in self.orientation]
+
+
+IDENTITY = Pose()
+
+
+# --------------------------------------------------------------------------- shapes
+
+
+class BoxShape(StrictModel):
+    type: Literal["box"]
+    size: Vec3 = Field(description="Full edge lengths along x, y, z (m).")
+
+    @field_validator("size")
+    @classmethod
+    def _positive(cls, v):
+        if any(s <= 0 for s in v):
+            raise ValueError("box sizes must be > 0")
+        return v
+
+
+class CylinderShape(StrictModel):
+    type: Literal["cylinder"]
+    radius: float = Field(gt=0)
+    length: float = Field(gt=0, description="Along the shape's z axis (m).")
+
+
+class SphereShape(StrictModel):
+    type: Literal["sphere"]
+    radius: float = Field(gt=0)
+
+
+class MeshShape(StrictModel):
+    type: Literal["mesh"]
+    file: str = Field(description="Mesh file (STL, OBJ, DAE), relative to the spec or package://.")
+    scale: Vec3 = Field(default_factory=lambda: [1.0, 1.0, 1.0])
+
+
+Shape = Annotated[Union[BoxShape, CylinderShape, SphereShape, MeshShape], Field(discriminator="type")]
+
+
+# --------------------------------------------------------------------------- robots
+
+
+class GripperJoint(StrictModel):
+    """A finger joint and its values when the gripper is open and closed."""
+
+    joint: str
+    open: float
+    closed: float
+
+
+class Gripper(StrictModel):
+    """A gripper: a frame rigidly attached to a link of the robot.
+
+    In a grasp the gripper frame coincides with the handle frame. ``bodies``
+    are the links whose collision geometry belongs to the gripper itself (hand,
+    fingers): only these are checked against the grasped object when pruning.
+    """
+
+    name: Name
+    link: str = Field(description="Robot link the gripper frame is attached to.")
+    pose: Pose = Field(default_factory=Pose, description="Gripper frame in the link frame.")
+    clearance: float = Field(default=0.05, ge=0, description="Pregrasp distance contributed by the gripper (m).")
+    bodies: list[str] = Field(default_factory=list, description="Links whose collision bodies are the gripper's own.")
+    joints: list[GripperJoint] = Field(default_factory=list, description="Finger joints with open/closed values.")
+
+
+class Intrinsics(StrictModel):
+    width: int = Field(gt=0)
+    height: int = Field(gt=0)
+    fx: float = Field(gt=0)
+    fy: float = Field(gt=0)
+    cx: float
+    cy: float
+
+
+class Camera(StrictModel):
+    """A camera frame (OpenCV convention: z forward, x right, y down) on a robot link."""
+
+    name: Name = "camera"
+    link: str
+    pose: Pose = Field(default_factory=Pose)
+    intrinsics: Intrinsics = Field(
+        default_factory=lambda: Intrinsics(width=640, height=480, fx=600.0, fy=600.0, cx=320.5, cy=239.5)
+    )
+    rate_hz: float = Field(default=30.0, gt=0)
+    near: float = Field(default=0.05, gt=0)
+    far: float = Field(default=3.0, gt=0)
+
+
+class Robot(StrictModel):
+    """A robot loaded from URDF, fixed at ``base_pose`` in the world.
+
+    ``urdf`` is a path relative to the spec file, a ``package://pkg/...`` URI
+    (resolved through ``package_dirs`` and ``ROS_PACKAGE_PATH``), or the short
+    form ``pybullet_data:franka_panda/panda.urdf`` /
+    ``example-robot-data:panda_description/urdf/panda.urdf``.
+    """
+
+    name: Name
+    urdf: str
+    srdf: str | None = Field(default=None, description="SRDF whose disabled collision pairs are used.")
+    package_dirs: list[str] = Field(default_factory=list)
+    base_pose: Pose = Field(default_factory=Pose)
+    grippers: list[Gripper] = Field(default_factory=list)
+    camera: Camera | None = None
+    locked_joints: dict[str, float] = Field(
+        default_factory=dict, description="Joints held at a fixed value (e.g. fingers during planning)."
+    )
+    velocity_scale: float = Field(default=1.0, gt=0, le=1, description="Fraction of URDF velocity limits used.")
+    acceleration_limit: float = Field(default=5.0, gt=0, description="Joint acceleration limit (rad/s² or m/s²).")
+
+
+# --------------------------------------------------------------------------- objects
+
+
+class Handle(StrictModel):
+    """A handle: a frame on an object that a gripper frame can coincide with.
+
+    Pregrasp puts the gripper at ``(gripper.clearance + clearance) * approach_axis``
+    back from the handle: the handle frame in the gripper frame is the
+    translation ``d * approach_axis``. ``mask`` selects which of the 6 relative
+    pose coordinates (tx, ty, tz, rx, ry, rz, in the handle frame) the grasp constrains:
+    ``[true, true, true, true, false, false]`` lets the object rotate freely about
+    the handle's y and z axes.
+    """
+
+    name: Name
+    pose: Pose = Field(default_factory=Pose, description="Handle frame in the object frame.")
+    clearance: float = Field(default=0.02, ge=0)
+    approach_axis: Vec3 = Field(default_factory=lambda: [1.0, 0.0, 0.0], description="In the handle frame.")
+    mask: Annotated[list[bool], Field(min_length=6, max_length=6)] = Field(default_factory=lambda: [True] * 6)
+
+    @field_validator("approach_axis")
+    @classmethod
+    def _unit_axis(cls, v):
+        norm = math.sqrt(sum(c * c for c in v))
+        if norm < 1e-9:
+            raise ValueError("approach_axis must be a non-zero vector")
+        return [c / norm for c in v]
+
+
+class ContactSurface(StrictModel):
+    """A convex planar polygon; its normal follows the right-hand rule of the vertex order.
+
+    For an object surface the normal must point out of the object (e.g. -z for a
+    bottom face); for an environment surface it points up, away from the support.
+    """
+
+    name: Name
+    polygon: Annotated[list[Vec3], Field(min_length=3)] = Field(description="Vertices in the parent frame, in order.")
+
+
+class Tag(StrictModel):
+    """A square fiducial (AprilTag 36h11) on an object; ``size`` is the black edge (m)."""
+
+    id: int = Field(ge=0, le=586)
+    size: float = Field(gt=0)
+    pose: Pose = Field(default_factory=Pose, description="Tag frame (z out of the face) in the object frame.")
+
+
+class Object(StrictModel):
+    """A movable rigid object: a URDF, or a primitive ``shape`` with a ``mass``."""
+
+    name: Name
+    urdf: str | None = None
+    shape: Shape | None = None
+    mass: float = Field(default=0.1, gt=0)
+    handles: list[Handle] = Field(default_factory=list)
+    contact_surfaces: list[ContactSurface] = Field(default_factory=list)
+    tags: list[Tag] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _one_geometry(self):
+        if (self.urdf is None) == (self.shape is None):
+            raise ValueError("give exactly one of `urdf` or `shape`")
+        return self
+
+
+# --------------------------------------------------------------------------- environment
+
+
+class Obstacle(StrictModel):
+    """A static body of the environment: a URDF or a primitive shape at ``pose``."""
+
+    name: Name
+    urdf: str | None = None
+    shape: Shape | None = None
+    pose: Pose = Field(default_factory=Pose, description="Obstacle frame in the world frame.")
+
+    @model_validator(mode="after")
+    def _one_geometry(self):
+        if (self.urdf is None) == (self.shape is None):
+            raise ValueError("give exactly one of `urdf` or `shape`")
+        return self
+
+
+class Environment(StrictModel):
+    obstacles: list[Obstacle] = Field(default_factory=list)
+    contact_surfaces: list[ContactSurface] = Field(
+        default_factory=list, description="Polygons in the world frame, normals up."
+    )
+
+
+# --------------------------------------------------------------------------- task
+
+
+class ObjectPlacement(StrictModel):
+    """Where an object is: its pose in the world frame."""
+
+    pose: Pose
+
+
+class Task(StrictModel):
+    """Initial configuration and goal.
+
+    ``initial.robots[robot][joint]`` gives joint values (others take the middle of
+    their limits, clipped to 0 when 0 is allowed); ``initial.objects[object]`` the
+    object poses. ``goal.objects[object]`` are the placements to reach; ``goal.robots``
+    optionally a final robot configuration.
+    """
+
+    initial: InitialState
+    goal: GoalState
+
+
+class InitialState(StrictModel):
+    robots: dict[str, dict[str, float]] = Field(default_factory=dict)
+    objects: dict[str, ObjectPlacement] = Field(default_factory=dict)
+
+
+class GoalState(StrictModel):
+    objects: dict[str, ObjectPlacement] = Field(default_factory=dict)
+    robots: dict[str, dict[str, float]] = Field(default_factory=dict)
+    position_tolerance: float = Field(default=1e-3, gt=0)
+    orientation_tolerance: float = Field(default=1e-2, gt=0)
+
+
+Task.model_rebuild()
+
+
+class GraspRule(StrictModel):
+    """Which grippers may grasp which handles.
+
+    ``grippers`` and ``handles`` are lists of full regexes (``re.fullmatch``) over
+    scoped names. Rules are applied in order; the last that matches a
+    (gripper, handle) pair decides. Without any rule, every gripper may grasp
+    every handle.
+    """
+
+    grippers: list[str] = Field(min_length=1)
+    handles: list[str] = Field(min_length=1)
+    allow: bool = True
+
+
+# --------------------------------------------------------------------------- settings
+
+
+class PlannerSettings(StrictModel):
+    seed: int = Field(default=0, ge=0)
+    timeout_s: float = Field(default=60.0, gt=0)
+    max_iterations: int = Field(default=5000, gt=0)
+    error_threshold: float = Field(default=1e-4, gt=0, description="Constraint residual accepted (HPP default).")
+    max_projection_iterations: int = Field(default=40, gt=0)
+    validation_step: float = Field(default=0.01, gt=0, description="Max config distance between collision checks.")
+    extend_step: float = Field(default=1.0, gt=0)
+    pruning_tries: int = Field(default=50, gt=0)
+    shortcut_iterations: int = Field(default=100, ge=0)
+    preplacement_distance: float = Field(default=0.05, gt=0)
+    placement_margin: float = Field(default=1e-4, ge=0)
+
+
+class ControllerSettings(StrictModel):
+    rate_hz: float = Field(default=500.0, gt=0)
+    templates: str | None = Field(default=None, description="Template directory (default: the built-in ones).")
+    visual_servoing: bool = True
+    gains: dict[str, float] = Field(default_factory=dict, description="Per task type gain overrides.")
+
+
+class Spec(StrictModel):
+    """A whole taskc spec file."""
+
+    version: Literal[1] = Field(default=SPEC_VERSION, description="Spec format version.")
+    name: Name
+    description: str = ""
+    robots: list[Robot] = Field(min_length=1)
+    objects: list[Object] = Field(default_factory=list)
+    environment: Environment = Field(default_factory=Environment)
+    task: Task
+    grasp_rules: list[GraspRule] = Field(default_factory=list)
+    planner: PlannerSettings = Field(default_factory=PlannerSettings)
+    controller: ControllerSettings = Field(default_factory=ControllerSettings)

@@ -1,0 +1,150 @@
+"""Collision pairs of the world model and the collision checker.
+
+Pair selection, from all geometry pairs:
+
+1. drop pairs that can never move relative to each other (both on the same joint,
+   or both static: obstacles and fixed robot bases hang off the universe joint);
+2. drop pairs of one robot's links that are adjacent in its kinematic tree
+   (only within a robot: obstacles also hang off the universe, and a naive
+   adjacency test would drop table-vs-link1);
+3. drop the pairs an SRDF disables, when the robot has one; otherwise drop the
+   robot's self pairs found never (or always) in collision over random samples of
+   its joint space (MoveIt setup-assistant style), cached by URDF content hash.
+
+Objects rest on surfaces, so touching must not count as colliding: the collision
+geometry of a primitive object is shrunk by :data:`CONTACT_TOLERANCE` on every
+side (see :func:`taskc.world.build.coal_geometry`; coal refuses negative security
+margins against meshes, so a margin is not an option).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from taskc.world.build import AssembledModel
+
+#: Random samples used to find never-colliding self pairs when no SRDF is given.
+SELF_PAIR_SAMPLES = 2000
+
+
+def _cache_dir() -> Path:
+    root = os.environ.get("TASKC_CACHE_DIR") or os.path.join(os.path.expanduser("~"), ".cache", "taskc")
+    return Path(root) / "collision-pairs"
+
+
+def _link_name(model: pin.Model, geometry: pin.GeometryObject) -> str:
+    return model.frames[geometry.parentFrame].name
+
+
+def candidate_pairs(assembled: AssembledModel) -> list[tuple[int, int]]:
+    """Geometry index pairs that can move relative to each other, minus adjacent robot links."""
+    model, geoms = assembled.model, assembled.collision.geometryObjects
+    pairs = []
+    for a in range(len(geoms)):
+        for b in range(a + 1, len(geoms)):
+            ja, jb = geoms[a].parentJoint, geoms[b].parentJoint
+            if ja == jb:
+                continue
+            owner_a, owner_b = assembled.ownership[geoms[a].name], assembled.ownership[geoms[b].name]
+            same_robot = owner_a.kind == "robot" and owner_a == owner_b
+            if same_robot and (model.parents[ja] == jb or model.parents[jb] == ja):
+                continue
+            pairs.append((a, b))
+    return pairs
+
+
+def srdf_disabled_links(srdf_path: Path) -> set[frozenset[str]]:
+    """Link-name pairs an SRDF's ``<disable_collisions>`` elements name."""
+    root = ET.parse(srdf_path).getroot()
+    return {frozenset((e.get("link1"), e.get("link2"))) for e in root.iter("disable_collisions")}
+
+
+class _SelfPairSampler:
+    """Finds a robot's self pairs never (or always) colliding over random joint samples."""
+
+    def __init__(self, assembled: AssembledModel, robot: str, pairs: list[tuple[int, int]]):
+        self.assembled = assembled
+        self.robot = robot
+        self.pairs = pairs
+
+    def disabled(self, samples: int, seed: int = 0) -> set[tuple[str, str]]:
+        model = self.assembled.model
+        geometry = pin.GeometryModel()
+        for obj in self.assembled.collision.geometryObjects:
+            geometry.addGeometryObject(obj)
+        for a, b in self.pairs:
+            geometry.addCollisionPair(pin.CollisionPair(a, b))
+        data, geometry_data = model.createData(), pin.GeometryData(geometry)
+        rng = np.random.default_rng(seed)
+        counts = np.zeros(len(self.pairs), dtype=int)
+        joints = [j for j in range(1, model.njoints)
+                  if model.names[j].startswith(f"{self.robot}/") and model.nqs[j] == 1]
+        indices = np.array([model.idx_qs[j] for j in joints], dtype=int)
+        lower, upper = model.lowerPositionLimit[indices], model.upperPositionLimit[indices]
+        q = pin.neutral(model)
+        for _ in range(samples):
+            q[indices] = rng.uniform(lower, upper)
+            pin.updateGeometryPlacements(model, data, geometry, geometry_data, q)
+            pin.computeCollisions(geometry, geometry_data, False)
+            counts += np.array([r.isCollision() for r in geometry_data.collisionResults], dtype=int)
+        names = self.assembled.collision.geometryObjects
+        return {
+            (names[a].name, names[b].name)
+            for (a, b), count in zip(self.pairs, counts)
+            if count == 0 or count >= 0.95 * samples
+        }
+
+
+def select_pairs(assembled: AssembledModel, srdf_paths: dict[str, Path | None], urdf_texts: dict[str, str]):
+    """The collision pairs kept, and a report of why others were dropped.
+
+    Returns ``(pairs, report)`` where ``report`` maps a reason to its count.
+    """
+    model, geoms = assembled.model, assembled.collision.geometryObjects
+    pairs = candidate_pairs(assembled)
+    report = {"candidates": len(pairs), "srdf": 0, "never_or_always_colliding": 0}
+    for robot, srdf in srdf_paths.items():
+        prefix = f"{robot}/"
+        own = [(a, b) for a, b in pairs
+               if assembled.ownership[geoms[a].name].name == robot == assembled.ownership[geoms[b].name].name
+               and assembled.ownership[geoms[a].name].kind == "robot" == assembled.ownership[geoms[b].name].kind]
+        if srdf is not None:
+            disabled_links = srdf_disabled_links(srdf)
+            drop = {
+                (a, b) for a, b in own
+                if frozenset((_link_name(model, geoms[a])[len(prefix):], _link_name(model, geoms[b])[len(prefix):]))
+                in disabled_links
+            }
+            report["srdf"] += len(drop)
+        else:
+            names = _cached_self_pairs(assembled, robot, own, urdf_texts[robot])
+            drop = {(a, b) for a, b in own if (geoms[a].name, geoms[b].name) in names}
+            report["never_or_always_colliding"] += len(drop)
+        pairs = [p for p in pairs if p not in drop]
+    report["kept"] = len(pairs)
+    return pairs, report
+
+
+def _cached_self_pairs(assembled, robot, own, urdf_text) -> set[tuple[str, str]]:
+    key = hashlib.sha256(f"{urdf_text}|{SELF_PAIR_SAMPLES}|v1".encode()).hexdigest()[:20]
+    path = _cache_dir() / f"{key}.json"
+    prefix = f"{robot}/"
+    if path.is_file():
+        try:
+            names = json.loads(path.read_text())
+            return {(prefix + a, prefix + b) for a, b in names}
+        except (ValueError, TypeError):
+            pass  # a corrupted cache is recomputed
+    disabled = _SelfPairSampler(assembled, robot, own).disabled(SELF_PAIR_SAMPLES)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".tmp{os.getpid()}")
+    tmp.write_text(json.dumps(sorted([a[len(prefix):], b[len(prefix):]] for a, b in disabled)))
+    os.replace(tmp, path)
+    return disabled

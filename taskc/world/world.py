@@ -1,0 +1,293 @@
+"""The World: one Pinocchio model of robots and objects, its geometry and its collision checker.
+
+Configuration layout: ``q`` is the Pinocchio configuration of the assembled model
+(robots' joints in spec order, then one free-flyer per object:
+``[x, y, z, qx, qy, qz, qw]``). ``World.q_names[i]`` names each coordinate.
+Locked joints (``robots[].locked_joints``) stay in ``q`` at their value; planning
+and projection never move them (:attr:`World.active_v`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from taskc.errors import WorldError
+from taskc.spec.loader import SpecDocument, load_spec
+from taskc.spec.models import Spec
+from taskc.world.build import SurfaceGeometry, assemble, se3_from_pose
+from taskc.world.collision import select_pairs
+
+
+@dataclass(frozen=True)
+class GripperInfo:
+    name: str  # "<robot>/<gripper>"
+    robot: str
+    frame_id: int
+    clearance: float
+    body_geometries: tuple[int, ...]  # collision geometry indices of the gripper's own bodies
+
+
+@dataclass(frozen=True)
+class HandleInfo:
+    name: str  # "<object>/<handle>"
+    object: str
+    frame_id: int
+    clearance: float
+    approach_axis: np.ndarray
+    mask: tuple[bool, ...]
+
+
+@dataclass(frozen=True)
+class ObjectInfo:
+    name: str
+    joint_id: int
+    q_slice: slice  # 7 coordinates: position then quaternion xyzw
+    v_slice: slice  # 6 coordinates
+    frame_id: int  # "<object>/base_link"
+    geometries: tuple[int, ...]
+    surfaces: tuple[str, ...]
+
+
+@dataclass
+class World:
+    """Everything taskc knows about the scene, built once from a spec (see :func:`build_world`)."""
+
+    spec: Spec
+    spec_path: Path
+    model: pin.Model
+    collision_model: pin.GeometryModel
+    visual_model: pin.GeometryModel
+    grippers: dict[str, GripperInfo]
+    handles: dict[str, HandleInfo]
+    objects: dict[str, ObjectInfo]
+    surfaces: dict[str, SurfaceGeometry]
+    q_names: list[str]
+    locked_q: dict[int, float]
+    active_v: np.ndarray  # bool mask over v: coordinates the planner may move
+    lower: np.ndarray  # sampling bounds over q (objects: workspace box)
+    upper: np.ndarray
+    pair_report: dict[str, int]
+    robot_q: dict[str, np.ndarray]  # robot name -> q indices of its joints
+    robot_joint_names: dict[str, list[str]] = field(default_factory=dict)
+    data: pin.Data = field(init=False)
+    collision_data: pin.GeometryData = field(init=False)
+
+    def __post_init__(self):
+        self.data = self.model.createData()
+        self.collision_data = pin.GeometryData(self.collision_model)
+
+    # ------------------------------------------------------------------ kinematics
+
+    @property
+    def nq(self) -> int:
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        return self.model.nv
+
+    def forward(self, q: np.ndarray) -> pin.Data:
+        """Forward kinematics of every joint and frame at ``q`` (updates and returns :attr:`data`)."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data
+
+    def frame_pose(self, q: np.ndarray, frame: str | int) -> pin.SE3:
+        """World pose ``T_world_frame`` of a frame (by name or id) at ``q``."""
+        frame_id = frame if isinstance(frame, int) else self.model.getFrameId(frame)
+        self.forward(q)
+        return pin.SE3(self.data.oMf[frame_id])
+
+    def object_pose(self, q: np.ndarray, name: str) -> pin.SE3:
+        """``T_world_object`` read directly from the object's free-flyer coordinates."""
+        return pin.XYZQUATToSE3(q[self.objects[name].q_slice])
+
+    def set_object_pose(self, q: np.ndarray, name: str, pose: pin.SE3) -> None:
+        q[self.objects[name].q_slice] = pin.SE3ToXYZQUAT(pose)
+
+    # ------------------------------------------------------------------ sampling
+
+    def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
+        """A uniform sample over joint limits and the objects' workspace box; locked joints at their value.
+
+        Quaternions are uniform on SO(3) (normalized Gaussian). Deterministic for a given ``rng``.
+        """
+        q = rng.uniform(self.lower, self.upper)
+        for info in self.objects.values():
+            quaternion = rng.normal(size=4)
+            q[info.q_slice.start + 3: info.q_slice.stop] = quaternion / np.linalg.norm(quaternion)
+        for index, value in self.locked_q.items():
+            q[index] = value
+        return q
+
+    def clamp(self, q: np.ndarray) -> np.ndarray:
+        """``q`` clipped to joint limits (objects are not clipped), quaternions normalized."""
+        q = q.copy()
+        limited = np.isfinite(self.model.lowerPositionLimit) & np.isfinite(self.model.upperPositionLimit)
+        q[limited] = np.clip(q[limited], self.model.lowerPositionLimit[limited], self.model.upperPositionLimit[limited])
+        for info in self.objects.values():
+            quaternion = q[info.q_slice.start + 3: info.q_slice.stop]
+            q[info.q_slice.start + 3: info.q_slice.stop] = quaternion / np.linalg.norm(quaternion)
+        return q
+
+    def within_limits(self, q: np.ndarray, tolerance: float = 1e-9) -> bool:
+        lower, upper = self.model.lowerPositionLimit, self.model.upperPositionLimit
+        limited = np.isfinite(lower) & np.isfinite(upper)
+        return bool(np.all(q[limited] >= lower[limited] - tolerance) and np.all(q[limited] <= upper[limited] + tolerance))
+
+    # ------------------------------------------------------------------ collision
+
+    def update_geometry(self, q: np.ndarray) -> None:
+        pin.updateGeometryPlacements(self.model, self.data, self.collision_model, self.collision_data, q)
+
+    def is_collision_free(self, q: np.ndarray) -> bool:
+        """True when no kept collision pair collides at ``q`` (stops at the first collision)."""
+        self.update_geometry(q)
+        return not pin.computeCollisions(self.collision_model, self.collision_data, True)
+
+    def colliding_pairs(self, q: np.ndarray) -> list[tuple[str, str]]:
+        """Names of every colliding geometry pair at ``q``, for error messages."""
+        self.update_geometry(q)
+        pin.computeCollisions(self.collision_model, self.collision_data, False)
+        names = self.collision_model.geometryObjects
+        return [
+            (names[pair.first].name, names[pair.second].name)
+            for pair, result in zip(self.collision_model.collisionPairs, self.collision_data.collisionResults)
+            if result.isCollision()
+        ]
+
+    # ------------------------------------------------------------------ configurations
+
+    def initial_configuration(self) -> np.ndarray:
+        """The task's initial configuration as given in the spec (not yet projected on a state)."""
+        q = pin.neutral(self.model)
+        lower, upper = self.model.lowerPositionLimit, self.model.upperPositionLimit
+        limited = np.isfinite(lower) & np.isfinite(upper)
+        q[limited] = np.clip(0.0, lower[limited], upper[limited])
+        for robot in self.spec.robots:
+            for joint, value in self.spec.task.initial.robots.get(robot.name, {}).items():
+                q[self.joint_q_index(robot.name, joint)] = value
+        for name, placement in self.spec.task.initial.objects.items():
+            self.set_object_pose(q, name, se3_from_pose(placement.pose))
+        for index, value in self.locked_q.items():
+            q[index] = value
+        return q
+
+    def goal_object_poses(self) -> dict[str, pin.SE3]:
+        return {name: se3_from_pose(p.pose) for name, p in self.spec.task.goal.objects.items()}
+
+    def joint_q_index(self, robot: str, joint: str) -> int:
+        name = f"{robot}/{joint}"
+        if not self.model.existJointName(name):
+            raise WorldError(f"robot `{robot}` has no joint `{joint}`")
+        joint_id = self.model.getJointId(name)
+        if self.model.nqs[joint_id] != 1:
+            raise WorldError(f"joint `{name}` is not a 1-DoF joint")
+        return self.model.idx_qs[joint_id]
+
+
+def _q_names(model: pin.Model) -> list[str]:
+    names = [""] * model.nq
+    for j in range(1, model.njoints):
+        start, count = model.idx_qs[j], model.nqs[j]
+        if count == 1:
+            names[start] = model.names[j]
+        else:
+            suffixes = ["x", "y", "z", "qx", "qy", "qz", "qw"] if count == 7 else [str(i) for i in range(count)]
+            for i in range(count):
+                names[start + i] = f"{model.names[j]}:{suffixes[i]}"
+    return names
+
+
+def _workspace_bounds(spec: Spec) -> tuple[np.ndarray, np.ndarray]:
+    """Box over which object positions are sampled: environment surfaces and initial/goal poses, padded."""
+    points = [np.array(v) for s in spec.environment.contact_surfaces for v in s.polygon]
+    points += [np.array(p.pose.position) for p in spec.task.initial.objects.values()]
+    points += [np.array(p.pose.position) for p in spec.task.goal.objects.values()]
+    points += [np.array(r.base_pose.position) for r in spec.robots]
+    cloud = np.array(points)
+    return cloud.min(axis=0) - np.array([0.3, 0.3, 0.1]), cloud.max(axis=0) + np.array([0.3, 0.3, 1.0])
+
+
+def build_world(source: SpecDocument | str | Path) -> World:
+    """Build the :class:`World` of a spec document (or spec file path)."""
+    document = source if isinstance(source, SpecDocument) else load_spec(source)
+    spec, base_dir = document.spec, document.base_dir
+    assembled = assemble(spec, base_dir)
+    model, collision = assembled.model, assembled.collision
+
+    srdf_paths = {}
+    urdf_texts = {}
+    for robot in spec.robots:
+        from taskc.spec.resolve import resolve_path
+
+        srdf_paths[robot.name] = resolve_path(robot.srdf, base_dir, robot.package_dirs, "SRDF") if robot.srdf else None
+        urdf_texts[robot.name] = assembled.urdf_paths[robot.name].read_text()
+    pairs, report = select_pairs(assembled, srdf_paths, urdf_texts)
+    for a, b in pairs:
+        collision.addCollisionPair(pin.CollisionPair(a, b))
+
+    geometry_by_link: dict[str, list[int]] = {}
+    for index, obj in enumerate(collision.geometryObjects):
+        geometry_by_link.setdefault(model.frames[obj.parentFrame].name, []).append(index)
+
+    grippers = {}
+    robot_q = {}
+    robot_joint_names = {}
+    locked_q = {}
+    for robot in spec.robots:
+        for gripper in robot.grippers:
+            name = f"{robot.name}/{gripper.name}"
+            bodies = tuple(g for link in gripper.bodies for g in geometry_by_link.get(f"{robot.name}/{link}", []))
+            grippers[name] = GripperInfo(name, robot.name, model.getFrameId(name), gripper.clearance, bodies)
+        joints = [j for j in range(1, model.njoints) if model.names[j].startswith(f"{robot.name}/")]
+        robot_q[robot.name] = np.array([model.idx_qs[j] + k for j in joints for k in range(model.nqs[j])], dtype=int)
+        robot_joint_names[robot.name] = [model.names[j][len(robot.name) + 1:] for j in joints]
+        for joint, value in robot.locked_joints.items():
+            joint_id = model.getJointId(f"{robot.name}/{joint}")
+            if joint_id >= model.njoints:
+                raise WorldError(f"robot `{robot.name}`: locked joint `{joint}` does not exist")
+            locked_q[model.idx_qs[joint_id]] = float(value)
+
+    handles = {}
+    objects = {}
+    for obj in spec.objects:
+        for handle in obj.handles:
+            name = f"{obj.name}/{handle.name}"
+            handles[name] = HandleInfo(name, obj.name, model.getFrameId(name), handle.clearance,
+                                       np.array(handle.approach_axis, dtype=float), tuple(handle.mask))
+        joint_id = model.getJointId(f"{obj.name}/root_joint")
+        geometries = tuple(i for i, g in enumerate(collision.geometryObjects) if g.parentJoint == joint_id)
+        objects[obj.name] = ObjectInfo(
+            obj.name, joint_id,
+            slice(model.idx_qs[joint_id], model.idx_qs[joint_id] + 7),
+            slice(model.idx_vs[joint_id], model.idx_vs[joint_id] + 6),
+            model.getFrameId(f"{obj.name}/base_link"), geometries,
+            tuple(f"{obj.name}/{s.name}" for s in obj.contact_surfaces),
+        )
+
+    lower = model.lowerPositionLimit.copy()
+    upper = model.upperPositionLimit.copy()
+    box_low, box_high = _workspace_bounds(spec)
+    for info in objects.values():
+        lower[info.q_slice.start: info.q_slice.start + 3] = box_low
+        upper[info.q_slice.start: info.q_slice.start + 3] = box_high
+        lower[info.q_slice.start + 3: info.q_slice.stop] = -1.0
+        upper[info.q_slice.start + 3: info.q_slice.stop] = 1.0
+    unbounded = ~(np.isfinite(lower) & np.isfinite(upper))
+    lower[unbounded], upper[unbounded] = -np.pi, np.pi  # continuous joints
+
+    active_v = np.ones(model.nv, dtype=bool)
+    for q_index in locked_q:
+        joint_id = next(j for j in range(1, model.njoints) if model.idx_qs[j] == q_index)
+        active_v[model.idx_vs[joint_id]] = False
+
+    return World(
+        spec=spec, spec_path=document.path, model=model, collision_model=collision,
+        visual_model=assembled.visual, grippers=grippers, handles=handles, objects=objects,
+        surfaces=assembled.surfaces, q_names=_q_names(model), locked_q=locked_q, active_v=active_v,
+        lower=lower, upper=upper, pair_report=report, robot_q=robot_q, robot_joint_names=robot_joint_names,
+    )

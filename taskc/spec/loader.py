@@ -1,6 +1,16 @@
-"""Load a spec file: YAML (with positions) -> :class:`~taskc.spec.models.Spec`.
+"""Load a spec file: YAML text -> positioned data -> :class:`~taskc.spec.models.Spec` -> cross-checks.
 
-Minimal version; error reporting with positions is completed in the spec-validation work.
+:func:`load_spec` either returns a :class:`SpecDocument` (possibly with warnings)
+or raises :class:`~taskc.errors.SpecError` holding every issue of the file, each
+with ``file:line:column``, the dotted path and a hint. It raises nothing else on
+bad input: unreadable, binary, empty or non-mapping files are issues too.
+
+Stages, each reporting all its issues at once:
+
+1. YAML syntax and duplicate keys (:mod:`taskc.spec.yamlsource`);
+2. the pydantic models: types, ranges, unknown and missing keys (:mod:`taskc.spec.messages`);
+3. cross-checks: files, URDF links and joints, names, references, geometry
+   (:mod:`taskc.spec.crosscheck`), once the document has the right structure.
 """
 
 from __future__ import annotations
@@ -8,32 +18,70 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ruamel.yaml import YAML
+from pydantic import ValidationError
 
 from taskc.errors import SpecError, SpecIssue
+from taskc.spec.crosscheck import crosscheck
+from taskc.spec.messages import show, validation_issues
 from taskc.spec.models import Spec
+from taskc.spec.yamlsource import SourceMap, parse_yaml
 
 
 @dataclass
 class SpecDocument:
-    """A loaded spec: the typed model, the file it came from, and warnings."""
+    """A loaded spec: the typed model, the file it came from, warnings, and where each key is written."""
 
     spec: Spec
     path: Path
     warnings: list[SpecIssue] = field(default_factory=list)
+    source_map: SourceMap = field(default_factory=SourceMap)
 
     @property
     def base_dir(self) -> Path:
+        """Directory relative paths of the spec are resolved from."""
         return self.path.parent
 
 
 def load_spec(path: str | Path) -> SpecDocument:
-    path = Path(path).resolve()
-    yaml = YAML(typ="rt")
-    with open(path) as stream:
-        data = yaml.load(stream)
+    """Read, validate and cross-check the spec file at ``path``."""
+    path = Path(path)
+    shown = str(path)
     try:
-        spec = Spec.model_validate(data)
-    except Exception as exc:  # noqa: BLE001 - replaced by the positioned loader
-        raise SpecError(issues=[SpecIssue(str(path), None, None, "", str(exc))]) from None
-    return SpecDocument(spec=spec, path=path)
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise SpecError(issues=[SpecIssue(shown, None, None, "", "file not found")]) from None
+    except IsADirectoryError:
+        raise SpecError(issues=[SpecIssue(shown, None, None, "", "is a directory, not a spec file")]) from None
+    except OSError as error:
+        raise SpecError(issues=[SpecIssue(shown, None, None, "", f"cannot read: {error.strerror}")]) from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as error:
+        message = "this is a binary file, not YAML text" if b"\x00" in raw else \
+            f"not UTF-8 text (byte {raw[error.start]:#04x} at offset {error.start})"
+        raise SpecError(issues=[SpecIssue(shown, None, None, "", message)]) from None
+    return load_spec_text(text, path, file=shown)
+
+
+def load_spec_text(text: str, path: str | Path, *, file: str | None = None) -> SpecDocument:
+    """Validate spec ``text`` as if read from ``path`` (relative files resolve from its directory).
+
+    ``file`` is the name issues carry (default: ``path`` as given).
+    """
+    path = Path(path)
+    file = str(path) if file is None else file
+    parsed = parse_yaml(text, file)
+    if parsed.issues:
+        raise SpecError(issues=parsed.issues)
+    if not isinstance(parsed.data, dict):
+        raise SpecError(issues=[SpecIssue(
+            file, 1, 1, "", f"a spec must be a mapping of keys (`name:`, `robots:`, ...), got {show(parsed.data)}",
+            hint="start from specs/panda_pick_place.yaml")])
+    try:
+        spec = Spec.model_validate(parsed.data)
+    except ValidationError as error:
+        raise SpecError(issues=validation_issues(error, Spec, parsed.data, parsed.source_map, file)) from None
+    issues = crosscheck(spec, path.resolve().parent, parsed.source_map, file)
+    if any(issue.severity == "error" for issue in issues):
+        raise SpecError(issues=issues)
+    return SpecDocument(spec=spec, path=path.resolve(), warnings=issues, source_map=parsed.source_map)

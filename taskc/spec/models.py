@@ -30,26 +30,9 @@ Name = Annotated[str, Field(pattern=r"^[A-Za-z_][A-Za-z0-9_\-]*$", min_length=1,
 
 
 class StrictModel(BaseModel):
-    """Base of every spec model: unknown keys are errors, values are finite."""
+    """Base of every spec model: unknown keys are errors, numbers are finite (no NaN, no inf)."""
 
-    model_config = ConfigDict(extra="forbid", validate_default=True, frozen=False)
-
-    @model_validator(mode="after")
-    def _finite(self):
-        for name, value in self:
-            for number in _numbers(value):
-                if not math.isfinite(number):
-                    raise ValueError(f"`{name}` must be finite, got {number}")
-        return self
-
-
-def _numbers(value):
-    if isinstance(value, float):
-        yield value
-    elif isinstance(value, list):
-        for item in value:
-            if isinstance(item, (float, list)):
-                yield from _numbers(item)
+    model_config = ConfigDict(extra="forbid", validate_default=True, frozen=False, allow_inf_nan=False)
 
 
 class Pose(StrictModel):

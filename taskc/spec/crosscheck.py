@@ -1,0 +1,309 @@
+"""Checks of a spec that need the whole document, the file system or the URDFs.
+
+They run on a :class:`~taskc.spec.models.Spec` that passed the model validation.
+The model's field names are the YAML keys, so a path into the model is also a
+path into the document and every issue gets the position of what it is about.
+
+One side effect: a non-unit quaternion is normalized in place (with a warning).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pydantic import BaseModel
+
+from taskc.errors import ResolveError, SpecIssue
+from taskc.spec.models import Pose, Spec
+from taskc.spec.polygons import polygon_problem
+from taskc.spec.resolve import resolve_path
+from taskc.spec.suggest import did_you_mean
+from taskc.spec.urdf_info import UrdfInfo, UrdfParseError, read_urdf
+from taskc.spec.yamlsource import DocPath, SourceMap, dotted
+
+#: How far from 1 a quaternion's norm may be before it is normalized with a warning.
+QUATERNION_TOLERANCE = 1e-6
+#: Joint values may exceed URDF limits by this much (rounding in hand-written YAML).
+LIMIT_TOLERANCE = 1e-6
+
+
+@dataclass
+class Report:
+    """Collects positioned issues for one spec file."""
+
+    file: str
+    source_map: SourceMap
+    issues: list[SpecIssue] = field(default_factory=list)
+
+    def error(self, path: DocPath, message: str, hint: str | None = None, *, at_key: bool = False) -> None:
+        self._add(path, message, hint, "error", at_key)
+
+    def warning(self, path: DocPath, message: str, hint: str | None = None, *, at_key: bool = False) -> None:
+        self._add(path, message, hint, "warning", at_key)
+
+    def _add(self, path: DocPath, message: str, hint: str | None, severity: str, at_key: bool) -> None:
+        where = self.source_map.key(path) if at_key else self.source_map.value(path)
+        self.issues.append(SpecIssue(
+            self.file, where.line if where else None, where.column if where else None,
+            dotted(path), message, hint, severity))
+
+
+def crosscheck(spec: Spec, base_dir: Path, source_map: SourceMap, file: str) -> list[SpecIssue]:
+    """Every cross-check issue of ``spec`` (errors and warnings), ordered by position."""
+    report = Report(file, source_map)
+    check_unique_names(spec, report)
+    urdfs = check_robot_models(spec, base_dir, report)
+    check_geometry_files(spec, base_dir, report)
+    check_polygons(spec, report)
+    normalize_quaternions(spec, report)
+    check_task(spec, urdfs, report)
+    check_grasp_rules(spec, report)
+    check_tags(spec, report)
+    return sorted(report.issues, key=lambda i: (i.line or 0, i.column or 0))
+
+
+# --------------------------------------------------------------------------- names
+
+
+def _check_unique(items: list, base: DocPath, what: str, report: Report) -> None:
+    first: dict[str, int] = {}
+    for index, item in enumerate(items):
+        if item.name in first:
+            report.error(base + (index, "name"), f"duplicate {what} name `{item.name}`",
+                         f"{what} {first[item.name]} already has this name; names must be unique")
+        else:
+            first[item.name] = index
+
+
+def check_unique_names(spec: Spec, report: Report) -> None:
+    """Robots, objects and obstacles share one namespace; grippers, handles, surfaces are per owner."""
+    bodies: dict[str, DocPath] = {}
+    entries = [(("robots", i), r.name) for i, r in enumerate(spec.robots)]
+    entries += [(("objects", i), o.name) for i, o in enumerate(spec.objects)]
+    entries += [(("environment", "obstacles", i), o.name) for i, o in enumerate(spec.environment.obstacles)]
+    for base, name in entries:
+        if name == "env":
+            report.error(base + ("name",), "`env` is reserved for environment surfaces (`env/<surface>`)",
+                         "choose another name")
+        elif name in bodies:
+            report.error(base + ("name",), f"duplicate name `{name}`",
+                         f"`{dotted(bodies[name])}` already has this name; robots, objects "
+                         "and obstacles must all have different names")
+        else:
+            bodies[name] = base
+    for i, robot in enumerate(spec.robots):
+        _check_unique(robot.grippers, ("robots", i, "grippers"), "gripper", report)
+    for i, obj in enumerate(spec.objects):
+        _check_unique(obj.handles, ("objects", i, "handles"), "handle", report)
+        _check_unique(obj.contact_surfaces, ("objects", i, "contact_surfaces"), "contact surface", report)
+    _check_unique(spec.environment.contact_surfaces, ("environment", "contact_surfaces"),
+                  "contact surface", report)
+
+
+# --------------------------------------------------------------------------- files and URDFs
+
+
+def _resolve(ref: str, base_dir: Path, package_dirs: list[str], what: str, path: DocPath,
+             report: Report) -> Path | None:
+    try:
+        return resolve_path(ref, base_dir, package_dirs, what=what)
+    except ResolveError as error:
+        report.error(path, str(error))
+        return None
+
+
+def check_robot_models(spec: Spec, base_dir: Path, report: Report) -> dict[str, UrdfInfo]:
+    """Resolve and read each robot's URDF; check the links and joints the spec names."""
+    urdfs: dict[str, UrdfInfo] = {}
+    for i, robot in enumerate(spec.robots):
+        base = ("robots", i)
+        if robot.srdf is not None:
+            _resolve(robot.srdf, base_dir, robot.package_dirs, "SRDF", base + ("srdf",), report)
+        urdf_path = _resolve(robot.urdf, base_dir, robot.package_dirs, "URDF", base + ("urdf",), report)
+        if urdf_path is None:
+            continue
+        try:
+            info = read_urdf(urdf_path)
+        except UrdfParseError as error:
+            report.error(base + ("urdf",), str(error))
+            continue
+        urdfs[robot.name] = info
+        for g, gripper in enumerate(robot.grippers):
+            where = base + ("grippers", g)
+            _check_link(info, gripper.link, where + ("link",), report)
+            for b, body in enumerate(gripper.bodies):
+                _check_link(info, body, where + ("bodies", b), report)
+            for j, finger in enumerate(gripper.joints):
+                joint_path = where + ("joints", j)
+                if _check_joint(info, finger.joint, joint_path + ("joint",), report, at_key=False):
+                    _check_limits(info, finger.joint, finger.open, joint_path + ("open",), report)
+                    _check_limits(info, finger.joint, finger.closed, joint_path + ("closed",), report)
+        if robot.camera is not None:
+            _check_link(info, robot.camera.link, base + ("camera", "link"), report)
+        _check_joint_values(info, robot.locked_joints, base + ("locked_joints",), report)
+    return urdfs
+
+
+def _check_link(info: UrdfInfo, link: str, path: DocPath, report: Report) -> None:
+    if link not in info.links:
+        hint = did_you_mean(link, info.links) or "links: " + ", ".join(sorted(info.links))
+        report.error(path, f"link `{link}` is not in the URDF (robot `{info.robot_name}`)", hint)
+
+
+def _check_joint(info: UrdfInfo, joint: str, path: DocPath, report: Report, *, at_key: bool) -> bool:
+    """True when ``joint`` is a movable joint of the URDF; else reports why not."""
+    if joint not in info.joints:
+        hint = did_you_mean(joint, info.movable_joints) or "movable joints: " + ", ".join(info.movable_joints)
+        report.error(path, f"joint `{joint}` is not in the URDF (robot `{info.robot_name}`)", hint,
+                     at_key=at_key)
+        return False
+    if not info.joints[joint].movable:
+        report.error(path, f"joint `{joint}` is {info.joints[joint].type}: it has no value to set",
+                     "name a revolute, prismatic or continuous joint", at_key=at_key)
+        return False
+    return True
+
+
+def _check_limits(info: UrdfInfo, joint: str, value: float, path: DocPath, report: Report) -> None:
+    limits = info.joints[joint]
+    if not limits.within_limits(value, LIMIT_TOLERANCE):
+        report.error(path, f"{value:g} is outside the limits of joint `{joint}` "
+                           f"[{limits.lower:g}, {limits.upper:g}]")
+
+
+def _check_joint_values(info: UrdfInfo, values: dict[str, float], base: DocPath, report: Report) -> None:
+    for joint, value in values.items():
+        if _check_joint(info, joint, base + (joint,), report, at_key=True):
+            _check_limits(info, joint, value, base + (joint,), report)
+
+
+def check_geometry_files(spec: Spec, base_dir: Path, report: Report) -> None:
+    """URDFs of objects and obstacles, and mesh files of ``shape: {type: mesh}``, must exist."""
+    owners = [(("objects", i), o) for i, o in enumerate(spec.objects)]
+    owners += [(("environment", "obstacles", i), o) for i, o in enumerate(spec.environment.obstacles)]
+    for base, owner in owners:
+        if owner.urdf is not None:
+            _resolve(owner.urdf, base_dir, [], "URDF", base + ("urdf",), report)
+        if owner.shape is not None and owner.shape.type == "mesh":
+            _resolve(owner.shape.file, base_dir, [], "mesh", base + ("shape", "file"), report)
+
+
+# --------------------------------------------------------------------------- geometry
+
+
+def check_polygons(spec: Spec, report: Report) -> None:
+    surfaces = [(("objects", i, "contact_surfaces", j), s)
+                for i, o in enumerate(spec.objects) for j, s in enumerate(o.contact_surfaces)]
+    surfaces += [(("environment", "contact_surfaces", j), s)
+                 for j, s in enumerate(spec.environment.contact_surfaces)]
+    for base, surface in surfaces:
+        problem = polygon_problem(surface.polygon)
+        if problem is not None:
+            report.error(base + ("polygon",), *problem)
+
+
+def normalize_quaternions(spec: Spec, report: Report) -> None:
+    """Warn about, and normalize, every quaternion whose norm is not 1."""
+    for path, pose in _poses(spec, ()):
+        if pose.orientation is None:
+            continue
+        norm = math.sqrt(sum(c * c for c in pose.orientation))
+        if abs(norm - 1.0) > QUATERNION_TOLERANCE:
+            pose.orientation = [c / norm for c in pose.orientation]
+            shown = ", ".join(f"{c:.6g}" for c in pose.orientation)
+            report.warning(path + ("orientation",), f"quaternion has norm {norm:.6g}, not 1; "
+                           f"normalized to [{shown}]", "quaternions are [x, y, z, w]")
+
+
+def _poses(value: object, path: DocPath):
+    """(path, Pose) for every pose inside ``value``, depth first."""
+    if isinstance(value, Pose):
+        yield path, value
+    elif isinstance(value, BaseModel):
+        for name in type(value).model_fields:
+            yield from _poses(getattr(value, name), path + (name,))
+    elif isinstance(value, list):
+        for index, item in enumerate(value):
+            yield from _poses(item, path + (index,))
+    elif isinstance(value, dict):
+        for key, item in value.items():
+            yield from _poses(item, path + (key,))
+
+
+# --------------------------------------------------------------------------- task
+
+
+def check_task(spec: Spec, urdfs: dict[str, UrdfInfo], report: Report) -> None:
+    """The task names existing robots and objects; every object starts somewhere."""
+    robots = [r.name for r in spec.robots]
+    objects = [o.name for o in spec.objects]
+    for section in ("initial", "goal"):
+        state = getattr(spec.task, section)
+        for robot, values in state.robots.items():
+            path = ("task", section, "robots", robot)
+            if robot not in robots:
+                report.error(path, f"no robot is named `{robot}`",
+                             did_you_mean(robot, robots) or "robots: " + ", ".join(robots), at_key=True)
+            elif robot in urdfs:
+                _check_joint_values(urdfs[robot], values, path, report)
+        for obj in state.objects:
+            if obj not in objects:
+                hint = did_you_mean(obj, objects) or ("objects: " + ", ".join(objects) if objects
+                                                      else "the spec has no `objects`")
+                report.error(("task", section, "objects", obj), f"no object is named `{obj}`", hint,
+                             at_key=True)
+    for i, obj in enumerate(spec.objects):
+        if obj.name not in spec.task.initial.objects:
+            report.error(("task", "initial", "objects"), f"object `{obj.name}` has no initial pose",
+                         f"add `{obj.name}: {{pose: {{position: [x, y, z]}}}}`", at_key=True)
+    goal = spec.task.goal
+    if not goal.objects and not goal.robots:
+        report.warning(("task", "goal"), "the goal is empty: there is nothing to plan",
+                       "give `goal.objects` placements or a `goal.robots` configuration", at_key=True)
+    by_name = {o.name: (i, o) for i, o in enumerate(spec.objects)}
+    for obj in goal.objects:
+        if obj in by_name:
+            index, model = by_name[obj]
+            if not model.handles:
+                report.warning(("objects", index), f"object `{obj}` has a goal but no handles: "
+                               "nothing can grasp it", "add `handles`")
+            if not model.contact_surfaces:
+                report.warning(("objects", index), f"object `{obj}` has a goal but no contact "
+                               "surfaces: it cannot be placed", "add `contact_surfaces`")
+
+
+def check_grasp_rules(spec: Spec, report: Report) -> None:
+    """Each rule's patterns compile and match at least one scoped gripper / handle."""
+    grippers = [f"{r.name}/{g.name}" for r in spec.robots for g in r.grippers]
+    handles = [f"{o.name}/{h.name}" for o in spec.objects for h in o.handles]
+    for i, rule in enumerate(spec.grasp_rules):
+        for key, names, what in (("grippers", grippers, "gripper"), ("handles", handles, "handle")):
+            for j, pattern in enumerate(getattr(rule, key)):
+                path = ("grasp_rules", i, key, j)
+                try:
+                    regex = re.compile(pattern)
+                except re.error as error:
+                    report.error(path, f"invalid regular expression {pattern!r}: {error}",
+                                 "patterns are Python regexes matched against whole scoped names")
+                    continue
+                if not any(regex.fullmatch(name) for name in names):
+                    listed = ", ".join(names) if names else "none"
+                    report.error(path, f"pattern {pattern!r} matches no {what}",
+                                 f"it must match a whole `{'<robot>/<gripper>' if what == 'gripper' else '<object>/<handle>'}` "
+                                 f"name; {what}s: {listed}")
+
+
+def check_tags(spec: Spec, report: Report) -> None:
+    """A tag id is used once in the whole spec: the detector cannot tell two apart."""
+    first: dict[int, str] = {}
+    for i, obj in enumerate(spec.objects):
+        for j, tag in enumerate(obj.tags):
+            path = ("objects", i, "tags", j, "id")
+            if tag.id in first:
+                report.error(path, f"tag id {tag.id} is already used by `{first[tag.id]}`",
+                             "every tag in the scene needs its own id")
+            else:
+                first[tag.id] = f"{obj.name}.tags[{j}]"

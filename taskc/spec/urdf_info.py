@@ -1,0 +1,91 @@
+"""What the cross-checks need to know of a URDF: its link names and its joints with limits.
+
+Parsed with :mod:`xml.etree` (milliseconds, no Pinocchio) and cached per file
+and modification time, so validating many specs on one robot parses it once.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+#: URDF joint types that have a configuration value.
+MOVABLE_TYPES = ("revolute", "prismatic", "continuous")
+
+
+@dataclass(frozen=True)
+class UrdfJoint:
+    """A URDF joint: its type and position limits (``-inf``/``inf`` when unbounded)."""
+
+    name: str
+    type: str
+    lower: float
+    upper: float
+
+    @property
+    def movable(self) -> bool:
+        return self.type in MOVABLE_TYPES
+
+    def within_limits(self, value: float, tolerance: float = 1e-9) -> bool:
+        return self.lower - tolerance <= value <= self.upper + tolerance
+
+
+@dataclass(frozen=True)
+class UrdfInfo:
+    """Link and joint names of one URDF file."""
+
+    robot_name: str
+    links: frozenset[str]
+    joints: dict[str, UrdfJoint]
+
+    @property
+    def movable_joints(self) -> list[str]:
+        return [name for name, joint in self.joints.items() if joint.movable]
+
+
+class UrdfParseError(ValueError):
+    """The file is not a readable URDF; the message says why."""
+
+
+def read_urdf(path: Path) -> UrdfInfo:
+    """Links and joints of the URDF at ``path`` (cached while the file is unchanged)."""
+    path = Path(path).resolve()
+    return _read_cached(path, path.stat().st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=64)
+def _read_cached(path: Path, mtime_ns: int) -> UrdfInfo:
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as error:
+        raise UrdfParseError(f"{path} is not valid XML: {error}") from None
+    except OSError as error:
+        raise UrdfParseError(f"cannot read {path}: {error.strerror}") from None
+    if root.tag != "robot":
+        raise UrdfParseError(f"{path} is not a URDF (root element <{root.tag}>, expected <robot>)")
+    links = frozenset(link.get("name", "") for link in root.findall("link"))
+    joints = {}
+    for element in root.findall("joint"):
+        joint = _joint(element)
+        joints[joint.name] = joint
+    return UrdfInfo(robot_name=root.get("name", ""), links=links, joints=joints)
+
+
+def _joint(element: ET.Element) -> UrdfJoint:
+    kind = element.get("type", "fixed")
+    lower, upper = -math.inf, math.inf
+    limit = element.find("limit")
+    if kind in ("revolute", "prismatic") and limit is not None:
+        lower = _float(limit.get("lower"), 0.0)
+        upper = _float(limit.get("upper"), 0.0)
+    return UrdfJoint(name=element.get("name", ""), type=kind, lower=lower, upper=upper)
+
+
+def _float(text: str | None, default: float) -> float:
+    try:
+        return float(text) if text is not None else default
+    except ValueError:
+        return default

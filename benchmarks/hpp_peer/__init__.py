@@ -1,0 +1,1 @@
+"""HPP peer of the planner race (see README.md)."""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Annotated
 
 import typer
 
@@ -31,8 +32,8 @@ def _plural(count: int, word: str) -> str:
 
 @app.command()
 def validate(
-    specs: list[Path] = typer.Argument(..., metavar="SPEC", help="Spec files to check."),
-    json_output: bool = typer.Option(False, "--json", help="Print one JSON object instead of text."),
+    specs: Annotated[list[Path], typer.Argument(metavar="SPEC", help="Spec files to check.")],
+    json_output: Annotated[bool, typer.Option("--json", help="Print one JSON object instead of text.")] = False,
 ) -> None:
     """Check spec files: YAML, keys and types, URDF links and joints, names, geometry.
 
@@ -70,8 +71,8 @@ def validate(
 
 @app.command()
 def schema(
-    output_dir: Path = typer.Option(Path("schemas"), "-o", "--output", help="Directory to write into."),
-    check: bool = typer.Option(False, "--check", help="Write nothing; exit 1 if the file on disk is stale."),
+    output_dir: Annotated[Path, typer.Option("-o", "--output", help="Directory to write into.")] = Path("schemas"),
+    check: Annotated[bool, typer.Option("--check", help="Write nothing; exit 1 if the file on disk is stale.")] = False,
 ) -> None:
     """Write the JSON Schema of spec files (draft-07, for editors) to OUTPUT/taskc-spec.schema.json."""
     target = output_dir / SCHEMA_FILENAME

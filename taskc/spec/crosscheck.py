@@ -255,7 +255,7 @@ def check_task(spec: Spec, urdfs: dict[str, UrdfInfo], report: Report) -> None:
                                                       else "the spec has no `objects`")
                 report.error(("task", section, "objects", obj), f"no object is named `{obj}`", hint,
                              at_key=True)
-    for i, obj in enumerate(spec.objects):
+    for obj in spec.objects:
         if obj.name not in spec.task.initial.objects:
             report.error(("task", "initial", "objects"), f"object `{obj.name}` has no initial pose",
                          f"add `{obj.name}: {{pose: {{position: [x, y, z]}}}}`", at_key=True)

@@ -67,10 +67,9 @@ def _document_path(data: object, loc: tuple) -> DocPath:
     path: list = []
     node = data
     for part in loc:
-        if isinstance(node, dict) and part in node:
-            path.append(part)
-            node = node[part]
-        elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
+        in_mapping = isinstance(node, dict) and part in node
+        in_sequence = isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node)
+        if in_mapping or in_sequence:
             path.append(part)
             node = node[part]
         elif part == "[key]" or (isinstance(node, dict) and node.get("type") == part):

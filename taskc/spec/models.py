@@ -18,7 +18,7 @@ shapes). Checks that need the whole document or the URDF live in
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
@@ -111,7 +111,7 @@ class MeshShape(StrictModel):
     scale: Vec3 = Field(default_factory=lambda: [1.0, 1.0, 1.0])
 
 
-Shape = Annotated[Union[BoxShape, CylinderShape, SphereShape, MeshShape], Field(discriminator="type")]
+Shape = Annotated[BoxShape | CylinderShape | SphereShape | MeshShape, Field(discriminator="type")]
 
 
 # --------------------------------------------------------------------------- robots

@@ -123,6 +123,11 @@ def _load_urdf(urdf: str, base_dir: Path, package_dirs: list[str], root_joint=No
     return path, model, collision, visual
 
 
+#: Display colours (RGBA) of primitive objects and obstacles.
+OBJECT_COLOR = np.array([0.95, 0.55, 0.15, 1.0])
+OBSTACLE_COLOR = np.array([0.6, 0.45, 0.3, 1.0])
+
+
 def _primitive_body(name: str, shape: Shape, mass: float, base_dir: Path, free_flyer: bool):
     """A one-body Pinocchio model carrying ``shape`` (free-flyer joint when ``free_flyer``)."""
     model = pin.Model()
@@ -141,6 +146,8 @@ def _primitive_body(name: str, shape: Shape, mass: float, base_dir: Path, free_f
     visual = pin.GeometryModel()
     visual.addGeometryObject(pin.GeometryObject("base_link_0", joint, body_frame, pin.SE3.Identity(),
                                                 coal_geometry(shape, base_dir)))
+    for geometry_model in (collision, visual):
+        geometry_model.geometryObjects[0].meshColor = OBJECT_COLOR if free_flyer else OBSTACLE_COLOR
     return model, collision, visual
 
 

@@ -1,0 +1,100 @@
+"""meshcat views of a World: a still scene or an animation, saved as one standalone HTML page.
+
+The page embeds every mesh, so it opens in any browser with no server. The
+geometry shown is the World's visual model (``geometry="collision"`` shows the
+collision model instead: smaller pages, and what the planner really checks).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from taskc.world.world import World
+
+
+@contextlib.contextmanager
+def _visualizer(world: World, geometry: str):
+    """A pinocchio MeshcatVisualizer on a private meshcat server, stopped on exit.
+
+    meshcat prints its URL on stdout: that is swallowed so ``--json`` output stays clean.
+    """
+    import meshcat
+    from pinocchio.visualize import MeshcatVisualizer
+
+    geometry_model = world.collision_model if geometry == "collision" else world.visual_model
+    visualizer = MeshcatVisualizer(world.model, geometry_model, geometry_model)
+    with contextlib.redirect_stdout(io.StringIO()):
+        viewer = meshcat.Visualizer()
+    try:
+        visualizer.initViewer(viewer=viewer, open=False)
+        visualizer.loadViewerModel(rootNodeName=world.spec.name)
+        yield visualizer, geometry_model
+    finally:
+        process = getattr(viewer.window, "server_proc", None)
+        if process is not None:
+            process.kill()
+            process.wait()
+
+
+def _write_atomically(path: Path, text: str) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    with os.fdopen(handle, "w") as stream:
+        stream.write(text)
+    os.replace(tmp, path)
+    return path
+
+
+def scene_html(world: World, q: np.ndarray, path: str | Path, geometry: str = "visual") -> Path:
+    """Write the scene at configuration ``q`` as a standalone HTML page; returns its path."""
+    with _visualizer(world, geometry) as (visualizer, _):
+        visualizer.display(q)
+        return _write_atomically(path, visualizer.viewer.static_html())
+
+
+def animation_html(world: World, times: np.ndarray, qs: np.ndarray, path: str | Path,
+                   geometry: str = "visual", fps: float = 30.0) -> Path:
+    """Write an animation of the trajectory ``(times[i], qs[i])`` resampled at ``fps`` as HTML.
+
+    Configurations between samples are interpolated on the configuration manifold
+    (``pin.interpolate``), so object quaternions stay unit.
+    """
+    with _visualizer(world, geometry) as (visualizer, geometry_model):
+        _record(world, visualizer, geometry_model, np.asarray(times, dtype=float), np.asarray(qs, dtype=float), fps)
+        return _write_atomically(path, visualizer.viewer.static_html())
+
+
+def _record(world: World, visualizer, geometry_model, times: np.ndarray, qs: np.ndarray, fps: float) -> None:
+    from meshcat.animation import Animation
+
+    geometry_data = pin.GeometryData(geometry_model)
+    data = world.model.createData()
+    animation = Animation(default_framerate=fps)
+    frame_times = np.arange(times[0], times[-1] + 0.5 / fps, 1.0 / fps)
+    node_names = [visualizer.getViewerNodeName(g, pin.GeometryType.VISUAL) for g in geometry_model.geometryObjects]
+    for frame_index, t in enumerate(frame_times):
+        q = _sample(world.model, times, qs, min(t, times[-1]))
+        pin.forwardKinematics(world.model, data, q)
+        pin.updateGeometryPlacements(world.model, data, geometry_model, geometry_data)
+        with animation.at_frame(visualizer.viewer, frame_index) as frame:
+            for index, name in enumerate(node_names):
+                transform = geometry_data.oMg[index].homogeneous
+                scale = np.diag(np.append(geometry_model.geometryObjects[index].meshScale, 1.0))
+                frame[name].set_transform(transform @ scale)
+    visualizer.display(qs[0])
+    visualizer.viewer.set_animation(animation, play=True, repetitions=0)
+
+
+def _sample(model: pin.Model, times: np.ndarray, qs: np.ndarray, t: float) -> np.ndarray:
+    index = int(np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2))
+    span = times[index + 1] - times[index]
+    alpha = 0.0 if span <= 0 else (t - times[index]) / span
+    return pin.interpolate(model, qs[index], qs[index + 1], float(np.clip(alpha, 0.0, 1.0)))

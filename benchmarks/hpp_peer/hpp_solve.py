@@ -66,7 +66,7 @@ SHORTCUT_LOOPS = 5
 
 # --- Metrics -----------------------------------------------------------------
 SAMPLE_STEP = 0.005  # path parameter step (HPP distance units) for sampling
-LIFT_TOL = 1e-3
+LIFT_TOL = 1e-4  # the constraint error threshold: smaller deficits are noise
 PLACE_Z = BOX_A[2]
 PREPLACE_Z = PLACE_Z + PREPLACE_DISTANCE
 

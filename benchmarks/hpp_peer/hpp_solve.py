@@ -99,8 +99,7 @@ def build_scene(path_validation: str = "dichotomy"):
     factory.setPreplacementDistance("box", PREPLACE_DISTANCE)
     factory.generate()
     fingers = [
-        LockedJoint(robot, f"panda/panda_finger_joint{i}", np.array([FINGER]))
-        for i in (1, 2)
+        LockedJoint(robot, f"panda/panda_finger_joint{i}", np.array([FINGER])) for i in (1, 2)
     ]
     graph.addNumericalConstraintsToGraph(fingers)
     graph.initialize()

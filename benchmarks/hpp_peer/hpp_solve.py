@@ -149,7 +149,7 @@ def leaf_ranges(path, t0: float = 0.0) -> list[tuple[float, float]]:
 
 def sample_params(leaves, step: float) -> np.ndarray:
     """Parameters every ``step`` inside each leaf, leaf ends included."""
-    ts = [np.linspace(a, b, max(2, int(math.ceil((b - a) / step)) + 1)) for a, b in leaves]
+    ts = [np.linspace(a, b, max(2, math.ceil((b - a) / step) + 1)) for a, b in leaves]
     return np.unique(np.concatenate(ts))
 
 
@@ -240,7 +240,7 @@ def solve_seed(robot, problem, graph, seed: int) -> dict:
     t = time.perf_counter()
     try:
         raw = planner.solve()
-    except Exception as exc:  # HPP raises when no path is found in time
+    except Exception as exc:  # noqa: BLE001 - HPP raises when no path is found in time
         result["plan_time_s"] = time.perf_counter() - t
         result["error"] = str(exc).splitlines()[0][:200]
         return result
@@ -293,7 +293,7 @@ def main(argv=None) -> int:
     for seed in parse_seeds(args.seeds):
         try:
             res = solve_seed(robot, problem, graph, seed)
-        except Exception as exc:  # keep going: one bad seed must not hide the rest
+        except Exception as exc:  # noqa: BLE001 - one bad seed must not hide the rest
             res = {"seed": seed, "success": False, "error": repr(exc)[:200]}
         log(f"[hpp] seed {seed}: success={res['success']} plan={res.get('plan_time_s', 0):.3f}s")
         print(json.dumps(res), flush=True)

@@ -21,7 +21,6 @@ import os
 import subprocess
 import sys
 from pathlib import Path
-from typing import Dict, List, Optional, Tuple
 
 HERE = Path(__file__).resolve().parent
 VENV = Path(os.environ.get("HPP_VENV", HERE / ".venv-hpp"))
@@ -40,7 +39,7 @@ def ensure_venv() -> Path:
     return _venv_python()
 
 
-def hpp_env() -> Dict[str, str]:
+def hpp_env() -> dict[str, str]:
     """Environment for the HPP venv: cmeel libraries and ROS package path."""
     sites = sorted((VENV / "lib").glob("python3*/site-packages"))
     if not sites:
@@ -55,11 +54,11 @@ def hpp_env() -> Dict[str, str]:
 
 
 def run_hpp_with_graph(
-    seeds: List[int],
+    seeds: list[int],
     path_validation: str = "dichotomy",
-    timeout_s: Optional[float] = None,
+    timeout_s: float | None = None,
     verbose: bool = False,
-) -> Tuple[dict, List[dict]]:
+) -> tuple[dict, list[dict]]:
     """Solve every seed in one HPP process; return (graph summary, per-seed results)."""
     python = ensure_venv()
     cmd = [str(python), str(SOLVER), "--path-validation", path_validation]
@@ -69,8 +68,9 @@ def run_hpp_with_graph(
         env=hpp_env(),
         stdout=subprocess.PIPE,
         stderr=None if verbose else subprocess.PIPE,
-        universal_newlines=True,
+        text=True,
         timeout=timeout_s,
+        check=False,  # the exit code is reported below with the stderr tail
     )
     if proc.returncode != 0:
         tail = (proc.stderr or "")[-2000:]
@@ -87,12 +87,12 @@ def run_hpp_with_graph(
     return graph, results
 
 
-def run_hpp(seeds: List[int], path_validation: str = "dichotomy") -> List[dict]:
+def run_hpp(seeds: list[int], path_validation: str = "dichotomy") -> list[dict]:
     """One result dict per seed (keys documented in README.md)."""
     return run_hpp_with_graph(seeds, path_validation)[1]
 
 
-def _quantile(values: List[float], q: float) -> Optional[float]:
+def _quantile(values: list[float], q: float) -> float | None:
     """Linear-interpolation quantile (numpy's default); None when empty."""
     if not values:
         return None
@@ -102,7 +102,7 @@ def _quantile(values: List[float], q: float) -> Optional[float]:
     return xs[lo] + (xs[hi] - xs[lo]) * (pos - lo)
 
 
-def summarize(results: List[dict]) -> dict:
+def summarize(results: list[dict]) -> dict:
     """Success rate, time and length statistics over the successful runs."""
     ok = [r for r in results if r.get("success")]
 
@@ -124,7 +124,7 @@ def summarize(results: List[dict]) -> dict:
     }
 
 
-def format_summary(s: dict, graph: Optional[dict] = None) -> str:
+def format_summary(s: dict, graph: dict | None = None) -> str:
     def ms(x):
         return "n/a" if x is None else f"{1000 * x:.1f} ms"
 
@@ -147,7 +147,7 @@ def format_summary(s: dict, graph: Optional[dict] = None) -> str:
     return "\n".join(lines)
 
 
-def main(argv: Optional[List[str]] = None) -> int:
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="HPP peer on the Panda-box reference scene")
     ap.add_argument("--seeds", type=int, default=50, help="run seeds 0..N-1 (default 50)")
     ap.add_argument("--first-seed", type=int, default=0)

@@ -47,14 +47,17 @@ class Pose(StrictModel):
     orientation: Quat | None = Field(default=None, description="Quaternion [x, y, z, w].")
     rpy: Vec3 | None = Field(default=None, description="Roll, pitch, yaw (rad), instead of orientation.")
 
+    @field_validator("orientation")
+    @classmethod
+    def _non_zero(cls, v):
+        if v is not None and math.sqrt(sum(c * c for c in v)) < 1e-9:
+            raise ValueError("`orientation` is a zero quaternion; identity is [0, 0, 0, 1]")
+        return v
+
     @model_validator(mode="after")
     def _one_rotation(self):
         if self.orientation is not None and self.rpy is not None:
             raise ValueError("give either `orientation` or `rpy`, not both")
-        if self.orientation is not None:
-            norm = math.sqrt(sum(c * c for c in self.orientation))
-            if norm < 1e-9:
-                raise ValueError("`orientation` is a zero quaternion; identity is [0, 0, 0, 1]")
         return self
 
     def quaternion(self) -> list[float]:

@@ -40,10 +40,10 @@ def polygon_problem(points: list[list[float]], tolerance: float = PLANARITY_TOLE
     normal /= doubled_area
     centre = vertices.mean(axis=0)
     distances = np.abs((vertices - centre) @ normal)
-    worst = int(np.argmax(distances))
-    if distances[worst] > tolerance:
-        return (f"the polygon is not planar: vertex {worst} is {distances[worst]:.3g} m off its plane",
-                f"all vertices must lie in one plane (tolerance {tolerance:g} m)")
+    if distances.max() > tolerance:
+        offset = f"{distances.max():.3g} m"
+        return (f"the polygon is not planar: its vertices are up to {offset} off their common plane",
+                f"all vertices must lie in one plane, within {tolerance:g} m")
     return _convexity_problem(vertices, normal, tolerance)
 
 
@@ -53,11 +53,11 @@ def _convexity_problem(vertices: np.ndarray, normal: np.ndarray, tolerance: floa
     total_turn = 0.0
     for i in range(len(vertices)):
         before, after = edges[i - 1], edges[i]
-        turn = math.atan2(float(np.cross(before, after) @ normal), float(before @ after))
-        if float(np.cross(before, after) @ normal) < -tolerance * np.linalg.norm(before) * np.linalg.norm(after):
+        sine = float(np.cross(before, after) @ normal)  # |before| |after| sin(turn)
+        if sine < -tolerance * float(np.linalg.norm(before) * np.linalg.norm(after)):
             return (f"the polygon is not convex: it turns inwards at vertex {i}",
                     "give the vertices of a convex polygon, in order around it")
-        total_turn += turn
+        total_turn += math.atan2(sine, float(before @ after))
     if abs(total_turn - 2 * math.pi) > 1e-3:
         return ("the polygon is not simple: its edges cross (the vertices wind around more than once)",
                 "give the vertices in order around the polygon")

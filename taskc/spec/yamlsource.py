@@ -146,13 +146,15 @@ def _index(yaml: YAML, node: Node, path: DocPath, file: str, result: ParsedYaml)
 def _yaml_issue(error: MarkedYAMLError, file: str) -> SpecIssue:
     mark = error.problem_mark or error.context_mark
     problem = error.problem or error.context or "invalid YAML"
-    context = f" {error.context}" if error.context and error.problem else ""
+    if error.context and error.problem:
+        # ruamel says e.g. "expected a single document in the stream" / "but found another document".
+        problem = f"{error.context}, {problem}" if problem.startswith("but ") else f"{problem} {error.context}"
     hint = None
     if "\\t" in problem or "'\\t'" in problem:
         hint = "YAML indentation must use spaces, not tabs"
     elif "could not determine a constructor for the tag" in problem:
         hint = "taskc specs use no custom tags; remove the `!tag`"
-    message = f"YAML syntax error: {problem}{context}"
+    message = f"YAML syntax error: {problem}"
     if mark is None:
         return SpecIssue(file, None, None, "", message, hint)
     return SpecIssue(file, mark.line + 1, mark.column + 1, "", message, hint)

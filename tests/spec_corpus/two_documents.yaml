@@ -1,0 +1,5 @@
+version: 1
+name: a
+---
+version: 1
+name: b

@@ -35,12 +35,27 @@ def _visualizer(world: World, geometry: str):
     try:
         visualizer.initViewer(viewer=viewer, open=False)
         visualizer.loadViewerModel(rootNodeName=world.spec.name)
+        _aim_camera(world, visualizer)
         yield visualizer, geometry_model
     finally:
         process = getattr(viewer.window, "server_proc", None)
         if process is not None:
             process.kill()
             process.wait()
+
+
+def _aim_camera(world: World, visualizer) -> None:
+    """Look at the middle of the robots' bases and the objects, from a front-right high view."""
+    q = world.initial_configuration()
+    points = [np.array(r.base_pose.position) for r in world.spec.robots]
+    points += [world.object_pose(q, name).translation for name in world.objects]
+    target = np.mean(points, axis=0)
+    spread = max(0.6, float(np.max(np.linalg.norm(np.array(points) - target, axis=1))))
+    offset = spread * np.array([2.0, -1.6, 1.4])
+    viewer = visualizer.viewer
+    # meshcat orbits around the origin of /Cameras/default; its child is y-up (three.js): (x, z, -y).
+    viewer["/Cameras/default"].set_transform(pin.SE3(np.eye(3), target).homogeneous)
+    viewer["/Cameras/default/rotated/<object>"].set_property("position", [offset[0], offset[2], -offset[1]])
 
 
 def _write_atomically(path: Path, text: str) -> Path:

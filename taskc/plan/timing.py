@@ -1,0 +1,184 @@
+"""Time parameterization: each straight piece of the path, rest to rest, time-optimal.
+
+A piece is a (projected) straight interpolation ``qa -> qb`` on a leaf, parameter
+``s`` in [0, 1]. Along a straight line in joint space the time-optimal motion
+under box velocity and acceleration limits is a trapezoidal (or triangular)
+profile of ``s`` with ``s_dot_max = min_i vmax_i / |dq_i/ds|`` and
+``s_ddot_max = min_i amax_i / |dq_i/ds|``: the same result as toppra's
+``ParametrizeConstAccel`` on that line (see FACTS), in microseconds, exactly on
+the collision-checked path. The trajectory is C1 (continuous velocity,
+piecewise-constant acceleration); every piece starts and ends at rest.
+
+For projected pieces (the robot's joints also bend to keep a constraint, e.g.
+a vertical lift), ``dq/ds`` is taken from the dense projected points; the
+sampled velocities and accelerations are then measured and the piece is slowed
+down (``s`` rescaled) until every limit holds on the samples.
+
+Limits: ``model.velocityLimit * robots[].velocity_scale`` and
+``robots[].acceleration_limit`` on the robots' active joints; objects have none.
+Samples are taken at the piece ends and at most ``max_dt`` (10 ms) apart.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from taskc.world import World
+
+
+def joint_limits(world: World) -> tuple[np.ndarray, np.ndarray]:
+    """(vmax, amax) over v: robots' active joints limited, everything else infinite."""
+    model = world.model
+    vmax = np.full(model.nv, np.inf)
+    amax = np.full(model.nv, np.inf)
+    object_joints = {info.joint_id for info in world.objects.values()}
+    robots = {r.name: r for r in world.spec.robots}
+    for j in range(1, model.njoints):
+        if j in object_joints:
+            continue
+        robot = robots.get(model.names[j].split("/", 1)[0])
+        if robot is None:
+            continue
+        start, count = model.idx_vs[j], model.nvs[j]
+        limit = np.asarray(model.velocityLimit[start:start + count], dtype=float)
+        limit = np.where((limit > 0) & (limit < 1e10), limit, 1.0)
+        vmax[start:start + count] = limit * robot.velocity_scale
+        amax[start:start + count] = robot.acceleration_limit
+    vmax[~world.active_v] = np.inf
+    amax[~world.active_v] = np.inf
+    return vmax, amax
+
+
+@dataclass
+class Profile:
+    """Trapezoidal profile of ``s`` from 0 to 1: peak speed ``V``, acceleration ``A``."""
+
+    V: float
+    A: float
+
+    def __post_init__(self):
+        if self.V * self.V / self.A >= 1.0:  # triangle
+            self.ta = math.sqrt(1.0 / self.A)
+            self.V = self.A * self.ta
+            self.tc = 0.0
+        else:
+            self.ta = self.V / self.A
+            self.tc = (1.0 - self.V * self.ta) / self.V
+        self.duration = 2.0 * self.ta + self.tc
+
+    def at(self, t: float) -> tuple[float, float]:
+        """(s, s_dot) at time ``t``."""
+        A, V, ta, tc, T = self.A, self.V, self.ta, self.tc, self.duration
+        if t <= 0.0:
+            return 0.0, 0.0
+        if t >= T:
+            return 1.0, 0.0
+        if t < ta:
+            return 0.5 * A * t * t, A * t
+        if t < ta + tc:
+            return 0.5 * A * ta * ta + V * (t - ta), V
+        r = T - t
+        return 1.0 - 0.5 * A * r * r, A * r
+
+    def switch_times(self) -> list[float]:
+        return [self.ta, self.ta + self.tc]
+
+
+@dataclass
+class TimedPiece:
+    times: np.ndarray  # relative to the piece start
+    qs: np.ndarray
+    vs: np.ndarray
+    duration: float
+
+
+def _tangents(model, qs, ss):
+    """dq/ds (in v coordinates) at each dense point: averaged neighbouring chords."""
+    chords = [pin.difference(model, qs[k], qs[k + 1]) / max(ss[k + 1] - ss[k], 1e-12) for k in range(len(qs) - 1)]
+    if not chords:
+        return [np.zeros(model.nv)]
+    tangents = [chords[0]]
+    for k in range(1, len(chords)):
+        tangents.append(0.5 * (chords[k - 1] + chords[k]))
+    tangents.append(chords[-1])
+    return tangents
+
+
+def time_piece(world: World, leaf, qs: list[np.ndarray], ss: list[float], vmax: np.ndarray, amax: np.ndarray,
+               max_dt: float = 0.01) -> TimedPiece:
+    """Time one piece (dense points ``qs`` at parameters ``ss`` on ``leaf``) rest to rest."""
+    model = world.model
+    ss = np.asarray(ss, dtype=float)
+    if len(qs) < 2 or ss[-1] <= 0:
+        q = np.array(qs[0])
+        return TimedPiece(np.array([0.0]), q[None, :], np.zeros((1, model.nv)), 0.0)
+    tangents = _tangents(model, qs, ss)
+    peak = np.max(np.abs(np.array(tangents)), axis=0)
+    limited = np.isfinite(vmax) & (peak > 1e-12)
+    if not limited.any():
+        V = A = 1.0
+    else:
+        V = float(np.min(vmax[limited] / peak[limited]))
+        A = float(np.min(amax[limited] / peak[limited]))
+    scale = 1.0
+    for _ in range(4):
+        profile = Profile(V / scale, A / scale ** 2)
+        piece = _sample(world, leaf, qs, ss, tangents, profile, max_dt)
+        ratio = _limit_ratio(piece, vmax, amax)
+        if ratio <= 1.0 + 1e-9:
+            return piece
+        scale *= ratio * 1.001
+    return piece
+
+
+def _limit_ratio(piece: TimedPiece, vmax, amax) -> float:
+    limited = np.isfinite(vmax)
+    if len(piece.times) < 2 or not limited.any():
+        return 0.0
+    rv = float(np.max(np.abs(piece.vs[:, limited]) / vmax[limited]))
+    dt = np.diff(piece.times)[:, None]
+    acc = np.diff(piece.vs[:, limited], axis=0) / np.maximum(dt, 1e-12)
+    ra = float(np.max(np.abs(acc) / amax[limited]))
+    return max(rv, math.sqrt(ra))
+
+
+def _sample(world, leaf, qs, ss, tangents, profile: Profile, max_dt: float) -> TimedPiece:
+    model = world.model
+    T = profile.duration
+    n = max(1, math.ceil(T / max_dt - 1e-9))
+    times = sorted(set([k * T / n for k in range(n + 1)] + [t for t in profile.switch_times() if 0 < t < T]))
+    times = np.array(times)
+    out_q = np.empty((len(times), model.nq))
+    out_v = np.zeros((len(times), model.nv))
+    last = len(qs) - 1
+    for i, t in enumerate(times):
+        s, sdot = profile.at(float(t))
+        if i == 0:
+            out_q[i] = qs[0]
+            continue
+        if i == len(times) - 1:
+            out_q[i] = qs[-1]
+            continue
+        k = int(np.clip(np.searchsorted(ss, s, side="right") - 1, 0, last - 1))
+        span = ss[k + 1] - ss[k]
+        alpha = 0.0 if span <= 0 else (s - ss[k]) / span
+        q = pin.interpolate(model, qs[k], qs[k + 1], float(np.clip(alpha, 0.0, 1.0)))
+        if leaf is not None:
+            q = leaf.follow(q)
+            if leaf.needs_projection and leaf.residual(q) >= leaf.threshold:
+                q, _ = leaf.project(q)
+        out_q[i] = q
+        tangent = (1 - alpha) * tangents[k] + alpha * tangents[k + 1]
+        out_v[i] = sdot * tangent
+    # objects' velocities (and any coordinate the tangent misses) from central differences of the samples
+    objects = [info.v_slice for info in world.objects.values()]
+    for i in range(1, len(times) - 1):
+        dt = times[i + 1] - times[i - 1]
+        diff = pin.difference(model, out_q[i - 1], out_q[i + 1]) / dt
+        for sl in objects:
+            out_v[i, sl] = diff[sl]
+    return TimedPiece(times, out_q, out_v, T)

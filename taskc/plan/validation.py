@@ -1,0 +1,212 @@
+"""Collision checking of configurations and discretized paths, with a guaranteed resolution.
+
+Resolution is measured with :class:`MotionMetric`, an upper bound on how far any
+point of any moving body (a grasped object included) travels between two
+configurations: ``D(q, q') = sum_i w_i |difference(q, q')_i|`` over the robots'
+active velocity coordinates, where ``w_i`` is the largest distance from joint
+``i``'s origin to a point of the bodies it carries (the chain of link offsets plus
+the bounding radius of each geometry, plus the largest object a gripper of the
+robot may hold). ``planner.validation_step`` (metres) is the largest ``D``
+between two checked configurations of a path: with the default 0.01, no body
+point moves more than 1 cm between two collision checks.
+
+Pairs whose relative pose is constant along a leaf (an obstacle and an object in
+placement, a grasped object and the bodies of its gripper's link) are checked once
+at the path's start configuration instead of at every step (:meth:`PathValidator.use_leaf`).
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pinocchio as pin
+
+from taskc.world import World
+
+
+def _geometry_radius(geometry_object) -> tuple[float, float]:
+    """(distance of the AABB centre from the geometry frame origin, AABB bounding radius)."""
+    geometry = geometry_object.geometry
+    geometry.computeLocalAABB()
+    box = geometry.aabb_local
+    centre = 0.5 * (np.array(box.min_) + np.array(box.max_))
+    radius = 0.5 * float(np.linalg.norm(np.array(box.max_) - np.array(box.min_)))
+    return float(np.linalg.norm(centre)), radius
+
+
+class MotionMetric:
+    """Upper bound of the displacement of any body point between two configurations (metres)."""
+
+    def __init__(self, world: World):
+        self.world = world
+        model, cm = world.model, world.collision_model
+        nv = model.nv
+        object_joints = {info.joint_id for info in world.objects.values()}
+        # reach[j]: max distance from joint j's origin to a point of a geometry carried by j (through
+        # its descendants), computed from the constant link offsets (configuration independent).
+        reach = np.zeros(model.njoints)
+        geometry_reach = {}
+        for g in cm.geometryObjects:
+            offset, radius = _geometry_radius(g)
+            geometry_reach.setdefault(g.parentJoint, 0.0)
+            geometry_reach[g.parentJoint] = max(
+                geometry_reach[g.parentJoint], float(np.linalg.norm(g.placement.translation)) + offset + radius)
+        # largest object a gripper may hold: its bounding radius about any of its handles
+        object_radius = 0.0
+        for handle in world.handles.values():
+            info = world.objects[handle.object]
+            handle_offset = float(np.linalg.norm(model.frames[handle.frame_id].placement.translation))
+            for gi in info.geometries:
+                offset, radius = _geometry_radius(cm.geometryObjects[gi])
+                object_radius = max(object_radius, handle_offset + offset + radius)
+        gripper_reach = {}
+        for gripper in world.grippers.values():
+            frame = model.frames[gripper.frame_id]
+            joint = frame.parentJoint
+            gripper_reach[joint] = max(gripper_reach.get(joint, 0.0),
+                                       float(np.linalg.norm(frame.placement.translation)) + object_radius)
+        for j in range(model.njoints - 1, 0, -1):
+            if j in object_joints:
+                continue
+            own = max(geometry_reach.get(j, 0.0), gripper_reach.get(j, 0.0))
+            children = [c for c in range(j + 1, model.njoints) if model.parents[c] == j and c not in object_joints]
+            through = max([float(np.linalg.norm(model.jointPlacements[c].translation)) + reach[c] for c in children],
+                          default=0.0)
+            reach[j] = max(own, through)
+        weights = np.zeros(nv)
+        for j in range(1, model.njoints):
+            if j in object_joints:
+                continue
+            start, count = model.idx_vs[j], model.nvs[j]
+            shortname = model.joints[j].shortname()
+            prismatic = "Prismatic" in shortname or re.fullmatch(r"JointModelP[XYZ]", shortname) is not None
+            weights[start:start + count] = 1.0 if prismatic else max(reach[j], 1e-3)
+        weights[~world.active_v] = 0.0
+        self.weights = weights
+        self.reach = reach
+
+    def distance(self, qa: np.ndarray, qb: np.ndarray) -> float:
+        return float(self.weights @ np.abs(pin.difference(self.world.model, qa, qb)))
+
+    def rate(self, direction_v: np.ndarray) -> float:
+        """Displacement bound per unit of a velocity-space direction."""
+        return float(self.weights @ np.abs(direction_v))
+
+
+class PathValidator:
+    """Collision checks for the planner: counts checks and time, knows which pairs a leaf makes constant."""
+
+    def __init__(self, world: World, step: float):
+        self.world = world
+        self.step = float(step)
+        self.metric = MotionMetric(world)
+        self.model = world.model
+        self.cm = world.collision_model
+        self.data = world.model.createData()
+        self.gdata = pin.GeometryData(self.cm)
+        self.checks = 0
+        self._active_key = None
+        cm = self.cm
+        object_joints = {info.joint_id: name for name, info in world.objects.items()}
+        self._pair_joints = []
+        for pair in cm.collisionPairs:
+            ja, jb = cm.geometryObjects[pair.first].parentJoint, cm.geometryObjects[pair.second].parentJoint
+            self._pair_joints.append((ja, jb))
+        self._object_joints = object_joints
+        # rigid body of each joint: its nearest ancestor whose coordinates move (locked joints are rigid)
+        model = world.model
+        locked_joints = set()
+        for index in world.locked_q:
+            for j in range(1, model.njoints):
+                if model.idx_qs[j] == index and model.nqs[j] == 1:
+                    locked_joints.add(j)
+        self._rigid_root = {0: 0}
+        for j in range(1, model.njoints):
+            self._rigid_root[j] = self._rigid_root[model.parents[j]] if j in locked_joints else j
+
+    # ---------------------------------------------------------------- pair activation
+
+    def use_leaf(self, grasped: dict[str, str] | None) -> None:
+        """Activate only the pairs whose relative pose can change on a leaf.
+
+        ``grasped`` maps object name -> gripper name for the objects held on the leaf;
+        other objects do not move. ``None`` activates every pair (a plain check).
+        """
+        key = None if grasped is None else tuple(sorted(grasped.items()))
+        if key == self._active_key:
+            return
+        self._active_key = key
+        if grasped is None:
+            for k in range(len(self._pair_joints)):
+                self.gdata.activateCollisionPair(k)
+            return
+        body_of = {}
+        for joint, name in self._object_joints.items():
+            if name in grasped:
+                gripper = self.world.grippers[grasped[name]]
+                body_of[joint] = self._rigid_root[self.model.frames[gripper.frame_id].parentJoint]
+            else:
+                body_of[joint] = 0
+        for k, (ja, jb) in enumerate(self._pair_joints):
+            ba = body_of.get(ja, self._rigid_root[ja])
+            bb = body_of.get(jb, self._rigid_root[jb])
+            if ba == bb:
+                self.gdata.deactivateCollisionPair(k)
+            else:
+                self.gdata.activateCollisionPair(k)
+
+    # ---------------------------------------------------------------- checks
+
+    def is_free(self, q: np.ndarray) -> bool:
+        self.checks += 1
+        pin.updateGeometryPlacements(self.model, self.data, self.cm, self.gdata, q)
+        return not pin.computeCollisions(self.cm, self.gdata, True)
+
+    def colliding_pairs(self, q: np.ndarray) -> list[tuple[str, str]]:
+        pin.updateGeometryPlacements(self.model, self.data, self.cm, self.gdata, q)
+        pin.computeCollisions(self.cm, self.gdata, False)
+        names = self.cm.geometryObjects
+        return [(names[p.first].name, names[p.second].name)
+                for k, (p, r) in enumerate(zip(self.cm.collisionPairs, self.gdata.collisionResults))
+                if self.gdata.activeCollisionPairs[k] and r.isCollision()]
+
+    def first_collision(self, qs: list[np.ndarray], skip_first: bool = True) -> int | None:
+        """Index of a colliding configuration of ``qs`` (coarse-to-fine order), or None.
+
+        The order visits the sequence by bisection (middle first), so that a path that
+        collides is usually rejected after a few checks; a path that is free costs
+        one check per configuration either way. Returns the *smallest* colliding index
+        found among those checked once one collision is known, so that the valid
+        prefix ``qs[:index]`` is free.
+        """
+        n = len(qs)
+        start = 1 if skip_first else 0
+        if n <= start:
+            return None
+        free = set()
+        for index in _bisection_order(start, n):
+            if not self.is_free(qs[index]):
+                # a collision: find the first one before it (sequentially, the prefix is wanted)
+                for earlier in range(start, index):
+                    if earlier not in free and not self.is_free(qs[earlier]):
+                        return earlier
+                return index
+            free.add(index)
+        return None
+
+
+def _bisection_order(start: int, stop: int):
+    """Indices start..stop-1: the last one, then midpoints of ever finer intervals."""
+    yield stop - 1
+    intervals = [(start - 1, stop - 1)]
+    while intervals:
+        next_intervals = []
+        for low, high in intervals:
+            if high - low < 2:
+                continue
+            middle = (low + high) // 2
+            yield middle
+            next_intervals.append((low, middle))
+            next_intervals.append((middle, high))
+        intervals = next_intervals

@@ -1,0 +1,641 @@
+"""Compile a plan into a controller bundle: one PlaCo task stack per segment (paper IV-B, Fig. 5-6).
+
+For each segment of the plan:
+
+1. find what the transition is about (its *roles*): the grasp created (grasp), removed
+   (release), the held object and the surface it leaves or reaches (lift, put), the
+   object held by two grippers (loop); from the constraint graph's states when given,
+   else from the geometry of the plan's end configurations;
+2. instantiate the template of the segment's kind: system tasks, the transition's
+   task, the posture task; decide for each relative-pose task whether it is visual
+   servoing (both ends carry features and the tags are predicted visible along the
+   segment, :mod:`taskc.control.visibility`) or its non-visual fallback, and record why;
+3. sample every task reference at the control rate (eq. 5: ``T*(t) = T(Γ(t))``): the
+   robot joints for the posture task, the relative pose ``T_a_b`` for relative-pose tasks.
+
+The result is a :class:`CompiledBundle`: a JSON-ready manifest and the arrays of each
+segment, written to disk by :func:`taskc.control.bundle.write_bundle`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from taskc.control.templates import KINDS, Template, TemplateSet, TaskTemplate, load_templates
+from taskc.control.visibility import VisibilityChecker, cameras, tags
+from taskc.errors import ArtifactError, CompileError
+from taskc.world import World
+
+BUNDLE_FORMAT = "taskc-bundle"
+BUNDLE_VERSION = 1
+PLAN_FORMAT = "taskc-plan"
+PLAN_VERSION = 1
+
+#: Residual (m, rad) under which a gripper is taken to coincide with a handle (geometric roles).
+GRASP_TOLERANCE = 2e-3
+#: Distance (m) under which an object surface is taken to lie on a support surface.
+CONTACT_TOLERANCE = 5e-3
+
+
+# --------------------------------------------------------------------------- plan input
+
+
+@dataclass
+class PlanSegment:
+    index: int
+    transition: str
+    kind: str
+    source_state: str
+    target_state: str
+    t_start: float
+    duration: float
+    times: np.ndarray  # relative to the segment start, seconds
+    q: np.ndarray  # (N, nq) world configurations
+
+
+@dataclass
+class PlanData:
+    raw: dict
+    sha256: str
+    q_names: list[str]
+    segments: list[PlanSegment]
+    spec_path: str | None
+    spec_sha256: str | None
+
+
+def read_plan(plan) -> PlanData:
+    """A plan artifact from a dict, a JSON path, or an object with ``to_dict()`` / ``to_json()``."""
+    if isinstance(plan, (str, Path)):
+        path = Path(plan)
+        try:
+            text = path.read_text()
+        except FileNotFoundError:
+            raise ArtifactError(f"plan file {path} not found") from None
+        try:
+            raw = json.loads(text)
+        except json.JSONDecodeError as error:
+            raise ArtifactError(f"plan file {path} is not JSON ({error})") from None
+    elif isinstance(plan, dict):
+        raw = plan
+    elif hasattr(plan, "to_dict"):
+        raw = plan.to_dict()
+    elif hasattr(plan, "to_json"):
+        raw = plan.to_json()
+        raw = json.loads(raw) if isinstance(raw, str) else raw
+    else:
+        raise CompileError(f"cannot read a plan from a {type(plan).__name__}")
+    if not isinstance(raw, dict) or raw.get("format") != PLAN_FORMAT:
+        raise ArtifactError(f"not a taskc plan (format {raw.get('format') if isinstance(raw, dict) else None!r}, "
+                            f"expected {PLAN_FORMAT!r})")
+    if raw.get("version") != PLAN_VERSION:
+        raise ArtifactError(f"plan version {raw.get('version')!r} is not supported (expected {PLAN_VERSION})")
+    segments = []
+    for index, seg in enumerate(raw.get("segments", [])):
+        try:
+            times = np.asarray(seg["times"], dtype=float)
+            q = np.asarray(seg["q"], dtype=float)
+            t_start = float(seg.get("t_start", times[0]))
+            kind = seg.get("kind", "other")
+        except (KeyError, ValueError, TypeError, IndexError) as error:
+            raise ArtifactError(f"plan segment {index}: malformed ({error})") from None
+        if kind not in KINDS:
+            raise ArtifactError(f"plan segment {index} ({seg.get('transition')}): unknown kind {kind!r}")
+        if q.ndim != 2 or len(q) != len(times) or len(times) < 2:
+            raise ArtifactError(f"plan segment {index}: {len(times)} times for {len(q)} configurations")
+        relative = times - times[0]
+        segments.append(PlanSegment(index, seg.get("transition", f"segment {index}"), kind,
+                                    seg.get("source_state", ""), seg.get("target_state", ""),
+                                    t_start, float(relative[-1]), relative, q))
+    if not segments:
+        raise CompileError("the plan has no segment")
+    text = json.dumps(raw, sort_keys=True, separators=(",", ":"))
+    spec = raw.get("spec") or {}
+    return PlanData(raw, hashlib.sha256(text.encode()).hexdigest(), list(raw.get("q_names", [])), segments,
+                    spec.get("path"), spec.get("sha256"))
+
+
+# --------------------------------------------------------------------------- roles
+
+
+@dataclass
+class Roles:
+    """What a segment's transition is about."""
+
+    held_start: set  # (gripper, handle) grasps at the segment start
+    held_end: set
+    source: str  # "graph" or "geometry"
+    gripper: str | None = None
+    handle: str | None = None
+    object: str | None = None
+    surface: str | None = None  # support surface, lift/put
+    object_surface: str | None = None
+    second_gripper: str | None = None  # loop with a double grasp
+    notes: list[str] = field(default_factory=list)
+
+
+def _graph_grasps(graph, state: str):
+    states = getattr(graph, "states", None)
+    if states is None or state not in states:
+        return None
+    return {tuple(g) for g in states[state].grasps}
+
+
+def geometric_grasps(world: World, q: np.ndarray) -> set:
+    """Every (gripper, handle) whose frames coincide at ``q`` (on the handle's mask)."""
+    world.forward(q)
+    found = set()
+    for g, gi in world.grippers.items():
+        for h, hi in world.handles.items():
+            error = pin.log6(world.data.oMf[gi.frame_id].actInv(world.data.oMf[hi.frame_id])).vector
+            if np.all(np.abs(error[np.array(hi.mask)]) < GRASP_TOLERANCE):
+                found.add((g, h))
+    return found
+
+
+def segment_roles(world: World, seg: PlanSegment, graph=None) -> Roles:
+    start = end = None
+    source = "geometry"
+    if graph is not None:
+        start, end = _graph_grasps(graph, seg.source_state), _graph_grasps(graph, seg.target_state)
+        if start is not None and end is not None:
+            source = "graph"
+    if start is None or end is None:
+        start, end = geometric_grasps(world, seg.q[0]), geometric_grasps(world, seg.q[-1])
+    roles = Roles(set(start), set(end), source)
+    kind = seg.kind
+    what = f"segment {seg.index} ({seg.transition})"
+    if kind in ("grasp", "release"):
+        changed = (end - start) if kind == "grasp" else (start - end)
+        if not changed:
+            # A waypoint state may carry the grasp on both sides in the graph; use the geometry then.
+            geo_start, geo_end = geometric_grasps(world, seg.q[0]), geometric_grasps(world, seg.q[-1])
+            changed = (geo_end - geo_start) if kind == "grasp" else (geo_start - geo_end)
+            roles.source = "geometry"
+        if len(changed) != 1:
+            raise CompileError(f"{what}: a {kind} transition must {'create' if kind == 'grasp' else 'remove'} "
+                               f"exactly one grasp; found {sorted(changed) or 'none'}")
+        roles.gripper, roles.handle = next(iter(changed))
+        roles.object = world.handles[roles.handle].object
+    elif kind in ("lift", "put"):
+        held = start & end or start | end
+        placed_q = seg.q[0] if kind == "lift" else seg.q[-1]
+        best = None
+        for g, h in sorted(held):
+            obj = world.handles[h].object
+            found = placement_of(world, placed_q, obj)
+            if found is not None and (best is None or found[2] < best[3]):
+                best = (g, h, found[0], found[1], found[2])
+        if best is None:
+            raise CompileError(f"{what}: no held object lies on a contact surface at the segment's "
+                               f"{'start' if kind == 'lift' else 'end'} (held: {sorted(held) or 'nothing'})")
+        roles.gripper, roles.handle, roles.object_surface, roles.surface = best[0], best[1], best[2], best[3]
+        roles.object = world.handles[roles.handle].object
+    elif kind == "loop":
+        held = start & end
+        by_object: dict[str, list] = {}
+        for g, h in sorted(held):
+            by_object.setdefault(world.handles[h].object, []).append((g, h))
+        double = [(obj, pairs) for obj, pairs in by_object.items() if len(pairs) >= 2]
+        if double:
+            obj, pairs = double[0]
+            roles.object = obj
+            (roles.gripper, roles.handle), (roles.second_gripper, _) = pairs[0], pairs[1]
+    return roles
+
+
+def placement_of(world: World, q: np.ndarray, obj: str):
+    """``(object surface, support surface, distance)`` of the support containing the object's contact centre."""
+    world.forward(q)
+    best = None
+    for so in world.objects[obj].surfaces:
+        T_o = world.data.oMf[world.surfaces[so].frame_id]
+        for name, support in world.surfaces.items():
+            if support.owner == obj:
+                continue
+            T_s = world.data.oMf[support.frame_id]
+            local = T_s.actInv(T_o)
+            height = float(local.translation[2])
+            facing = float(local.rotation[2, 2])
+            if facing > -0.99 or height < -CONTACT_TOLERANCE:
+                continue
+            if not _inside(support.vertices_2d, local.translation[:2]):
+                continue
+            if best is None or abs(height) < best[2]:
+                best = (so, name, abs(height))
+    if best is None or best[2] > CONTACT_TOLERANCE:
+        return None
+    return best
+
+
+def _inside(vertices: np.ndarray, point: np.ndarray) -> bool:
+    for i in range(len(vertices)):
+        a, b = vertices[i], vertices[(i + 1) % len(vertices)]
+        if (b[0] - a[0]) * (point[1] - a[1]) - (b[1] - a[1]) * (point[0] - a[0]) < -1e-9:
+            return False
+    return True
+
+
+# --------------------------------------------------------------------------- sampling
+
+
+def control_times(duration: float, rate_hz: float) -> np.ndarray:
+    """Control ticks from 0 to ``duration`` included (the last tick is shortened to end exactly)."""
+    dt = 1.0 / rate_hz
+    count = max(1, int(math.ceil(duration / dt - 1e-9)))
+    times = np.arange(count + 1) * dt
+    times[-1] = duration
+    return times
+
+
+def resample(world: World, times: np.ndarray, qs: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """Configurations at times ``at``, geodesic interpolation (pin.interpolate) between plan knots."""
+    index = np.clip(np.searchsorted(times, at, side="right") - 1, 0, len(times) - 2)
+    span = times[index + 1] - times[index]
+    alpha = np.clip(np.where(span > 0, (at - times[index]) / np.where(span > 0, span, 1), 0.0), 0.0, 1.0)
+    out = np.empty((len(at), qs.shape[1]))
+    model = world.model
+    for k, (i, a) in enumerate(zip(index, alpha)):
+        out[k] = qs[i] if a == 0 else (qs[i + 1] if a == 1 else pin.interpolate(model, qs[i], qs[i + 1], float(a)))
+    return out
+
+
+def se3_to_xyzquat(T: pin.SE3) -> np.ndarray:
+    return np.asarray(pin.SE3ToXYZQUAT(T), dtype=float)
+
+
+def xyzquat_to_se3(row) -> pin.SE3:
+    return pin.XYZQUATToSE3(np.asarray(row, dtype=float))
+
+
+# --------------------------------------------------------------------------- compiled result
+
+
+@dataclass
+class CompiledBundle:
+    """The manifest (JSON-ready) and, per data file, its arrays."""
+
+    manifest: dict
+    arrays: dict[str, dict[str, np.ndarray]]
+    compile_time_s: float = 0.0
+
+    @property
+    def segments(self) -> list[dict]:
+        return self.manifest["segments"]
+
+
+def _frame_of(world: World, name: str) -> int:
+    return world.model.getFrameId(name)
+
+
+class _Compiler:
+    def __init__(self, world: World, templates: TemplateSet, graph, visual_servoing: bool):
+        self.world = world
+        self.templates = templates
+        self.graph = graph
+        self.visual_servoing = visual_servoing
+        self.rate = float(world.spec.controller.rate_hz)
+        self.gains = dict(world.spec.controller.gains)
+        self.cameras = cameras(world)
+        self.tags = tags(world)
+        self.checkers: dict[float, VisibilityChecker] = {}
+
+    def checker(self, min_pixels: float) -> VisibilityChecker:
+        if min_pixels not in self.checkers:
+            self.checkers[min_pixels] = VisibilityChecker(self.world, min_pixels)
+        return self.checkers[min_pixels]
+
+    def robot_of_gripper(self, gripper: str) -> str:
+        return self.world.grippers[gripper].robot
+
+    # ---------------------------------------------------------------- one segment
+
+    def segment(self, seg: PlanSegment) -> tuple[dict, dict[str, np.ndarray]]:
+        world = self.world
+        template = self.templates[seg.kind]
+        roles = segment_roles(world, seg, self.graph)
+        times = control_times(seg.duration, self.rate)
+        qs = resample(world, seg.times, seg.q, times)
+        arrays: dict[str, np.ndarray] = {"t": times, "q": qs}
+        robots = self.robots_involved(roles)
+        for robot in robots:
+            arrays[f"posture__{robot}"] = qs[:, world.robot_q[robot]]
+        tasks, decisions = [], []
+        for index, task in enumerate(template.tasks):
+            entry = self.task(seg, roles, task, index, times, qs, arrays, robots)
+            if entry is None:
+                continue
+            tasks.append(entry)
+            if "visual_servoing" in entry:
+                decisions.append(entry["visual_servoing"])
+        used = any(d["used"] for d in decisions)
+        if decisions:
+            reason = "; ".join(d["reason"] for d in decisions)
+        elif any(t.type == "relative_pose" for t in template.tasks):
+            reason = "; ".join(t.get("omitted_reason", "") for t in tasks if t.get("omitted_reason")) or \
+                "the transition task was omitted"
+        else:
+            reason = f"a `{seg.kind}` transition has no transition-specific task"
+        omitted = [t for t in tasks if t.get("omitted")]
+        tasks = [t for t in tasks if not t.get("omitted")]
+        fingers = self.gripper_actions(template, roles, robots)
+        entry = {
+            "index": seg.index,
+            "transition": seg.transition,
+            "kind": seg.kind,
+            "source_state": seg.source_state,
+            "target_state": seg.target_state,
+            "t_start": seg.t_start,
+            "duration_s": seg.duration,
+            "ticks": int(len(times)),
+            "robots": robots,
+            "roles": {"from": roles.source, "gripper": roles.gripper, "handle": roles.handle,
+                      "object": roles.object, "surface": roles.surface, "object_surface": roles.object_surface,
+                      "second_gripper": roles.second_gripper,
+                      "held_at_start": sorted([list(g) for g in roles.held_start]),
+                      "held_at_end": sorted([list(g) for g in roles.held_end])},
+            "template": {"kind": template.kind, "file": str(self.templates.sources[seg.kind])},
+            "visual_servoing": {"used": used, "reason": reason, "tasks": decisions},
+            "tasks": tasks,
+            "omitted_tasks": [{"name": t["name"], "reason": t["omitted_reason"]} for t in omitted],
+            "gripper_actions": fingers,
+            "entry_condition": {"state": seg.source_state, "q_tolerance": 1e-2,
+                                "description": "the estimated configuration is in the source state, "
+                                               "within q_tolerance (rad or m) of the reference at t = 0"},
+            "end_condition": {"state": seg.target_state, "after_s": seg.duration, "position_tolerance": 1e-3,
+                              "orientation_tolerance": 1e-2,
+                              "description": "t >= after_s and every hard/scaled task error below tolerance"},
+        }
+        return entry, arrays
+
+    def robots_involved(self, roles: Roles) -> list[str]:
+        return [r.name for r in self.world.spec.robots]
+
+    def gripper_actions(self, template: Template, roles: Roles, robots: list[str]) -> dict:
+        actions = {"at_start": [], "at_end": []}
+        if roles.gripper is None:
+            return actions
+        robot_name, gripper_name = roles.gripper.split("/", 1)
+        spec_robot = next(r for r in self.world.spec.robots if r.name == robot_name)
+        gripper = next(g for g in spec_robot.grippers if g.name == gripper_name)
+        for when in ("at_start", "at_end"):
+            command = getattr(template.gripper, when)
+            if command == "keep":
+                continue
+            actions[when].append({"gripper": roles.gripper, "command": command, "joints": {
+                j.joint: (j.open if command == "open" else j.closed) for j in gripper.joints}})
+        return actions
+
+    # ---------------------------------------------------------------- one task
+
+    def base_entry(self, task: TaskTemplate, index: int) -> dict:
+        gain = self.gains.get(task.type, task.gain)
+        return {"name": task.display_name, "type": task.type, "level": task.level, "priority": task.priority,
+                "weight": task.weight, "gain": gain, "template_index": index}
+
+    def task(self, seg, roles, task: TaskTemplate, index, times, qs, arrays, robots) -> dict | None:
+        entry = self.base_entry(task, index)
+        if task.type in ("fixed_base", "joint_limits", "velocity_limits"):
+            entry.update({"robots": robots, "measured_inputs": ["joint encoders"] if task.type != "fixed_base" else []})
+            if task.type == "velocity_limits":
+                entry["velocity_scale"] = {r.name: r.velocity_scale for r in self.world.spec.robots}
+            return entry
+        if task.type == "posture":
+            entry.update({"robots": robots, "measured_inputs": ["joint encoders"],
+                          "reference": {"kind": "sampled", "keys": {r: f"posture__{r}" for r in robots},
+                                        "joints": {r: self.world.robot_joint_names[r] for r in robots}},
+                          "masked_joints": {r.name: [j.joint for g in r.grippers for j in g.joints]
+                                            for r in self.world.spec.robots}})
+            return entry
+        return self.relative_pose(seg, roles, task, entry, times, qs, arrays)
+
+    def relative_pose(self, seg, roles, task: TaskTemplate, entry, times, qs, arrays) -> dict:
+        world = self.world
+        entry["orientation_weight"] = task.orientation_weight
+        entry["relation"] = task.relation
+        if task.requires == "double_grasp" and roles.second_gripper is None:
+            entry.update(omitted=True, omitted_reason="no object is held by two grippers along this segment")
+            return entry
+        if roles.gripper is None:
+            entry.update(omitted=True, omitted_reason="the transition involves no grasp")
+            return entry
+        if task.relation == "object_in_gripper":
+            frame_a, frame_b = roles.gripper, roles.object
+            a_kind, b_kind = "robot", "measured"
+            robot = self.robot_of_gripper(roles.gripper)
+            features = [self.tags[roles.object]]
+            feature_owner = f"object `{roles.object}`"
+        elif task.relation == "object_in_surface":
+            frame_a, frame_b = roles.surface, roles.object
+            a_kind, b_kind = "measured", "held"
+            robot = self.robot_of_gripper(roles.gripper)
+            support_owner = world.surfaces[roles.surface].owner
+            features = [self.tags[roles.object]]
+            if support_owner is None:
+                features.append([])
+                feature_owner = f"the environment (surface `{roles.surface}`)"
+            else:
+                features.append(self.tags[support_owner])
+                feature_owner = f"object `{support_owner}`"
+        else:  # gripper_in_gripper
+            frame_a, frame_b = roles.second_gripper, roles.gripper
+            robot = self.robot_of_gripper(roles.gripper)
+            a_kind = "robot" if self.robot_of_gripper(roles.second_gripper) == robot else "measured"
+            b_kind = "robot"
+            features = [[], []]
+            feature_owner = "the grippers"
+        decision = self.decide_vision(seg, task, robot, features, feature_owner, times, qs)
+        key = f"task{entry['template_index']}__T_a_b"
+        frozen = not decision["used"] and task.fallback.reference == "frozen_at_start"
+        if not decision["used"] and task.fallback.measure == "omit":
+            entry.update(omitted=True, omitted_reason=f"vision not used ({decision['reason']}) and the "
+                                                      "template's fallback is `omit`")
+            return entry
+        ids_a = self.world_frame(frame_a)
+        ids_b = self.world_frame(frame_b)
+        series = np.empty((len(times), 7))
+        for k, q in enumerate(qs):
+            world.forward(q)
+            series[k] = se3_to_xyzquat(world.data.oMf[ids_a].actInv(world.data.oMf[ids_b]))
+        arrays[key] = series
+        measured = ["joint encoders"]
+        if decision["used"]:
+            measured += [f"{t} pose in {decision['camera']} (vision)" for t in decision["tags"]]
+            measurement = "vision"
+        else:
+            measurement = "kinematics"
+            if task.relation == "object_in_gripper":
+                measured.append(f"{roles.object} pose (state estimate)")
+            elif task.relation == "object_in_surface":
+                measured += [f"grasp of {roles.object} in {roles.gripper} (measured at segment start)",
+                             f"{roles.surface} pose ({'world model' if world.surfaces[roles.surface].owner is None else 'state estimate'})"]
+        grasp = None
+        if b_kind == "held":
+            world.forward(qs[0])
+            T_g = world.data.oMf[world.grippers[roles.gripper].frame_id]
+            grasp = se3_to_xyzquat(T_g.actInv(world.data.oMf[ids_b])).tolist()
+        entry.update({
+            "robot": robot,
+            "frame_a": {"name": frame_a, "kind": a_kind},
+            "frame_b": {"name": frame_b, "kind": b_kind, **({"gripper": roles.gripper, "T_gripper_b": grasp}
+                                                          if grasp is not None else {})},
+            "measurement": measurement,
+            "measured_inputs": measured,
+            "reference": ({"kind": "frozen_at_start", "key": key,
+                           "description": "T_a_b measured by the encoders when the segment starts"}
+                          if frozen else {"kind": "sampled", "key": key, "format": "xyzquat"}),
+            "error": ("log((measured T_a_b)^-1 T*_a_b(t)) (eq. 7)" if decision["used"]
+                      else "log((T_a_b(q))^-1 T*_a_b(t)) (eq. 6)"),
+            "visual_servoing": decision,
+        })
+        return entry
+
+    def world_frame(self, name: str) -> int:
+        world = self.world
+        if name in world.objects:
+            return world.objects[name].frame_id
+        if name in world.surfaces:
+            return world.surfaces[name].frame_id
+        return world.model.getFrameId(name)
+
+    def decide_vision(self, seg, task: TaskTemplate, robot: str, features: list, feature_owner: str,
+                      times, qs) -> dict:
+        base = {"task": task.display_name, "used": False, "camera": None, "tags": []}
+        if not self.visual_servoing:
+            return {**base, "reason": "visual servoing is disabled (controller.visual_servoing: false)"}
+        if not task.vision.use:
+            return {**base, "reason": "the template does not use vision for this task"}
+        camera = self.cameras.get(robot)
+        if camera is None:
+            return {**base, "reason": f"robot `{robot}` has no camera"}
+        if any(not f for f in features):
+            return {**base, "reason": f"{feature_owner} carries no visual feature (tag)"}
+        report = self.checker(task.vision.min_tag_pixels).along(times, qs, camera, features)
+        names = [t.name for f in features for t in f]
+        base.update(camera=camera.name, tags=names, visibility=report.to_dict())
+        if report.visible_fraction + 1e-9 >= task.vision.min_visible_fraction:
+            return {**base, "used": True,
+                    "reason": f"{', '.join(names)} predicted visible from {camera.name} on "
+                              f"{report.visible_fraction:.0%} of the segment"}
+        return {**base, "reason": f"{', '.join(names)} predicted visible on only {report.visible_fraction:.0%} "
+                                  f"of the segment (needs {task.vision.min_visible_fraction:.0%}); first at "
+                                  f"t = {report.first_failure_t - times[0]:.2f} s: {report.first_failure}"}
+
+
+def _spec_sha(path: Path) -> str:
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError:
+        return ""
+
+
+def robot_descriptions(world: World) -> list[dict]:
+    """What a runtime needs to rebuild each robot in PlaCo (URDF, base, grippers, camera, limits)."""
+    from taskc.spec.resolve import resolve_path
+    from taskc.world.build import se3_from_pose
+
+    base_dir = world.spec_path.parent
+    out = []
+    for robot in world.spec.robots:
+        urdf = resolve_path(robot.urdf, base_dir, robot.package_dirs, "URDF")
+        camera = None
+        if robot.camera is not None:
+            c = robot.camera
+            camera = {"name": f"{robot.name}/{c.name}", "link": c.link,
+                      "placement": se3_to_xyzquat(se3_from_pose(c.pose)).tolist(),
+                      "intrinsics": c.intrinsics.model_dump(), "near": c.near, "far": c.far, "rate_hz": c.rate_hz}
+        out.append({
+            "name": robot.name,
+            "urdf": str(urdf),
+            "urdf_sha256": _spec_sha(urdf),
+            "spec_urdf": robot.urdf,
+            "base_pose": se3_to_xyzquat(se3_from_pose(robot.base_pose)).tolist(),
+            "fixed_base": True,
+            "joints": world.robot_joint_names[robot.name],
+            "q_indices": [int(i) for i in world.robot_q[robot.name]],
+            "velocity_scale": robot.velocity_scale,
+            "grippers": [{"name": f"{robot.name}/{g.name}", "link": g.link,
+                          "placement": se3_to_xyzquat(se3_from_pose(g.pose)).tolist(),
+                          "joints": [j.model_dump() for j in g.joints]} for g in robot.grippers],
+            "camera": camera,
+        })
+    return out
+
+
+def compile_bundle(plan, graph=None, templates: TemplateSet | str | Path | None = None, *,
+                   world: World | None = None) -> CompiledBundle:
+    """Compile ``plan`` (a taskc-plan v1 dict, path or object) into a :class:`CompiledBundle`.
+
+    ``graph`` is the :class:`~taskc.graph.ConstraintGraph` the plan was made on (roles
+    come from its states; without it they are read from the plan's geometry);
+    ``templates`` a :class:`TemplateSet`, a template directory, or ``None`` for the
+    spec's ``controller.templates`` (else the built-in ones). ``world`` defaults to
+    ``graph.world``, else to the world of the plan's spec.
+    """
+    started = time.perf_counter()
+    data = read_plan(plan)
+    if world is None:
+        world = getattr(graph, "world", None)
+    if world is None:
+        if not data.spec_path:
+            raise CompileError("the plan names no spec file; pass world=")
+        from taskc.world import build_world
+
+        world = build_world(data.spec_path)
+    if data.q_names and list(data.q_names) != list(world.q_names):
+        raise CompileError(f"the plan's configuration layout ({len(data.q_names)} names) does not match the "
+                           f"world of {world.spec_path} ({len(world.q_names)}): was it planned on another spec?")
+    for seg in data.segments:
+        if seg.q.shape[1] != world.nq:
+            raise CompileError(f"segment {seg.index}: configurations of size {seg.q.shape[1]}, world nq {world.nq}")
+    if templates is None:
+        directory = world.spec.controller.templates
+        if directory is not None and not Path(directory).is_absolute():
+            directory = world.spec_path.parent / directory
+        templates = load_templates(directory)
+    elif not isinstance(templates, TemplateSet):
+        templates = load_templates(templates)
+    compiler = _Compiler(world, templates, graph, world.spec.controller.visual_servoing)
+    segments, arrays = [], {}
+    for seg in data.segments:
+        entry, seg_arrays = compiler.segment(seg)
+        file = f"segments/{seg.index:03d}.npz"
+        entry["data"] = file
+        segments.append(entry)
+        arrays[file] = seg_arrays
+    manifest = {
+        "format": BUNDLE_FORMAT,
+        "version": BUNDLE_VERSION,
+        "$schema": "taskc-bundle.schema.json",
+        "generator": "taskc.control.compile_bundle",
+        "spec": {"path": str(world.spec_path), "sha256": _spec_sha(Path(world.spec_path)), "name": world.spec.name},
+        "plan": {"sha256": data.sha256, "seed": data.raw.get("seed"), "graph_hash": data.raw.get("graph_hash"),
+                 "spec_sha256": data.spec_sha256},
+        "control": {"rate_hz": compiler.rate, "dt": 1.0 / compiler.rate,
+                    "visual_servoing": world.spec.controller.visual_servoing,
+                    "priorities": {"1": "hard", "2": "scaled (or hard)", "3": "soft (weighted)"}},
+        "q_names": list(world.q_names),
+        "robots": robot_descriptions(world),
+        "objects": [{"name": o.name, "q_slice": [o.q_slice.start, o.q_slice.stop],
+                     "tags": [{"id": t.id, "size": t.size} for t in world.spec.objects[i].tags]}
+                    for i, o in enumerate(world.objects.values())],
+        "surfaces": {name: {"owner": s.owner,
+                            "placement": se3_to_xyzquat(world.model.frames[s.frame_id].placement).tolist(),
+                            "parent": world.model.frames[world.model.frames[s.frame_id].parentFrame].name}
+                     for name, s in world.surfaces.items()},
+        "templates": {kind: str(path) for kind, path in templates.sources.items()},
+        "duration_s": float(sum(s["duration_s"] for s in segments)),
+        "segments": segments,
+        "files": {},
+    }
+    bundle = CompiledBundle(manifest, arrays)
+    bundle.compile_time_s = time.perf_counter() - started
+    manifest["compile_time_s"] = round(bundle.compile_time_s, 4)
+    return bundle

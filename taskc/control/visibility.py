@@ -1,0 +1,229 @@
+"""Predicted visibility of visual features along a planned segment (paper IV-B h).
+
+A visual-servoing task is inserted only where the tags it needs are predicted
+visible from the robot's camera. At a configuration ``q`` a tag is visible when
+
+1. its face is turned towards the camera (tag z axis, out of the face, against the line of sight);
+2. its four corners are in the camera frustum: depth in ``[near, far]`` and
+   pixel within the image (pinhole model of the spec's intrinsics, OpenCV frame:
+   z forward, x right, y down);
+3. its edge in the image is at least ``min_tag_pixels`` long (detection drops below ~15 px);
+4. no collision geometry cuts a line of sight: a thin coal capsule from the camera
+   centre to each corner (stopping 2 mm short of the tag) is tested against every
+   collision geometry except the tag's own object and the bodies of the camera's link.
+
+Frame poses come from the :class:`~taskc.world.World` at the plan's configurations.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from taskc.world import World
+
+#: Radius of the line-of-sight capsule (m) and the margin left before the tag (m).
+RAY_RADIUS = 1e-4
+RAY_END_MARGIN = 2e-3
+
+
+@dataclass(frozen=True)
+class CameraInfo:
+    robot: str
+    name: str  # "<robot>/<camera>"
+    frame_id: int
+    link_frame: str  # "<robot>/<link>"
+    width: int
+    height: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    near: float
+    far: float
+
+
+@dataclass(frozen=True)
+class TagInfo:
+    object: str
+    tag_id: int
+    name: str  # "<object>/tag<id>"
+    frame_id: int
+    size: float
+
+
+@dataclass
+class TagView:
+    """Whether one tag is visible at one configuration, and why not."""
+
+    visible: bool
+    reason: str
+    pixels: float = 0.0
+
+
+@dataclass
+class VisibilityReport:
+    """Visibility of a set of needed tags along a segment's samples."""
+
+    visible_fraction: float
+    samples: int
+    first_failure_t: float | None = None
+    first_failure: str | None = None
+    min_pixels: float | None = None
+    per_sample: list[bool] = field(default_factory=list)
+
+    def to_dict(self) -> dict:
+        return {"visible_fraction": round(self.visible_fraction, 4), "samples": self.samples,
+                "first_failure_t": self.first_failure_t, "first_failure": self.first_failure,
+                "min_tag_pixels": None if self.min_pixels is None else round(self.min_pixels, 1)}
+
+
+def cameras(world: World) -> dict[str, CameraInfo]:
+    """The camera of every robot that has one, by robot name."""
+    result = {}
+    for robot in world.spec.robots:
+        camera = robot.camera
+        if camera is None:
+            continue
+        name = f"{robot.name}/{camera.name}"
+        k = camera.intrinsics
+        result[robot.name] = CameraInfo(robot.name, name, world.model.getFrameId(name),
+                                        f"{robot.name}/{camera.link}", k.width, k.height, k.fx, k.fy,
+                                        k.cx, k.cy, camera.near, camera.far)
+    return result
+
+
+def tags(world: World) -> dict[str, list[TagInfo]]:
+    """The tags of every object, by object name (objects without tags map to an empty list)."""
+    result = {}
+    for obj in world.spec.objects:
+        result[obj.name] = [TagInfo(obj.name, t.id, f"{obj.name}/tag{t.id}",
+                                    world.model.getFrameId(f"{obj.name}/tag{t.id}"), t.size) for t in obj.tags]
+    return result
+
+
+class VisibilityChecker:
+    """Frustum, facing, size and occlusion tests of tags against the world's collision geometry."""
+
+    def __init__(self, world: World, min_tag_pixels: float = 15.0):
+        self.world = world
+        self.min_tag_pixels = min_tag_pixels
+        self.geometries = world.collision_model.geometryObjects
+        self._owner = {}
+        for info in world.objects.values():
+            for g in info.geometries:
+                self._owner[g] = info.name
+        self.request = coal.CollisionRequest()
+
+    def _excluded(self, camera: CameraInfo, tag: TagInfo) -> set[int]:
+        model = self.world.model
+        link_frame = model.getFrameId(camera.link_frame)
+        link_joint = model.frames[link_frame].parentJoint
+        excluded = {g for g, owner in self._owner.items() if owner == tag.object}
+        for index, obj in enumerate(self.geometries):
+            if obj.parentJoint == link_joint and model.frames[obj.parentFrame].name == camera.link_frame:
+                excluded.add(index)
+        return excluded
+
+    def view(self, q: np.ndarray, camera: CameraInfo, tag: TagInfo, *, update: bool = True) -> TagView:
+        """Whether ``tag`` is seen by ``camera`` at ``q`` (geometry placements updated unless ``update`` is False)."""
+        world = self.world
+        if update:
+            world.update_geometry(q)  # also runs forward kinematics of joints
+            pin.updateFramePlacements(world.model, world.data)
+        T_world_camera = world.data.oMf[camera.frame_id]
+        T_world_tag = world.data.oMf[tag.frame_id]
+        T_camera_tag = T_world_camera.actInv(T_world_tag)
+        half = tag.size / 2
+        corners_tag = np.array([[-half, -half, 0], [half, -half, 0], [half, half, 0], [-half, half, 0]])
+        corners = corners_tag @ T_camera_tag.rotation.T + T_camera_tag.translation  # in camera frame
+        # 1. facing: the tag's normal must point back towards the camera.
+        normal = T_camera_tag.rotation[:, 2]
+        if normal.dot(-T_camera_tag.translation) <= 0:
+            return TagView(False, f"{tag.name} faces away from {camera.name}")
+        # 2. frustum.
+        depth = corners[:, 2]
+        if depth.min() < camera.near:
+            return TagView(False, f"{tag.name} is out of the frustum of {camera.name} "
+                                  f"(closer than near = {camera.near:g} m: {depth.min():.3f} m)")
+        if depth.max() > camera.far:
+            return TagView(False, f"{tag.name} is out of the frustum of {camera.name} "
+                                  f"(farther than far = {camera.far:g} m: {depth.max():.3f} m)")
+        u = camera.fx * corners[:, 0] / depth + camera.cx
+        v = camera.fy * corners[:, 1] / depth + camera.cy
+        if u.min() < 0 or v.min() < 0 or u.max() > camera.width or v.max() > camera.height:
+            return TagView(False, f"{tag.name} is out of the frustum of {camera.name} (corner at pixel "
+                                  f"({_worst(u, camera.width):.0f}, {_worst(v, camera.height):.0f}) outside "
+                                  f"{camera.width}x{camera.height})")
+        # 3. size in the image.
+        pixels = np.hypot(np.diff(np.append(u, u[0])), np.diff(np.append(v, v[0]))).min()
+        if pixels < self.min_tag_pixels:
+            return TagView(False, f"{tag.name} is too small in {camera.name} ({pixels:.0f} px < "
+                                  f"{self.min_tag_pixels:g} px)", float(pixels))
+        # 4. occlusion: a thin capsule along each line of sight.
+        origin = T_world_camera.translation
+        excluded = self._excluded(camera, tag)
+        corners_world = corners_tag @ T_world_tag.rotation.T + T_world_tag.translation
+        for corner in corners_world:
+            blocker = self._ray_blocker(origin, corner, excluded)
+            if blocker is not None:
+                return TagView(False, f"{tag.name} is occluded from {camera.name} by {blocker}", float(pixels))
+        return TagView(True, "visible", float(pixels))
+
+    def _ray_blocker(self, start: np.ndarray, end: np.ndarray, excluded: set[int]) -> str | None:
+        direction = end - start
+        length = float(np.linalg.norm(direction)) - RAY_END_MARGIN
+        if length <= 0:
+            return None
+        z_axis = direction / np.linalg.norm(direction)
+        helper = np.array([1.0, 0, 0]) if abs(z_axis[0]) < 0.9 else np.array([0, 1.0, 0])
+        x_axis = np.cross(helper, z_axis)
+        x_axis /= np.linalg.norm(x_axis)
+        rotation = np.column_stack([x_axis, np.cross(z_axis, x_axis), z_axis])
+        capsule = coal.Capsule(RAY_RADIUS, length)
+        pose = coal.Transform3s(rotation, start + z_axis * length / 2)
+        data = self.world.collision_data
+        for index, obj in enumerate(self.geometries):
+            if index in excluded:
+                continue
+            placement = data.oMg[index]
+            result = coal.CollisionResult()
+            if coal.collide(capsule, pose, obj.geometry, coal.Transform3s(placement.rotation, placement.translation),
+                            self.request, result):
+                return obj.name
+        return None
+
+    def along(self, times: np.ndarray, qs: np.ndarray, camera: CameraInfo, tag_sets: list[list[TagInfo]],
+              max_samples: int = 60) -> VisibilityReport:
+        """Visibility along samples: at each sample, every set of ``tag_sets`` needs one visible tag."""
+        count = len(times)
+        picks = np.unique(np.linspace(0, count - 1, min(count, max_samples)).round().astype(int))
+        flags = []
+        first_t = first_reason = None
+        min_pixels = None
+        for i in picks:
+            self.world.update_geometry(qs[i])
+            pin.updateFramePlacements(self.world.model, self.world.data)
+            ok = True
+            for tag_set in tag_sets:
+                views = [self.view(qs[i], camera, tag, update=False) for tag in tag_set]
+                seen = [v for v in views if v.visible]
+                if seen:
+                    best = max(v.pixels for v in seen)
+                    min_pixels = best if min_pixels is None else min(min_pixels, best)
+                    continue
+                ok = False
+                if first_reason is None:
+                    first_t, first_reason = float(times[i]), "; ".join(v.reason for v in views)
+            flags.append(ok)
+        fraction = float(np.mean(flags)) if flags else 0.0
+        return VisibilityReport(fraction, len(flags), first_t, first_reason, min_pixels, flags)
+
+
+def _worst(values: np.ndarray, limit: float) -> float:
+    """The coordinate farthest outside ``[0, limit]``."""
+    low, high = values.min(), values.max()
+    return low if -low > high - limit else high

@@ -1,0 +1,305 @@
+"""Instantiate a bundle segment's task stack in PlaCo and step it at the control rate.
+
+The robot is rebuilt from its URDF alone (the runtime needs the bundle and the
+spec's models, not the planner). PlaCo cannot load taskc's world model, so the
+URDF text (``urdf_content``) is extended with massless virtual links:
+
+* ``<robot>/<gripper>`` and ``<robot>/<camera>`` on their links, at the spec's placements;
+* ``measured/<name>`` on the root link for every object, contact surface and foreign
+  gripper: moved every tick (``model.frames[id].placement``) to the measured pose;
+* ``held/<gripper>/<object>`` on each gripper's link: placed at segment start at the
+  measured grasp (object in gripper), so the held object's frame follows the hand.
+
+Visual and collision elements are dropped (no collision avoidance in the stack; meshes
+need not resolve). The floating base PlaCo always prepends is set to the robot's base
+pose and masked (``fixed_base``), so PlaCo's world frame is taskc's world frame.
+
+Level mapping: system tasks switch solver constraints (``mask_fbase``,
+``enable_joint_limits``, ``enable_velocity_limits``); relative poses are
+``add_relative_frame_task`` and the posture ``add_joints_task``, each configured with
+the bundle's priority (``hard`` / ``scaled`` / ``soft``) and weight.
+
+Gains: ``solver.solve(True)`` closes a task's error in one tick. A task with gain
+``k`` (1/s) is given the target ``T*(t+dt) · exp((1 - k·dt) · log(T*(t)^-1 · T))``
+(joints: ``q*(t+dt) + (1 - k·dt)(q - q*(t))``): the reference's motion is fed forward and
+the error decays at rate ``k``.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+import placo
+
+from taskc.control.compiler import se3_to_xyzquat, xyzquat_to_se3
+from taskc.errors import ArtifactError
+
+
+def _origin(element, T: pin.SE3) -> None:
+    rpy = pin.rpy.matrixToRpy(T.rotation)
+    ET.SubElement(element, "origin", xyz=" ".join(f"{x:.17g}" for x in T.translation),
+                  rpy=" ".join(f"{x:.17g}" for x in rpy))
+
+
+def _add_link(root, name: str, parent: str, T: pin.SE3) -> None:
+    link = ET.SubElement(root, "link", name=name)
+    inertial = ET.SubElement(link, "inertial")
+    ET.SubElement(inertial, "mass", value="1e-9")
+    ET.SubElement(inertial, "inertia", ixx="1e-12", iyy="1e-12", izz="1e-12", ixy="0", ixz="0", iyz="0")
+    joint = ET.SubElement(root, "joint", name=f"{name}__joint", type="fixed")
+    ET.SubElement(joint, "parent", link=parent)
+    ET.SubElement(joint, "child", link=name)
+    _origin(joint, T)
+
+
+@dataclass
+class PlacoRobot:
+    """One robot of a bundle in PlaCo, with taskc's virtual frames."""
+
+    name: str
+    wrapper: placo.RobotWrapper
+    root_link: str
+    base: pin.SE3
+    joints: list[str]
+    finger_joints: list[str]
+    gripper_links: dict[str, str]  # gripper -> parent link
+    frame_ids: dict[str, int] = field(default_factory=dict)
+
+    def set_joints(self, values: dict[str, float]) -> None:
+        for joint, value in values.items():
+            self.wrapper.set_joint(joint, float(value))
+        self.wrapper.update_kinematics()
+
+    def joint_values(self) -> np.ndarray:
+        return np.array([self.wrapper.get_joint(j) for j in self.joints])
+
+    def world_pose(self, frame: str) -> pin.SE3:
+        return pin.SE3(self.wrapper.get_T_world_frame(frame))
+
+    def place_measured(self, frame: str, T_world: pin.SE3) -> None:
+        """Move the virtual frame ``frame`` (child of the root link) to world pose ``T_world``."""
+        T_world_root = self.world_pose(self.root_link)
+        self.wrapper.model.frames[self.frame_ids[frame]].placement = T_world_root.actInv(T_world)
+
+    def place_held(self, frame: str, T_link_frame: pin.SE3) -> None:
+        self.wrapper.model.frames[self.frame_ids[frame]].placement = T_link_frame
+
+
+def build_placo_robot(manifest: dict, robot_name: str) -> PlacoRobot:
+    """A :class:`PlacoRobot` from the bundle manifest's description of ``robot_name``."""
+    desc = next((r for r in manifest["robots"] if r["name"] == robot_name), None)
+    if desc is None:
+        raise ArtifactError(f"the bundle describes no robot `{robot_name}`")
+    try:
+        root = ET.parse(desc["urdf"]).getroot()
+    except (OSError, ET.ParseError) as error:
+        raise ArtifactError(f"robot `{robot_name}`: cannot read its URDF {desc['urdf']} ({error})") from None
+    for link in root.findall("link"):
+        for tag in ("visual", "collision"):
+            for element in link.findall(tag):
+                link.remove(element)
+    children = {j.find("child").get("link") for j in root.findall("joint")}
+    roots = [link.get("name") for link in root.findall("link") if link.get("name") not in children]
+    root_link = roots[0]
+    virtual: list[tuple[str, str, pin.SE3]] = []
+    gripper_links = {}
+    for gripper in desc["grippers"]:
+        virtual.append((gripper["name"], gripper["link"], xyzquat_to_se3(gripper["placement"])))
+        gripper_links[gripper["name"]] = gripper["link"]
+    if desc.get("camera"):
+        camera = desc["camera"]
+        virtual.append((camera["name"], camera["link"], xyzquat_to_se3(camera["placement"])))
+    measured = [o["name"] for o in manifest["objects"]] + list(manifest["surfaces"])
+    measured += [g["name"] for r in manifest["robots"] if r["name"] != robot_name for g in r["grippers"]]
+    for name in measured:
+        virtual.append((f"measured/{name}", root_link, pin.SE3.Identity()))
+    for gripper in desc["grippers"]:
+        for obj in manifest["objects"]:
+            virtual.append((f"held/{gripper['name']}/{obj['name']}", gripper["link"], pin.SE3.Identity()))
+    for name, parent, T in virtual:
+        _add_link(root, name, parent, T)
+    text = ET.tostring(root, encoding="unicode")
+    wrapper = placo.RobotWrapper(desc["urdf"], 0, text)
+    base = xyzquat_to_se3(desc["base_pose"])
+    wrapper.set_T_world_fbase(base.homogeneous)
+    fingers = [j["joint"] for g in desc["grippers"] for j in g["joints"]]
+    robot = PlacoRobot(robot_name, wrapper, root_link, base, list(desc["joints"]), fingers, gripper_links)
+    for name, _, _ in virtual:
+        robot.frame_ids[name] = wrapper.model.getFrameId(name)
+    scale = float(desc.get("velocity_scale", 1.0))
+    if scale != 1.0:
+        for joint in robot.joints:
+            joint_id = wrapper.model.getJointId(joint)
+            v_index = wrapper.model.idx_vs[joint_id]
+            wrapper.set_velocity_limit(joint, float(wrapper.model.velocityLimit[v_index]) * scale)
+    wrapper.update_kinematics()
+    return robot
+
+
+def _decay(gain: float | None, dt: float) -> float:
+    """Fraction of the error left after one tick (0: dead-beat)."""
+    if gain is None:
+        return 0.0
+    return float(min(1.0, max(0.0, 1.0 - gain * dt)))
+
+
+@dataclass
+class _RelativeTask:
+    entry: dict
+    task: object  # placo.RelativeFrameTask
+    frame_a: str
+    frame_b: str
+    reference: np.ndarray  # (N, 7)
+    frozen: bool
+    frozen_value: pin.SE3 | None = None
+
+
+class SegmentStack:
+    """The PlaCo stack of one bundle segment for one robot.
+
+    ``measured_q`` (the world configuration from the state estimate: objects from
+    vision or the estimator, other robots from their encoders) is given at every
+    :meth:`step`; the robot's own joints are PlaCo's state, or are overwritten by
+    ``encoders`` when given (closed loop on the joints).
+    """
+
+    def __init__(self, robot: PlacoRobot, segment: dict, arrays: dict[str, np.ndarray], manifest: dict):
+        self.robot = robot
+        self.segment = segment
+        self.arrays = arrays
+        self.times = arrays["t"]
+        self.q_indices = {r["name"]: r["q_indices"] for r in manifest["robots"]}
+        self.objects = {o["name"]: slice(*o["q_slice"]) for o in manifest["objects"]}
+        self.surfaces = manifest["surfaces"]
+        self.solver = placo.KinematicsSolver(robot.wrapper)
+        self.solver.mask_fbase(False)
+        self.solver.enable_joint_limits(False)
+        self.solver.enable_velocity_limits(False)
+        self.relative: list[_RelativeTask] = []
+        self.posture = None
+        self.posture_gain = None
+        self.posture_ref = None
+        self.measured_frames: set[str] = set()
+        self.tasks_summary: list[dict] = []
+        for joint in robot.finger_joints:
+            self.solver.mask_dof(joint)
+        for entry in segment["tasks"]:
+            self._add(entry)
+        self.has_scaled = any(t["priority"] == "scaled" for t in self.tasks_summary)
+
+    # ---------------------------------------------------------------- building
+
+    def _add(self, entry: dict) -> None:
+        kind = entry["type"]
+        name = self.robot.name
+        if kind == "fixed_base":
+            self.solver.mask_fbase(True)
+        elif kind == "joint_limits":
+            self.solver.enable_joint_limits(True)
+        elif kind == "velocity_limits":
+            self.solver.enable_velocity_limits(True)
+        elif kind == "posture":
+            if name not in entry["robots"]:
+                return
+            task = self.solver.add_joints_task()
+            joints = entry["reference"]["joints"][name]
+            self.posture_ref = self.arrays[entry["reference"]["keys"][name]]
+            masked = set(entry.get("masked_joints", {}).get(name, []))
+            self.posture_columns = [(i, j) for i, j in enumerate(joints) if j not in masked]
+            task.set_joints({j: float(self.posture_ref[0, i]) for i, j in self.posture_columns})
+            task.configure(entry["name"], entry["priority"], float(entry["weight"]))
+            self.posture, self.posture_gain = task, entry.get("gain")
+        elif kind == "relative_pose":
+            if entry["robot"] != name:
+                return
+            frame_a = self._frame(entry["frame_a"])
+            frame_b = self._frame(entry["frame_b"])
+            reference = self.arrays[entry["reference"]["key"]]
+            task = self.solver.add_relative_frame_task(frame_a, frame_b, xyzquat_to_se3(reference[0]).homogeneous)
+            task.configure(entry["name"], entry["priority"], float(entry["weight"]),
+                           float(entry.get("orientation_weight", 1.0)))
+            self.relative.append(_RelativeTask(entry, task, frame_a, frame_b, reference,
+                                               entry["reference"]["kind"] == "frozen_at_start"))
+        else:
+            raise ArtifactError(f"segment {self.segment['index']}: unknown task type `{kind}` in the bundle")
+        self.tasks_summary.append({"name": entry["name"], "type": kind, "priority": entry["priority"]})
+
+    def _frame(self, spec: dict) -> str:
+        if spec["kind"] == "robot":
+            return spec["name"]
+        if spec["kind"] == "measured":
+            self.measured_frames.add(spec["name"])
+            return f"measured/{spec['name']}"
+        if spec["kind"] == "held":
+            frame = f"held/{spec['gripper']}/{spec['name']}"
+            return frame
+        raise ArtifactError(f"unknown frame kind {spec['kind']!r}")
+
+    # ---------------------------------------------------------------- running
+
+    def _measure(self, measured_q: np.ndarray, world_pose_of) -> None:
+        for name in self.measured_frames:
+            self.robot.place_measured(f"measured/{name}", world_pose_of(name, measured_q))
+
+    def start(self, measured_q: np.ndarray, world_pose_of) -> None:
+        """Segment entry: place held frames at the measured grasp, freeze frozen references."""
+        self._measure(measured_q, world_pose_of)
+        for rel in self.relative:
+            spec = rel.entry["frame_b"]
+            if spec["kind"] == "held":
+                T_world_gripper = world_pose_of(spec["gripper"], measured_q)
+                T_world_object = world_pose_of(spec["name"], measured_q)
+                T_gripper_object = T_world_gripper.actInv(T_world_object)
+                T_link_gripper = self._link_to_frame(spec["gripper"])
+                self.robot.place_held(rel.frame_b, T_link_gripper * T_gripper_object)
+        self.robot.wrapper.update_kinematics()
+        for rel in self.relative:
+            if rel.frozen:
+                rel.frozen_value = pin.SE3(self.robot.wrapper.get_T_a_b(rel.frame_a, rel.frame_b))
+
+    def _link_to_frame(self, gripper: str) -> pin.SE3:
+        frame_id = self.robot.wrapper.model.getFrameId(gripper)
+        return pin.SE3(self.robot.wrapper.model.frames[frame_id].placement)
+
+    def step(self, k: int, measured_q: np.ndarray, world_pose_of, encoders: dict | None = None) -> None:
+        """One control tick from ``t[k]`` to ``t[k+1]``."""
+        if encoders is not None:
+            self.robot.set_joints(encoders)
+        self._measure(measured_q, world_pose_of)
+        self.robot.wrapper.update_kinematics()
+        dt = float(self.times[k + 1] - self.times[k])
+        if dt <= 0:
+            return
+        self.solver.dt = dt
+        for rel in self.relative:
+            if rel.frozen:
+                target = rel.frozen_value
+            else:
+                now, nxt = xyzquat_to_se3(rel.reference[k]), xyzquat_to_se3(rel.reference[k + 1])
+                current = pin.SE3(self.robot.wrapper.get_T_a_b(rel.frame_a, rel.frame_b))
+                left = _decay(rel.entry.get("gain"), dt)
+                target = nxt * pin.exp6(left * pin.log6(now.actInv(current)).vector) if left > 0 else nxt
+            rel.task.T_a_b = target.homogeneous
+        if self.posture is not None:
+            left = _decay(self.posture_gain, dt)
+            targets = {}
+            for i, joint in self.posture_columns:
+                current = self.robot.wrapper.get_joint(joint)
+                targets[joint] = float(self.posture_ref[k + 1, i] + left * (current - self.posture_ref[k, i]))
+            self.posture.set_joints(targets)
+        self.solver.solve(True)
+        self.robot.wrapper.update_kinematics()
+
+    def errors(self) -> dict[str, float]:
+        """Current norm of each relative task's position error (m)."""
+        return {rel.entry["name"]: float(np.linalg.norm(rel.task.position().error())) for rel in self.relative}
+
+
+def describe_stack(stack: SegmentStack) -> list[dict]:
+    return stack.tasks_summary
+
+
+__all__ = ["PlacoRobot", "SegmentStack", "build_placo_robot", "se3_to_xyzquat"]

@@ -6,5 +6,6 @@ Each stage's commands live in their own module and register on the shared app.
 from taskc.cli.app import app
 from taskc.cli import spec_commands  # noqa: F401  (registers validate, schema)
 from taskc.cli import world_commands  # noqa: F401  (registers inspect, view)
+from taskc.cli import graph_commands  # noqa: F401
 
 __all__ = ["app"]

@@ -24,7 +24,7 @@ from taskc.errors import SpecError, SpecIssue
 from taskc.spec.crosscheck import crosscheck
 from taskc.spec.messages import show, validation_issues
 from taskc.spec.models import Spec
-from taskc.spec.yamlsource import SourceMap, parse_yaml
+from taskc.spec.yamlsource import SourceMap, line_column, parse_yaml
 
 
 @dataclass
@@ -57,9 +57,14 @@ def load_spec(path: str | Path) -> SpecDocument:
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as error:
-        message = "this is a binary file, not YAML text" if b"\x00" in raw else \
-            f"not UTF-8 text (byte {raw[error.start]:#04x} at offset {error.start})"
-        raise SpecError(issues=[SpecIssue(shown, None, None, "", message)]) from None
+        if b"\x00" in raw:  # binary: parse_yaml reports it at its first NUL character
+            text = raw.decode("utf-8-sig", "replace")
+        else:
+            before = raw[:error.start].decode("utf-8", "replace")
+            line, column = line_column(before, len(before))
+            raise SpecError(issues=[SpecIssue(
+                shown, line, column, "", f"not UTF-8 text: byte {raw[error.start]:#04x} cannot be decoded",
+                hint="save the file as UTF-8")]) from None
     return load_spec_text(text, path, file=shown)
 
 

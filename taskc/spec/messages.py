@@ -113,7 +113,7 @@ def _wording(kind: str, details: dict, root: type[BaseModel], loc: tuple, path: 
         return f"expected at most {ctx.get('max_length')} items, got {ctx.get('actual_length')}", shape_hint
     if kind in BOUNDS:
         symbol, key = BOUNDS[kind]
-        return f"must be {symbol} {ctx.get(key)}, got {got}", None
+        return f"must be {symbol} {show(ctx.get(key))}, got {got}", None
     if kind == "string_pattern_mismatch":
         return f"{got} is not a valid name", NAME_HINT
     if kind == "string_too_short":
@@ -178,7 +178,7 @@ def show(value: object) -> str:
     if isinstance(value, str):
         return repr(value if len(value) <= 40 else value[:37] + "...")
     if isinstance(value, (int, float)):
-        text = repr(value)
+        text = f"{value:g}" if isinstance(value, float) else repr(value)
         return text if len(text) <= 40 else text[:37] + "..."
     if isinstance(value, dict):
         return "a mapping"

@@ -32,8 +32,11 @@ def polygon_problem(points: list[list[float]], tolerance: float = PLANARITY_TOLE
         if np.linalg.norm(vertices[i] - vertices[i - 1]) <= tolerance:
             return (f"vertex {i} repeats vertex {(i - 1) % count}",
                     "remove the repeated vertex; a polygon needs 3 distinct vertices or more")
-    normal = polygon_normal(vertices)
-    doubled_area = float(np.linalg.norm(normal))
+    with np.errstate(all="ignore"):
+        normal = polygon_normal(vertices)
+        doubled_area = float(np.linalg.norm(normal))
+    if not math.isfinite(doubled_area):
+        return "the polygon's coordinates are too large to compute with", "coordinates are in metres"
     if doubled_area <= tolerance:
         return "the polygon is degenerate (zero area: its vertices are on one line)", \
             "give at least 3 vertices that are not aligned"

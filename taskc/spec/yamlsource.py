@@ -93,7 +93,9 @@ def parse_yaml(text: str, file: str) -> ParsedYaml:
     """Parse ``text`` (the content of ``file``); never raises on bad input."""
     result = ParsedYaml()
     if "\x00" in text:
-        result.issues.append(SpecIssue(file, None, None, "", "this is a binary file, not YAML text"))
+        line, column = line_column(text, text.index("\x00"))
+        result.issues.append(SpecIssue(file, line, column, "", "this is a binary file, not YAML text",
+                                       hint="it holds a NUL character"))
         return result
     yaml = _new_yaml()
     try:
@@ -108,7 +110,7 @@ def parse_yaml(text: str, file: str) -> ParsedYaml:
     except MarkedYAMLError as error:
         result.issues.append(_yaml_issue(error, file))
     except ReaderError as error:
-        line, column = _line_column(text, error.position)
+        line, column = line_column(text, error.position)
         result.issues.append(SpecIssue(
             file, line, column, "", f"character {error.character!r} is not allowed in YAML text"))
     except YAMLError as error:
@@ -160,7 +162,8 @@ def _yaml_issue(error: MarkedYAMLError, file: str) -> SpecIssue:
     return SpecIssue(file, mark.line + 1, mark.column + 1, "", message, hint)
 
 
-def _line_column(text: str, offset: int) -> tuple[int, int]:
+def line_column(text: str, offset: int) -> tuple[int, int]:
+    """1-based line and column of character ``offset`` of ``text``."""
     before = text[:offset]
     return before.count("\n") + 1, offset - (before.rfind("\n") + 1) + 1
 

@@ -45,7 +45,7 @@ missing_shape_type:
 vector_too_short:
   - {line: 32, column: 24, path: "environment.obstacles[0].pose.position", message: "expected at least 3 items, got 2", hint: "[x, y, z]"}
 negative_clearance:
-  - {line: 12, column: 20, path: "robots[0].grippers[0].clearance", message: "must be >= 0.0, got -0.05"}
+  - {line: 12, column: 20, path: "robots[0].grippers[0].clearance", message: "must be >= 0, got -0.05"}
 bad_name:
   - {line: 16, column: 11, path: "objects[0].name", message: "'my cube' is not a valid name", hint: "letters, digits"}
 wrong_version:

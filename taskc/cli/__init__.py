@@ -7,5 +7,6 @@ from taskc.cli.app import app
 from taskc.cli import spec_commands  # noqa: F401  (registers validate, schema)
 from taskc.cli import world_commands  # noqa: F401  (registers inspect, view)
 from taskc.cli import graph_commands  # noqa: F401
+from taskc.cli import compile_commands  # noqa: F401  (registers compile)
 
 __all__ = ["app"]

@@ -73,16 +73,15 @@ class PlanData:
 
 def read_plan(plan) -> PlanData:
     """A plan artifact from a dict, a JSON path, or an object with ``to_dict()`` / ``to_json()``."""
+    spec_path = None
     if isinstance(plan, (str, Path)):
+        from taskc.plan import artifact
+
         path = Path(plan)
-        try:
-            text = path.read_text()
-        except FileNotFoundError:
-            raise ArtifactError(f"plan file {path} not found") from None
-        try:
-            raw = json.loads(text)
-        except json.JSONDecodeError as error:
-            raise ArtifactError(f"plan file {path} is not JSON ({error})") from None
+        if not path.is_file():
+            raise ArtifactError(f"plan file {path} not found")
+        raw = artifact.read_plan(path)
+        spec_path = str(artifact.resolve_spec(raw, path))
     elif isinstance(plan, dict):
         raw = plan
     elif hasattr(plan, "to_dict"):
@@ -119,7 +118,7 @@ def read_plan(plan) -> PlanData:
     text = json.dumps(raw, sort_keys=True, separators=(",", ":"))
     spec = raw.get("spec") or {}
     return PlanData(raw, hashlib.sha256(text.encode()).hexdigest(), list(raw.get("q_names", [])), segments,
-                    spec.get("path"), spec.get("sha256"))
+                    spec_path or spec.get("path"), spec.get("sha256"))
 
 
 # --------------------------------------------------------------------------- roles
@@ -342,7 +341,7 @@ class _Compiler:
             reason = "; ".join(t.get("omitted_reason", "") for t in tasks if t.get("omitted_reason")) or \
                 "the transition task was omitted"
         else:
-            reason = f"a `{seg.kind}` transition has no transition-specific task"
+            reason = f"an `{seg.kind}` transition has no transition-specific task" if seg.kind[0] in "aeiou" else f"a `{seg.kind}` transition has no transition-specific task"
         omitted = [t for t in tasks if t.get("omitted")]
         tasks = [t for t in tasks if not t.get("omitted")]
         fingers = self.gripper_actions(template, roles, robots)

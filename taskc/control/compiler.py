@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from taskc.control.templates import KINDS, Template, TemplateSet, TaskTemplate, load_templates
+from taskc.control.templates import KINDS, TaskTemplate, Template, TemplateSet, load_templates
 from taskc.control.visibility import VisibilityChecker, cameras, tags
 from taskc.errors import ArtifactError, CompileError
 from taskc.world import World
@@ -248,7 +248,7 @@ def _inside(vertices: np.ndarray, point: np.ndarray) -> bool:
 def control_times(duration: float, rate_hz: float) -> np.ndarray:
     """Control ticks from 0 to ``duration`` included (the last tick is shortened to end exactly)."""
     dt = 1.0 / rate_hz
-    count = max(1, int(math.ceil(duration / dt - 1e-9)))
+    count = max(1, math.ceil(duration / dt - 1e-9))
     times = np.arange(count + 1) * dt
     times[-1] = duration
     return times
@@ -353,7 +353,7 @@ class _Compiler:
             "target_state": seg.target_state,
             "t_start": seg.t_start,
             "duration_s": seg.duration,
-            "ticks": int(len(times)),
+            "ticks": len(times),
             "robots": robots,
             "roles": {"from": roles.source, "gripper": roles.gripper, "handle": roles.handle,
                       "object": roles.object, "surface": roles.surface, "object_surface": roles.object_surface,

@@ -86,3 +86,11 @@ def test_polygon_checks(polygon, problem):
         assert found is None
     else:
         assert found is not None and problem in found[0]
+
+
+def test_minimal_example_of_the_reference_is_valid():
+    reference = (ROOT / "docs" / "spec-reference.md").read_text()
+    example = reference.split("## A minimal spec", 1)[1].split("```yaml\n", 1)[1].split("```", 1)[0]
+    document = load_spec_text(example, ROOT / "docs" / "minimal.yaml")
+    assert document.warnings == []
+    assert document.spec.name == "minimal_pick_place"

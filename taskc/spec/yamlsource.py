@@ -52,11 +52,8 @@ class SourceMap:
         """Position of the key at ``path`` (else of the value, else of an ancestor)."""
         return self.keys.get(tuple(path)) or self.value(path)
 
-    def entry(self, path: DocPath) -> Position | None:
-        """Where an entry starts: its key in a mapping, the item itself in a sequence."""
-        return self.key(path)
-
     def has(self, path: DocPath) -> bool:
+        """Whether the document writes a value at ``path``."""
         return tuple(path) in self.values
 
     @staticmethod

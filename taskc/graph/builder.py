@@ -40,7 +40,9 @@ def spec_location(world, path: tuple) -> str:
     where = str(world.spec_path)
     try:
         parsed = parse_yaml(world.spec_path.read_text(), where)
-        position = parsed.source_map.entry(tuple(path))
+        source_map = parsed.source_map  # the spec loader's API is young: use what it offers
+        finder = getattr(source_map, "entry", None) or getattr(source_map, "key", None) or source_map.value
+        position = finder(tuple(path))
         if position is not None:
             where += f":{position.line}:{position.column}"
         text = dotted(tuple(path))

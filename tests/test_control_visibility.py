@@ -1,0 +1,118 @@
+"""Visibility (paper IV-B h): the visual-servoing decision flips with the frustum and with occlusion.
+
+Cases are built on real worlds: the example spec's wrist camera (looks past the
+cube at pregrasp: out of frustum), the same camera tilted towards the fingers
+(visible: visual servoing), and that tilted camera with a small plate hung in the
+line of sight (occluded).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from control_synth import synthetic_plan  # noqa: E402
+
+from taskc.control.compiler import compile_bundle  # noqa: E402
+from taskc.control.visibility import VisibilityChecker, cameras, tags  # noqa: E402
+from taskc.world import build_world  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+CAMERA = "pose: {position: [0.05, 0, 0.03], rpy: [0, 0, -1.5707963267948966]}"
+TILTED = "pose: {position: [0.05, 0, 0.03], rpy: [0.6, 0, -1.5707963267948966]}"
+
+
+def _variant(tmp_path_factory, name: str, camera: str, blocker: bool = False) -> Path:
+    text = (ROOT / "specs" / "panda_pick_place.yaml").read_text()
+    assert CAMERA in text
+    text = text.replace(CAMERA, camera)
+    if blocker:
+        # A 2 cm plate in the line of sight from the camera to the tag at pregrasp.
+        text = text.replace("  contact_surfaces:\n    - name: table_top",
+                            "    - name: blocker\n      shape: {type: box, size: [0.02, 0.02, 0.002]}\n"
+                            "      pose: {position: [0.4614, -0.15, 0.125]}\n"
+                            "  contact_surfaces:\n    - name: table_top", 1)
+    path = tmp_path_factory.mktemp(name) / "spec.yaml"
+    path.write_text(text)
+    return path
+
+
+@pytest.fixture(scope="module")
+def cases(tmp_path_factory, pick_place_world):
+    worlds = {
+        "original": pick_place_world,
+        "tilted": build_world(_variant(tmp_path_factory, "tilted", TILTED)),
+        "occluded": build_world(_variant(tmp_path_factory, "occluded", TILTED, blocker=True)),
+    }
+    plan = synthetic_plan(worlds["tilted"])  # one trajectory, three cameras/scenes
+    return worlds, plan
+
+
+def _grasp(bundle):
+    return next(s for s in bundle.segments if s["kind"] == "grasp")
+
+
+def test_out_of_frustum_falls_back(cases):
+    worlds, plan = cases
+    grasp = _grasp(compile_bundle(plan, world=worlds["original"]))
+    assert grasp["visual_servoing"]["used"] is False
+    assert "out of the frustum of panda/wrist_camera" in grasp["visual_servoing"]["reason"]
+    task = next(t for t in grasp["tasks"] if t["type"] == "relative_pose")
+    assert task["measurement"] == "kinematics" and "cube pose (state estimate)" in task["measured_inputs"]
+
+
+def test_visible_tag_gives_visual_servoing(cases):
+    worlds, plan = cases
+    bundle = compile_bundle(plan, world=worlds["tilted"])
+    grasp = _grasp(bundle)
+    assert grasp["visual_servoing"]["used"] is True, grasp["visual_servoing"]["reason"]
+    task = next(t for t in grasp["tasks"] if t["type"] == "relative_pose")
+    assert task["measurement"] == "vision"
+    assert "cube/tag0 pose in panda/wrist_camera (vision)" in task["measured_inputs"]
+    assert task["visual_servoing"]["visibility"]["visible_fraction"] == 1.0
+    release = next(s for s in bundle.segments if s["kind"] == "release")
+    assert release["visual_servoing"]["used"] is True
+    # Lift and put need a feature on the support too: the table has none.
+    lift = next(s for s in bundle.segments if s["kind"] == "lift")
+    assert lift["visual_servoing"]["used"] is False and "carries no visual feature" in lift["visual_servoing"]["reason"]
+
+
+def test_occluder_flips_the_decision(cases):
+    worlds, plan = cases
+    grasp = _grasp(compile_bundle(plan, world=worlds["occluded"]))
+    assert grasp["visual_servoing"]["used"] is False
+    assert "occluded from panda/wrist_camera by env/blocker" in grasp["visual_servoing"]["reason"]
+
+
+def test_disabled_visual_servoing(cases):
+    worlds, plan = cases
+    world = worlds["tilted"]
+    world.spec.controller.visual_servoing = False
+    try:
+        grasp = _grasp(compile_bundle(plan, world=world))
+    finally:
+        world.spec.controller.visual_servoing = True
+    assert grasp["visual_servoing"]["used"] is False and "disabled" in grasp["visual_servoing"]["reason"]
+
+
+def test_single_view_reasons(cases):
+    worlds, plan = cases
+    world = worlds["tilted"]
+    checker = VisibilityChecker(world)
+    camera, tag = cameras(world)["panda"], tags(world)["cube"][0]
+    grasp = next(s for s in plan["segments"] if s["kind"] == "grasp")
+    q = np.array(grasp["q"][0])
+    assert checker.view(q, camera, tag).visible
+    # Turn the cube upside down: the tag faces the table, away from the camera.
+    flipped = q.copy()
+    flipped[world.objects["cube"].q_slice.start + 3:world.objects["cube"].q_slice.stop] = [1, 0, 0, 0]
+    assert "faces away" in checker.view(flipped, camera, tag).reason
+    # A cube moved 2.5 m away is no longer seen.
+    far = q.copy()
+    far[world.objects["cube"].q_slice.start + 2] -= 2.5
+    view = checker.view(far, camera, tag)
+    assert not view.visible and ("too small" in view.reason or "frustum" in view.reason)

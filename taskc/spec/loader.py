@@ -83,7 +83,8 @@ def load_spec_text(text: str, path: str | Path, *, file: str | None = None) -> S
             file, 1, 1, "", f"a spec must be a mapping of keys (`name:`, `robots:`, ...), got {show(parsed.data)}",
             hint="start from specs/panda_pick_place.yaml")])
     try:
-        spec = Spec.model_validate(parsed.data)
+        # Strict: YAML has real types, so `true` or "0.1" where a number belongs is a mistake.
+        spec = Spec.model_validate(parsed.data, strict=True)
     except ValidationError as error:
         raise SpecError(issues=validation_issues(error, Spec, parsed.data, parsed.source_map, file)) from None
     issues = crosscheck(spec, path.resolve().parent, parsed.source_map, file)

@@ -102,7 +102,8 @@ def _wording(kind: str, details: dict, root: type[BaseModel], loc: tuple, path: 
     if kind in ("bool_type", "bool_parsing"):
         return f"expected true or false, got {got}", None
     if kind in ("string_type", "string_unicode"):
-        return f"expected text, got {got}", "quote the value" if got != "a mapping" else None
+        scalar = isinstance(details.get("input"), (int, float))
+        return f"expected text, got {got}", "quote the value" if scalar else None
     if kind in ("list_type", "tuple_type", "iterable_type"):
         return f"expected a list, got {got}", shape_hint
     if kind in ("dict_type", "model_type", "model_attributes_type"):
@@ -113,7 +114,7 @@ def _wording(kind: str, details: dict, root: type[BaseModel], loc: tuple, path: 
         return f"expected at most {ctx.get('max_length')} items, got {ctx.get('actual_length')}", shape_hint
     if kind in BOUNDS:
         symbol, key = BOUNDS[kind]
-        return f"must be {symbol} {show(ctx.get(key))}, got {got}", None
+        return f"must be {symbol} {ctx.get(key):g}, got {got}", None
     if kind == "string_pattern_mismatch":
         return f"{got} is not a valid name", NAME_HINT
     if kind == "string_too_short":
@@ -178,7 +179,7 @@ def show(value: object) -> str:
     if isinstance(value, str):
         return repr(value if len(value) <= 40 else value[:37] + "...")
     if isinstance(value, (int, float)):
-        text = f"{value:g}" if isinstance(value, float) else repr(value)
+        text = repr(value)
         return text if len(text) <= 40 else text[:37] + "..."
     if isinstance(value, dict):
         return "a mapping"

@@ -62,6 +62,10 @@ orientation_and_rpy:
   - {line: 21, column: 15, path: "objects[0].handles[0].pose", message: "either `orientation` or `rpy`, not both"}
 urdf_and_shape:
   - {line: 16, column: 5, path: "objects[0]", message: "exactly one of `urdf` or `shape`"}
+bool_as_number:   # YAML is typed: no silent `true` -> 1.0
+  - {line: 18, column: 11, path: "objects[0].mass", message: "expected a number, got true"}
+quoted_number:
+  - {line: 12, column: 20, path: "robots[0].grippers[0].clearance", message: "expected a number, got '0.05'"}
 several_errors:   # all of a file's errors at once
   - {line: 12, column: 20, path: "robots[0].grippers[0].clearance", message: "expected a number, got 'fast'"}
   - {line: 13, column: 9, path: "robots[0].grippers[0].lnk", message: "unknown key `lnk`", hint: "did you mean `link`?"}

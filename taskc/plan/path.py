@@ -60,26 +60,18 @@ class PathResult:
 class Leaf:
     """One leaf of one transition (see the module docstring)."""
 
-    def __init__(self, world: World, transition, q0: np.ndarray, projector, grasped: dict[str, str]):
+    def __init__(self, world: World, transition, q0: np.ndarray, grasped: dict[str, str],
+                 threshold: float = 1e-4, max_iterations: int = 40, constraints=None):
         self.world = world
         self.transition = transition
         self.q0 = np.array(q0, dtype=float)
-        self.projector = projector
         self.grasped = grasped
         self.model = world.model
         self.data = world.model.createData()
-        items = {}
-        for c in getattr(transition, "path_constraints", None) or ():
-            items[c.name] = (c, None)
-        leaf = list(getattr(transition, "leaf_constraints", None) or ())
-        if leaf:
-            rhs = transition.leaf_of(self.q0)
-            if isinstance(rhs, dict):
-                rhs = [rhs[c.name] for c in leaf]
-            for c, r in zip(leaf, rhs):
-                items[c.name] = (c, np.asarray(r, dtype=float))
-        self.items = list(items.values())
-        self.threshold = projector.threshold
+        if constraints is None:
+            constraints = transition.constraints_with_rhs(transition.leaf_of(self.q0))
+        self.items = list(constraints)
+        self.threshold = float(threshold)
         # object poses relative to their gripper (grasped) or the world (not grasped), at q0
         pin.framesForwardKinematics(self.model, self.data, self.q0)
         self._relative = {}
@@ -91,7 +83,22 @@ class Leaf:
                 self._relative[name] = (frame, self.data.oMf[frame].actInv(pose), info.q_slice)
             else:
                 self._fixed[name] = (info.q_slice, self.q0[info.q_slice].copy())
-        self.needs_projection = any(not self._preserved(c) for c, _ in self.items)
+        self._newton_items = [(c, rhs) for c, rhs in self.items if not self._preserved(c)]
+        self.needs_projection = bool(self._newton_items)
+        self._attached = [(frame, relative, qs, world.objects[name].v_slice)
+                          for name, (frame, relative, qs) in self._relative.items()]
+        robot_v = world.active_v.copy()
+        for info in world.objects.values():
+            robot_v[info.v_slice] = False
+        self._robot_v = np.flatnonzero(robot_v)
+        lower, upper = self.model.lowerPositionLimit, self.model.upperPositionLimit
+        limited = np.zeros(self.model.nq, dtype=bool)
+        for name in world.robot_q:
+            limited[world.robot_q[name]] = True
+        limited &= np.isfinite(lower) & np.isfinite(upper)
+        self._limited = np.flatnonzero(limited)
+        self._lower, self._upper = lower[self._limited], upper[self._limited]
+        self.max_iterations = max_iterations
 
     # ---------------------------------------------------------------- structure
 
@@ -146,10 +153,60 @@ class Leaf:
             total += float(e @ e)
         return math.sqrt(total)
 
-    def project(self, q: np.ndarray):
-        """Newton projection of ``q`` on the leaf; returns (q, success)."""
-        result = self.projector.project(q, self.items)
-        return result.q, result.success
+    def project(self, q: np.ndarray, max_iterations: int | None = None):
+        """Newton projection of ``q`` on the leaf, moving the robots only; returns (q, success).
+
+        Objects are explicit functions of the robots (:meth:`follow`): the unknowns are
+        the robots' active joints, and a grasped object's motion enters the Jacobian
+        through its gripper's (``J_eff = J_robot + J_object · Ad(rel^-1) · J_gripper``),
+        so that leaf parameters stay exactly constant. Damped least squares
+        (damping 1e-3), step halving when the error grows, joint limits clamped.
+        """
+        q = self.follow(np.array(q, dtype=float))
+        items = self._newton_items
+        if not items:
+            return q, True
+        model, data = self.model, self.data
+        iterations = self.max_iterations if max_iterations is None else max_iterations
+        norm, e, J = self._stack(q)
+        for _ in range(iterations):
+            if norm < self.threshold:
+                return q, True
+            Jr = J[:, self._robot_v]
+            A = Jr @ Jr.T
+            A[np.diag_indices_from(A)] += 1e-3
+            dv_r = -Jr.T @ np.linalg.solve(A, e)
+            step = 1.0
+            for _ in range(5):
+                dv = np.zeros(model.nv)
+                dv[self._robot_v] = step * dv_r
+                candidate = pin.integrate(model, q, dv)
+                candidate[self._limited] = np.clip(candidate[self._limited], self._lower, self._upper)
+                candidate = self.follow(candidate)
+                new_norm, new_e, new_J = self._stack(candidate)
+                if new_norm < norm:
+                    break
+                step *= 0.5
+            q, norm, e, J = candidate, new_norm, new_e, new_J
+        return q, norm < self.threshold
+
+    def _stack(self, q):
+        """(error norm, stacked error, effective Jacobian) of the constraints Newton must solve, at ``q``."""
+        data = self.data
+        update_kinematics(self.model, data, q)
+        errors, jacobians = [], []
+        for c, rhs in self._newton_items:
+            value, jac = c.compute(data)
+            errors.append(c.difference(value, rhs))
+            jacobians.append(jac)
+        e = np.concatenate(errors)
+        J = np.vstack(jacobians)
+        if self._relative:
+            for frame, relative, _, v_slice in self._attached:
+                Jg = pin.getFrameJacobian(self.model, data, frame, pin.ReferenceFrame.LOCAL)
+                J = J + J[:, v_slice] @ relative.inverse().toActionMatrix() @ Jg
+                J[:, v_slice] = 0.0
+        return float(np.sqrt(e @ e)), e, J
 
     def point(self, qa: np.ndarray, qb: np.ndarray, s: float) -> tuple[np.ndarray, bool]:
         """The path's configuration at parameter ``s``: interpolated, objects following, projected if needed."""

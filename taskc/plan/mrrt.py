@@ -1,0 +1,467 @@
+"""Manipulation RRT (paper III; HPP's ManipulationPlanner is the reference algorithm).
+
+Trees grow from the initial configuration and from the goal configuration(s).
+One iteration: draw ``q_rand``; for each tree, take its node nearest to
+``q_rand`` (robot-joint distance), choose one of the moves out of the node's
+state by weight (a *move* is an HPP waypoint edge: the chain of elementary
+transitions from a state to the next through its waypoint states, or a single
+transition of weight > 0), and extend along it: for each elementary transition,
+generate a target configuration on the current leaf that satisfies the
+transition's target state (Newton projection of a guess: ``q_rand`` or the
+current configuration for the first waypoint, the previous waypoint for the
+next ones), build the projected straight path on the leaf (continuity-checked),
+collision-check it (:class:`~taskc.plan.validation.PathValidator`). Every
+configuration reached becomes a node. New nodes are then connected to the
+nearest nodes of the other trees when a transition links their states and both
+lie on its leaf. When the initial tree meets a goal tree (or, when the goal does
+not fix the robots, reaches a configuration of a goal state with the goal's
+object poses), the path is read off the roadmap.
+
+A chain is stopped at its last waypoint when that configuration is already in the
+chain's final state (the preplacement of a pick is in the grasp state): the
+transport is then made by a connection, not by a random motion.
+
+Goal trees grow with the same forward moves; their edges are reversed on
+extraction, each transition replaced by its reverse (same containing state and
+leaf, source and target swapped).
+
+Determinism: every random draw comes from one ``numpy.random.Generator(seed)``;
+iteration orders are list orders. Only the timeout (wall clock) can change a run.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from taskc.errors import PlanningError
+from taskc.plan.path import Leaf, PathResult, grasped_objects, interpolate
+from taskc.plan.stats import PlannerStats
+from taskc.plan.validation import PathValidator
+
+
+@dataclass
+class Node:
+    id: int
+    q: np.ndarray
+    states: list[str]  # the state it was reached in first, then others it is known to lie in
+    tree: int
+
+
+@dataclass
+class Edge:
+    source: int
+    target: int
+    transition: str
+    path: PathResult
+
+
+@dataclass
+class Piece:
+    """A straight projected piece on one transition (its leaf is that of ``qs[0]``)."""
+
+    transition: str
+    qs: list[np.ndarray]
+    ss: list[float]
+
+    def reversed(self, transition: str) -> Piece:
+        return Piece(transition, list(reversed(self.qs)), [1.0 - s for s in reversed(self.ss)])
+
+
+@dataclass
+class PlanResult:
+    success: bool
+    pieces: list[Piece] = field(default_factory=list)
+    stats: PlannerStats = field(default_factory=PlannerStats)
+    q_init: np.ndarray | None = None
+    plan_time_s: float = 0.0
+    message: str = ""
+
+
+class ManipulationRRT:
+    def __init__(self, world, graph, seed: int | None = None, timeout_s: float | None = None,
+                 max_iterations: int | None = None, progress=None):
+        settings = world.spec.planner
+        self.world = world
+        self.graph = graph
+        self.settings = settings
+        self.seed = settings.seed if seed is None else int(seed)
+        self.timeout_s = settings.timeout_s if timeout_s is None else float(timeout_s)
+        self.max_iterations = settings.max_iterations if max_iterations is None else int(max_iterations)
+        self.threshold = settings.error_threshold
+        self.rng = np.random.default_rng(self.seed)
+        self.validator = PathValidator(world, settings.validation_step)
+        self.metric = self.validator.metric
+        self.stats = PlannerStats()
+        self.progress = progress
+        self.nodes: list[Node] = []
+        self.edges: list[Edge] = []
+        self.adjacency: dict[int, list[int]] = {}
+        self.parent: list[int] = []  # union-find over trees
+        self.robot_v = np.zeros(world.nq, dtype=bool)  # over q: the robots' joints that move
+        for indices in world.robot_q.values():
+            self.robot_v[indices] = True
+        for index in world.locked_q:
+            self.robot_v[index] = False
+        self._grasped = {name: grasped_objects(world, s) for name, s in graph.states.items()}
+        self._moves = self._explorable_moves()
+        self._reverse = self._reverse_transitions()
+        self._goal_objects = world.goal_object_poses()
+        self._goal_fixes_robots = bool(world.spec.task.goal.robots)
+
+    # ---------------------------------------------------------------- graph helpers
+
+    def _explorable_moves(self) -> dict[str, list[tuple[list[str], float]]]:
+        moves: dict[str, list[tuple[list[str], float]]] = {}
+        for chain, names in self.graph.chains.items():
+            first = self.graph.transitions[names[0]]
+            if first.weight > 0:
+                moves.setdefault(first.source, []).append((names, float(first.weight)))
+            del chain
+        for t in self.graph.transitions.values():
+            if t.chain is None and t.weight > 0:
+                moves.setdefault(t.source, []).append(([t.name], float(t.weight)))
+        return moves
+
+    def _reverse_transitions(self) -> dict[str, str]:
+        out = {}
+        for t in self.graph.transitions.values():
+            if t.source == t.target:
+                out[t.name] = t.name
+                continue
+            for u in self.graph.transitions.values():
+                if (u.source == t.target and u.target == t.source and u.containing_state == t.containing_state
+                        and [c.name for c in u.leaf_constraints] == [c.name for c in t.leaf_constraints]):
+                    out[t.name] = u.name
+                    break
+        return out
+
+    def _find(self, tree: int) -> int:
+        while self.parent[tree] != tree:
+            self.parent[tree] = self.parent[self.parent[tree]]
+            tree = self.parent[tree]
+        return tree
+
+    def _add_node(self, q: np.ndarray, state: str, tree: int) -> Node:
+        node = Node(len(self.nodes), q, [state], tree)
+        self.nodes.append(node)
+        self.adjacency[node.id] = []
+        self.stats.nodes += 1
+        self.stats.reached_states.add(state)
+        return node
+
+    def _add_edge(self, a: Node, b: Node, transition: str, path: PathResult) -> None:
+        self.edges.append(Edge(a.id, b.id, transition, path))
+        self.adjacency[a.id].append(len(self.edges) - 1)
+        self.adjacency[b.id].append(len(self.edges) - 1)
+
+    def _robot_distance(self, qa: np.ndarray, qb: np.ndarray) -> float:
+        d = (qa - qb)[self.robot_v]
+        return float(d @ d)
+
+    def _residual(self, state: str, q: np.ndarray) -> float:
+        return self.graph.states[state].residual(q)
+
+    # ---------------------------------------------------------------- start and goal
+
+    def _project_on_state(self, q: np.ndarray, state: str, what: str) -> np.ndarray:
+        from taskc.graph import Projector
+
+        projector = Projector(self.world, self.threshold, self.settings.max_projection_iterations)
+        result = projector.project(q, self.graph.states[state].constraints)
+        if not result.success:
+            raise PlanningError(f"the {what} configuration cannot be projected on state `{state}` "
+                                f"(residual {result.residual:.3g})")
+        if not self.world.is_collision_free(result.q):
+            pairs = ", ".join(f"{a} / {b}" for a, b in self.world.colliding_pairs(result.q))
+            raise PlanningError(f"the {what} configuration is in collision: {pairs}")
+        return result.q
+
+    def _goal_configurations(self, q_init: np.ndarray) -> list[np.ndarray]:
+        from taskc.graph import goal_configuration
+
+        q = goal_configuration(self.world)
+        goals = []
+        state = self.graph.goal_states[0] if self.graph.goal_states else None
+        if state is None:
+            raise PlanningError("the graph has no goal state")
+        try:
+            goals.append(self._project_on_state(q, state, "goal"))
+        except PlanningError:
+            if self._goal_fixes_robots:
+                raise
+        if not self._goal_fixes_robots:
+            for _ in range(200):  # a few more goal configurations: random robot postures with the goal objects
+                if len(goals) >= 3:
+                    break
+                candidate = self.world.random_configuration(self.rng)
+                for name, info in self.world.objects.items():
+                    candidate[info.q_slice] = q[info.q_slice]
+                try:
+                    goals.append(self._project_on_state(candidate, state, "goal"))
+                except PlanningError:
+                    continue
+        if not goals:
+            raise PlanningError("no collision-free goal configuration found")
+        return goals
+
+    def _is_goal(self, node: Node) -> bool:
+        if self._goal_fixes_robots:
+            return False
+        if not any(s in self.graph.goal_states for s in node.states):
+            return False
+        for name, pose in self._goal_objects.items():
+            error = pin.log6(pose.actInv(self.world.object_pose(node.q, name))).vector
+            tolerance = self.world.spec.task.goal
+            if np.linalg.norm(error[:3]) > tolerance.position_tolerance or \
+                    np.linalg.norm(error[3:]) > tolerance.orientation_tolerance:
+                return False
+        return True
+
+    # ---------------------------------------------------------------- extension
+
+    def _leaf(self, transition, q0, constraints=None) -> Leaf:
+        grasped = self._grasped[transition.containing_state]
+        return Leaf(self.world, transition, q0, grasped, self.threshold, self.settings.max_projection_iterations,
+                    constraints)
+
+    def _step(self, transition, q0: np.ndarray, guesses: list[np.ndarray]):
+        """One elementary transition from ``q0``: (target q, path) or (None, reason)."""
+        stats = self.stats
+        stats.transition(transition.name).tried += 1
+        target_state = self.graph.states[transition.target]
+        rhs = transition.leaf_of(q0)
+        target_leaf = self._leaf(transition, q0,
+                                 [(c, None) for c in target_state.constraints] + transition.split_leaf(rhs))
+        start = time.perf_counter()
+        q_target = None
+        for guess in guesses:
+            stats.projections += 1
+            q, ok = target_leaf.project(guess)
+            if ok and self._residual(transition.target, q) < self.threshold:
+                q_target = q
+                break
+        stats.time_projection_s += time.perf_counter() - start
+        if q_target is None:
+            stats.failure(transition.name, "projection")
+            return None, "projection"
+        leaf = self._leaf(transition, q0)
+        self.validator.use_leaf(leaf.grasped)
+        start = time.perf_counter()
+        free = self.validator.is_free(q_target)
+        stats.time_collision_s += time.perf_counter() - start
+        if not free:
+            stats.failure(transition.name, "target-collision", self.validator.colliding_pairs(q_target))
+            return None, "target-collision"
+        start = time.perf_counter()
+        path = interpolate(leaf, q0, q_target, self.validator.step, self.metric)
+        stats.time_projection_s += time.perf_counter() - start
+        if not path.ok:
+            stats.failure(transition.name, "path-projection" if path.reason == "projection" else path.reason)
+            return None, path.reason
+        start = time.perf_counter()
+        index = self.validator.first_collision(path.qs)
+        stats.time_collision_s += time.perf_counter() - start
+        if index is not None:
+            stats.failure(transition.name, "collision", self.validator.colliding_pairs(path.qs[index]))
+            return None, "collision"
+        stats.transition(transition.name).succeeded += 1
+        return q_target, path
+
+    def _extend(self, node: Node, move: list[str], q_rand: np.ndarray) -> list[Node]:
+        created = []
+        current = node
+        q = node.q
+        for i, name in enumerate(move):
+            transition = self.graph.transitions[name]
+            if i == len(move) - 1 and i > 0 and self._residual(transition.target, q) < self.threshold:
+                current.states.append(transition.target)  # the last waypoint is already in the final state
+                self.stats.reached_states.add(transition.target)
+                break
+            if i == 0:
+                near = q.copy()
+                near[self.robot_v] += self.rng.normal(scale=0.05, size=int(self.robot_v.sum()))
+                guesses = [near, q_rand] if self.rng.random() < 0.7 else [q_rand, near]
+            else:
+                guesses = [q, q_rand]
+            q_target, path = self._step(transition, q, guesses)
+            if q_target is None:
+                break
+            new = self._add_node(q_target, transition.target, current.tree)
+            self._add_edge(current, new, name, path)
+            created.append(new)
+            current, q = new, q_target
+        return created
+
+    # ---------------------------------------------------------------- connection
+
+    def _leaf_equal(self, transition, qa, qb) -> bool:
+        if not transition.leaf_constraints:
+            return True
+        ra, rb = transition.leaf_of(qa), transition.leaf_of(qb)
+        start = 0
+        total = 0.0
+        for c in transition.leaf_constraints:
+            d = c.difference(ra[start:start + c.dim].copy(), rb[start:start + c.dim])
+            total += float(d @ d)
+            start += c.dim
+        return total ** 0.5 < self.threshold
+
+    def _try_connect(self, a: Node, b: Node) -> bool:
+        for state in a.states:
+            for transition in self.graph.transitions_from(state):
+                # b must have been reached in the target state (not merely satisfy it): a connection
+                # never skips a waypoint (e.g. a descent onto the table straight into a grasp-placement)
+                if transition.target not in b.states or self._residual(transition.target, b.q) >= self.threshold:
+                    continue
+                if not self._leaf_equal(transition, a.q, b.q):
+                    continue
+                self.stats.connections_tried += 1
+                leaf = self._leaf(transition, a.q)
+                if leaf.residual(b.q) >= self.threshold:
+                    continue
+                self.stats.transition(transition.name).tried += 1
+                start = time.perf_counter()
+                path = interpolate(leaf, a.q, b.q, self.validator.step, self.metric)
+                self.stats.time_projection_s += time.perf_counter() - start
+                if not path.ok:
+                    self.stats.failure(transition.name, path.reason)
+                    continue
+                self.validator.use_leaf(leaf.grasped)
+                start = time.perf_counter()
+                index = self.validator.first_collision(path.qs)
+                self.stats.time_collision_s += time.perf_counter() - start
+                if index is not None:
+                    self.stats.failure(transition.name, "collision", self.validator.colliding_pairs(path.qs[index]))
+                    continue
+                self.stats.transition(transition.name).succeeded += 1
+                self.stats.connections_made += 1
+                self._add_edge(a, b, transition.name, path)
+                self.parent[self._find(b.tree)] = self._find(a.tree)
+                return True
+        return False
+
+    def _connect(self, new_nodes: list[Node], k: int = 4) -> None:
+        for a in new_nodes:
+            others = {}
+            for node in self.nodes:
+                root = self._find(node.tree)
+                if root != self._find(a.tree):
+                    others.setdefault(root, []).append(node)
+            for root in sorted(others):
+                if self._find(a.tree) == root:
+                    continue
+                candidates = sorted(others[root], key=lambda n: (self._robot_distance(a.q, n.q), n.id))[:k]
+                for b in candidates:
+                    if self._try_connect(a, b) or self._try_connect(b, a):
+                        break
+
+    # ---------------------------------------------------------------- main loop
+
+    def solve(self) -> PlanResult:
+        start_time = time.perf_counter()
+        graph = self.graph
+        q_init = self._project_on_state(self.world.initial_configuration(), graph.initial_state, "initial")
+        root = self._add_node(q_init, graph.initial_state, 0)
+        self.parent.append(0)
+        goal_roots = []
+        for q in self._goal_configurations(q_init):
+            tree = len(self.parent)
+            self.parent.append(tree)
+            goal_roots.append(self._add_node(q, graph.goal_states[0], tree))
+        self._connect([root])
+        solution = self._solution(root, goal_roots)
+        while solution is None:
+            if self.stats.iterations >= self.max_iterations:
+                return self._failure(f"no path after {self.max_iterations} iterations", start_time)
+            if time.perf_counter() - start_time > self.timeout_s:
+                return self._failure(f"no path within the timeout of {self.timeout_s:g} s", start_time)
+            self.stats.iterations += 1
+            if self.progress is not None:
+                self.progress(self.stats)
+            q_rand = self.world.random_configuration(self.rng)
+            created = []
+            trees = sorted({self._find(n.tree) for n in self.nodes})
+            for tree in trees:
+                node = self._nearest(tree, q_rand)
+                if node is None:
+                    continue
+                moves = [m for s in node.states for m in self._moves.get(s, [])]
+                if not moves:
+                    continue
+                weights = np.array([w for _, w in moves])
+                move = moves[int(self.rng.choice(len(moves), p=weights / weights.sum()))][0]
+                created += self._extend(node, move, q_rand)
+            if created:
+                self._connect(created)
+                solution = self._solution(root, goal_roots)
+        self.stats.collision_checks = self.validator.checks
+        pieces = self._pieces(solution)
+        return PlanResult(True, pieces, self.stats, q_init, time.perf_counter() - start_time)
+
+    def _nearest(self, tree: int, q_rand: np.ndarray) -> Node | None:
+        best, best_d = None, None
+        for node in self.nodes:
+            if self._find(node.tree) != tree or not any(s in self._moves for s in node.states):
+                continue
+            d = self._robot_distance(node.q, q_rand)
+            if best is None or d < best_d:
+                best, best_d = node, d
+        return best
+
+    def _failure(self, why: str, start_time: float) -> PlanResult:
+        self.stats.collision_checks = self.validator.checks
+        return PlanResult(False, [], self.stats, None, time.perf_counter() - start_time, why)
+
+    def _solution(self, root: Node, goal_roots: list[Node]) -> list[int] | None:
+        """Node ids of a path from ``root`` to a goal (breadth-first over the roadmap), or None."""
+        init_tree = self._find(root.tree)
+        targets = {g.id for g in goal_roots if self._find(g.tree) == init_tree}
+        targets |= {n.id for n in self.nodes if self._find(n.tree) == init_tree and self._is_goal(n)}
+        if not targets:
+            return None
+        previous = {root.id: None}
+        frontier = [root.id]
+        while frontier:
+            next_frontier = []
+            for node_id in frontier:
+                if node_id in targets:
+                    return self._edge_path(previous, node_id)
+                for edge_index in self.adjacency[node_id]:
+                    edge = self.edges[edge_index]
+                    other = edge.target if edge.source == node_id else edge.source
+                    if other not in previous:
+                        previous[other] = (node_id, edge_index)
+                        next_frontier.append(other)
+            frontier = next_frontier
+        return None
+
+    def _edge_path(self, previous, end: int) -> list[tuple[int, int]]:
+        """[(edge index, from node id)] from the root to ``end``."""
+        out = []
+        node = end
+        while previous[node] is not None:
+            parent, edge_index = previous[node]
+            out.append((edge_index, parent))
+            node = parent
+        return list(reversed(out))
+
+    def _pieces(self, solution: list[tuple[int, int]]) -> list[Piece]:
+        pieces = []
+        for edge_index, from_node in solution:
+            edge = self.edges[edge_index]
+            piece = Piece(edge.transition, edge.path.qs, edge.path.s)
+            if edge.source != from_node:
+                reverse = self._reverse.get(edge.transition)
+                if reverse is None:
+                    raise PlanningError(f"transition `{edge.transition}` has no reverse; cannot use it backwards")
+                piece = piece.reversed(reverse)
+            pieces.append(piece)
+        return pieces
+
+
+def plan_path(world, graph, **kwargs) -> PlanResult:
+    return ManipulationRRT(world, graph, **kwargs).solve()

@@ -1,0 +1,176 @@
+"""From a spec to a plan file: graph, Manipulation RRT, shortcut, timing, artifact."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from taskc.plan.artifact import FORMAT, VERSION, spec_reference
+from taskc.plan.mrrt import ManipulationRRT, PlanResult
+from taskc.plan.shortcut import shortcut
+from taskc.plan.timing import joint_limits, time_piece
+
+
+@dataclass
+class PlanOutcome:
+    success: bool
+    plan: dict | None
+    timing: dict
+    result: PlanResult
+    planner: ManipulationRRT
+    metrics: dict
+
+
+def v_names(world) -> list[str]:
+    model = world.model
+    names = [""] * model.nv
+    for j in range(1, model.njoints):
+        start, count = model.idx_vs[j], model.nvs[j]
+        if count == 1:
+            names[start] = model.names[j]
+        else:
+            suffixes = ["vx", "vy", "vz", "wx", "wy", "wz"] if count == 6 else [str(i) for i in range(count)]
+            for i in range(count):
+                names[start + i] = f"{model.names[j]}:{suffixes[i]}"
+    return names
+
+
+def path_metrics(world, pieces) -> dict:
+    """Arm joint length (sum of L2 steps over robot joints), gripper-frame length, object travel."""
+    model, data = world.model, world.model.createData()
+    robot_q = np.zeros(world.nq, dtype=bool)
+    for indices in world.robot_q.values():
+        robot_q[indices] = True
+    for index in world.locked_q:
+        robot_q[index] = False
+    joint = tcp = 0.0
+    objects = {name: 0.0 for name in world.objects}
+    frames = [g.frame_id for g in world.grippers.values()]
+    previous = None
+    for piece in pieces:
+        for q in piece.qs:
+            pin.framesForwardKinematics(model, data, q)
+            points = [data.oMf[f].translation.copy() for f in frames]
+            if previous is not None:
+                q0, p0 = previous
+                joint += float(np.linalg.norm((q - q0)[robot_q]))
+                tcp += sum(float(np.linalg.norm(a - b)) for a, b in zip(points, p0))
+                for name, info in world.objects.items():
+                    objects[name] += float(np.linalg.norm(q[info.q_slice][:3] - q0[info.q_slice][:3]))
+            previous = (q, points)
+    return {"arm_path_length_rad": joint, "tcp_path_length_m": tcp,
+            "object_path_length_m": objects}
+
+
+def plan_world(world, graph, spec_path: str | Path, out_path: str | Path, seed: int | None = None,
+               timeout_s: float | None = None, progress=None, graph_time_s: float = 0.0) -> PlanOutcome:
+    planner = ManipulationRRT(world, graph, seed=seed, timeout_s=timeout_s, progress=progress)
+    result = planner.solve()
+    timing = {"plan_time_s": result.plan_time_s, "graph_time_s": graph_time_s,
+              "time_projection_s": result.stats.time_projection_s,
+              "time_collision_s": result.stats.time_collision_s}
+    if not result.success:
+        timing["optimize_time_s"] = 0.0
+        return PlanOutcome(False, None, timing, result, planner, {})
+    start = time.perf_counter()
+    raw_metrics = path_metrics(world, result.pieces)
+    pieces, merges = shortcut(planner, result.pieces, world.spec.planner.shortcut_iterations)
+    plan = _assemble(world, graph, planner, pieces, spec_path, out_path)
+    timing["optimize_time_s"] = time.perf_counter() - start
+    metrics = path_metrics(world, pieces)
+    metrics["raw_arm_path_length_rad"] = raw_metrics["arm_path_length_rad"]
+    metrics["shortcut_merges"] = merges
+    metrics["duration_s"] = plan["segments"][-1]["t_end"] if plan["segments"] else 0.0
+    plan["metrics"] = metrics
+    return PlanOutcome(True, plan, timing, result, planner, metrics)
+
+
+def _assemble(world, graph, planner, pieces, spec_path, out_path) -> dict:
+    vmax, amax = joint_limits(world)
+    segments = []
+    junctions = []
+    t = 0.0
+    q_start = pieces[0].qs[0] if pieces else planner.nodes[0].q
+    junctions.append({"t": 0.0, "state": graph.initial_state, "q": q_start})
+    # group consecutive pieces on one transition into a segment
+    groups: list[list] = []
+    for piece in pieces:
+        if groups and groups[-1][-1].transition == piece.transition:
+            groups[-1].append(piece)
+        else:
+            groups.append([piece])
+    for index, group in enumerate(groups):
+        transition = graph.transitions[group[0].transition]
+        times, qs, vs, piece_bounds = [], [], [], []
+        t_start = t
+        for piece in group:
+            leaf = planner._leaf(transition, piece.qs[0])
+            timed = time_piece(world, leaf, piece.qs, piece.ss, vmax, amax)
+            first = len(times)
+            skip = 1 if times else 0  # the junction sample of two pieces appears once
+            times.extend((t + timed.times[skip:]).tolist())
+            qs.extend(timed.qs[skip:])
+            vs.extend(timed.vs[skip:])
+            piece_bounds.append([max(first - skip, 0), len(times) - 1])
+            t += timed.duration
+        segments.append({
+            "index": index, "transition": transition.name, "kind": transition.kind,
+            "source_state": transition.source, "target_state": transition.target,
+            "containing_state": transition.containing_state,
+            "t_start": t_start, "t_end": t, "duration_s": t - t_start,
+            "pieces": piece_bounds, "times": times, "q": [np.asarray(q) for q in qs],
+            "v": [np.asarray(v) for v in vs],
+        })
+        junctions.append({"t": t, "state": transition.target, "q": group[-1].qs[-1]})
+    return {
+        "format": FORMAT, "version": VERSION,
+        "spec": spec_reference(spec_path, out_path),
+        "graph_hash": graph.hash,
+        "seed": planner.seed,
+        "q_names": list(world.q_names),
+        "v_names": v_names(world),
+        "settings": world.spec.planner.model_dump(),
+        "limits": {"velocity": [None if not np.isfinite(x) else x for x in vmax],
+                   "acceleration": [None if not np.isfinite(x) else x for x in amax]},
+        "segments": segments,
+        "junctions": junctions,
+        "stats": planner.stats.to_json(),
+    }
+
+
+def plan_spec(spec_path: str | Path, out_path: str | Path, seed: int | None = None, timeout_s: float | None = None,
+              progress=None) -> PlanOutcome:
+    from taskc.graph import build_graph
+    from taskc.world import build_world
+
+    start = time.perf_counter()
+    world = build_world(spec_path)
+    graph = build_graph(world)
+    graph_time = time.perf_counter() - start
+    return plan_world(world, graph, spec_path, out_path, seed, timeout_s, progress, graph_time)
+
+
+def summary(outcome: PlanOutcome) -> dict:
+    """What ``taskc plan --json`` prints."""
+    out = {"success": outcome.success, **{k: outcome.timing.get(k) for k in
+                                          ("plan_time_s", "graph_time_s", "optimize_time_s")}}
+    out["time_projection_s"] = outcome.timing.get("time_projection_s")
+    out["time_collision_s"] = outcome.timing.get("time_collision_s")
+    stats = outcome.result.stats
+    out["iterations"] = stats.iterations
+    out["nodes"] = stats.nodes
+    out["collision_checks"] = stats.collision_checks
+    if outcome.plan is not None:
+        out["segments"] = [{"transition": s["transition"], "kind": s["kind"], "duration_s": s["duration_s"]}
+                           for s in outcome.plan["segments"]]
+        out["metrics"] = outcome.metrics
+    else:
+        out["segments"] = []
+        out["message"] = outcome.result.message
+        out["stats"] = stats.to_json()
+        out["states_never_reached"] = [s for s in outcome.planner.graph.states if s not in stats.reached_states]
+    return out

@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from control_synth import synthetic_plan  # noqa: E402
+from control_synth import synthetic_plan
 
-from taskc.control.compiler import compile_bundle  # noqa: E402
-from taskc.control.visibility import VisibilityChecker, cameras, tags  # noqa: E402
-from taskc.world import build_world  # noqa: E402
+from taskc.control.compiler import compile_bundle
+from taskc.control.visibility import VisibilityChecker, cameras, tags
+from taskc.world import build_world
 
 ROOT = Path(__file__).resolve().parent.parent
 CAMERA = "pose: {position: [0.05, 0, 0.03], rpy: [0, 0, -1.5707963267948966]}"

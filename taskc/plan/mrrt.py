@@ -198,7 +198,7 @@ class ManipulationRRT:
                 if len(goals) >= 3:
                     break
                 candidate = self.world.random_configuration(self.rng)
-                for name, info in self.world.objects.items():
+                for info in self.world.objects.values():
                     candidate[info.q_slice] = q[info.q_slice]
                 try:
                     goals.append(self._project_on_state(candidate, state, "goal"))

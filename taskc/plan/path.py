@@ -166,7 +166,7 @@ class Leaf:
         items = self._newton_items
         if not items:
             return q, True
-        model, data = self.model, self.data
+        model, _data = self.model, self.data
         iterations = self.max_iterations if max_iterations is None else max_iterations
         norm, e, J = self._stack(q)
         for _ in range(iterations):

@@ -66,8 +66,8 @@ class PlannerStats:
 
     def report(self, all_states: list[str]) -> str:
         """Human-readable failure report: per-transition counts and the states never reached."""
-        lines = [f"{self.iterations} iterations, {self.nodes} nodes, {self.connections_made}/"
-                 f"{self.connections_tried} connections"]
+        lines = [(f"{self.iterations} iterations, {self.nodes} nodes, {self.connections_made}/"
+                 f"{self.connections_tried} connections")]
         lines.append("per transition: tried / succeeded, failures by reason (most frequent colliding pairs):")
         for name in sorted(self.transitions):
             t = self.transitions[name]

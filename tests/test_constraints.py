@@ -141,9 +141,9 @@ def test_values_have_their_meaning(world):
     q = world.initial_configuration()
     assert np.linalg.norm(place.error(q)) < 2e-4  # cube resting on the table, margin 1e-4
     assert abs(place.value(q)[0] + 1e-4) < 1e-9
-    assert np.isclose(preplace.value(q)[0], -0.05 - 1e-4)
+    assert np.isclose(preplace.value(q)[0], -0.05)  # this preplacement is 0.05 above the table plane
     lifted = q.copy()
-    lifted[world.objects["cube"].q_slice.start + 2] += 0.05 + 1e-4
+    lifted[world.objects["cube"].q_slice.start + 2] += 0.05
     assert np.linalg.norm(preplace.error(lifted)) < 1e-9
     assert np.allclose(place_c.value(lifted), place_c.value(q))  # a vertical lift keeps the leaf
     far = q.copy()

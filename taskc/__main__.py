@@ -1,0 +1,5 @@
+"""``python -m taskc`` is the ``taskc`` command."""
+
+from taskc.cli import app
+
+app()

@@ -1,0 +1,164 @@
+"""The main job on one spec, end to end, as a user would run it: ``python -m taskc.demo SPEC --out DIR``.
+
+It runs the real command line, one stage after the other (validate, inspect,
+view, graph, plan, check, view the plan, compile, inspect the bundle), each with
+``--json``, and writes ``DIR/report.md`` with each stage's outcome, its key figures
+and the files it wrote. A stage that fails stops the chain; the report says which
+and why, and the exit code is 1. ``make demo`` runs it on the built-in Panda example.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from rich.console import Console
+from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+console = Console(stderr=True)
+
+
+@dataclass
+class Stage:
+    """One command of the chain, what it writes, and how to summarize its JSON output."""
+
+    title: str
+    arguments: list[str]
+    outputs: list[str] = field(default_factory=list)
+    json_output: bool = True
+    result: dict | None = None
+    seconds: float = 0.0
+    error: str | None = None
+
+
+def stages(spec: Path, out: Path, seed: int) -> list[Stage]:
+    plan = out / "plan.json"
+    return [
+        Stage("Validate the spec", ["validate", str(spec)]),
+        Stage("Describe the world model", ["inspect", str(spec)]),
+        Stage("Scene at the initial configuration", ["view", str(spec), "--html", str(out / "scene.html"),
+                                                       "--geometry", "collision"], [str(out / "scene.html")],
+              json_output=False),
+        Stage("Build the constraint graph", ["graph", str(spec), "-o", str(out / "graph")],
+              [str(out / "graph" / "graph.json"), str(out / "graph" / "graph.svg")]),
+        Stage("Plan a manipulation path", ["plan", str(spec), "-o", str(plan), "--seed", str(seed)], [str(plan)]),
+        Stage("Check the plan independently", ["check", str(plan)]),
+        Stage("Animate the plan", ["view", str(plan), "--html", str(out / "plan.html"), "--geometry", "collision"],
+              [str(out / "plan.html")], json_output=False),
+        Stage("Compile the controller bundle", ["compile", str(plan), "-o", str(out / "bundle")],
+              [str(out / "bundle" / "manifest.json")]),
+        Stage("Describe the bundle", ["inspect", str(out / "bundle")]),
+    ]
+
+
+def run_stage(stage: Stage) -> None:
+    command = [sys.executable, "-m", "taskc", *stage.arguments, *(["--json"] if stage.json_output else [])]
+    start = time.perf_counter()
+    completed = subprocess.run(command, check=False, capture_output=True, text=True,
+                               env={**os.environ, "COLUMNS": "120"})
+    stage.seconds = time.perf_counter() - start
+    if stage.json_output and completed.stdout.strip():
+        try:
+            stage.result = json.loads(completed.stdout)
+        except ValueError:
+            stage.result = None
+    if completed.returncode != 0:
+        message = (completed.stderr.strip() or completed.stdout.strip()).splitlines()
+        stage.error = "\n".join(message[-15:]) or f"exit code {completed.returncode}"
+
+
+def key_figures(stage: Stage) -> str:
+    """The few numbers of a stage's JSON output a person looks for first."""
+    result = stage.result
+    if not isinstance(result, dict):
+        return ""
+    wanted = ["ok", "nq", "nv", "active_dof", "success", "plan_time_s", "graph_time_s", "optimize_time_s",
+              "duration_s", "compile_time_s"]
+    parts = [f"{key} = {_short(result[key])}" for key in wanted if key in result]
+    for key in ("states", "transitions", "segments", "violations", "pruned"):
+        if isinstance(result.get(key), list):
+            parts.append(f"{len(result[key])} {key}")
+    files = result.get("files")
+    if isinstance(files, list) and all(isinstance(f, dict) for f in files):
+        parts.append(f"{sum(not f.get('ok', True) for f in files)} invalid files")
+    return ", ".join(parts)
+
+
+def _short(value) -> str:
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
+def segments_table(stage: Stage) -> list[str]:
+    segments = (stage.result or {}).get("segments")
+    if not isinstance(segments, list) or not segments:
+        return []
+    lines = ["", "| # | transition | kind | duration (s) |", "|---|---|---|---|"]
+    for index, segment in enumerate(segments):
+        duration = segment.get("duration_s")
+        lines.append(f"| {index} | `{segment.get('transition')}` | {segment.get('kind')} | "
+                     f"{duration:.3f} |" if isinstance(duration, (int, float)) else
+                     f"| {index} | `{segment.get('transition')}` | {segment.get('kind')} | |")
+    return lines
+
+
+def write_report(spec: Path, out: Path, chain: list[Stage]) -> Path:
+    lines = [f"# taskc demo: `{spec.name}`", "",
+             "Each stage below is a real `taskc` command; rerun any of them by hand.", "",
+             "| stage | command | status | time (s) | figures |", "|---|---|---|---|---|"]
+    for stage in chain:
+        status = "not run" if stage.seconds == 0 and stage.error is None else ("FAILED" if stage.error else "ok")
+        lines.append(f"| {stage.title} | `taskc {' '.join(stage.arguments)}` | {status} | {stage.seconds:.2f} | "
+                     f"{key_figures(stage)} |")
+    for stage in chain:
+        if stage.error:
+            lines += ["", f"## {stage.title} failed", "", "```", stage.error, "```"]
+        if stage.title.startswith("Plan") or stage.title.startswith("Describe the bundle"):
+            table = segments_table(stage)
+            if table:
+                lines += ["", f"## {stage.title}: segments", *table]
+    written = [p for stage in chain if not stage.error and stage.seconds for p in stage.outputs if Path(p).exists()]
+    lines += ["", "## Files", ""] + [f"- `{p}`" for p in written]
+    report = out / "report.md"
+    tmp = report.with_suffix(".md.tmp")
+    tmp.write_text("\n".join(lines) + "\n")
+    os.replace(tmp, report)
+    return report
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("spec", type=Path)
+    parser.add_argument("--out", type=Path, default=Path("out/demo"))
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    chain = stages(args.spec, args.out, args.seed)
+    failed = False
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=console) as bar:
+        task = bar.add_task("demo", total=len(chain))
+        for stage in chain:
+            bar.update(task, description=stage.title)
+            run_stage(stage)
+            bar.advance(task)
+            if stage.error:
+                failed = True
+                break
+    report = write_report(args.spec, args.out, chain)
+    for stage in chain:
+        mark = "[red]FAILED[/]" if stage.error else ("[green]ok[/]" if stage.seconds else "[dim]not run[/]")
+        console.print(f"{mark} {stage.title} ({stage.seconds:.1f} s) {key_figures(stage)}")
+        if stage.error:
+            console.print(stage.error, markup=False)
+    console.print(f"report: {report}; scene and plan animations: {args.out / 'scene.html'}, "
+                  f"{args.out / 'plan.html'} (open in a browser)")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -8,5 +8,6 @@ from taskc.cli import spec_commands  # noqa: F401  (registers validate, schema)
 from taskc.cli import world_commands  # noqa: F401  (registers inspect, view)
 from taskc.cli import graph_commands  # noqa: F401
 from taskc.cli import compile_commands  # noqa: F401  (registers compile)
+from taskc.cli import plan_commands  # noqa: F401  (registers plan, check, bench)
 
 __all__ = ["app"]

@@ -1,0 +1,235 @@
+"""Independent re-validation of a plan file (``taskc check plan.json``).
+
+Rebuilds the world and the graph from the plan's spec (its sha256 and the graph
+hash must match) and checks, on the samples of every segment:
+
+* **constraints**: the segment's transition's path constraints, and its leaf
+  constraints with the right-hand side of the segment's first sample, hold
+  (error <= the spec's ``error_threshold``, 1e-4 by default);
+* **leaf**: objects not grasped in the transition's containing state do not move;
+  grasped objects keep their pose in their gripper (same threshold, on the
+  SE(3) log of the drift);
+* **collision**: between successive samples the trajectory (robot joints
+  interpolated, objects following the leaf) is checked at a resolution of
+  ``fine_step`` (default half the planner's ``validation_step``, in the same
+  displacement-bound metric); every sample and junction is checked with every pair;
+* **limits**: joint position limits, velocity limits, accelerations (finite
+  differences of the sampled velocities), velocities consistent with positions;
+* **continuity**: segments meet (same configuration, same time), junctions lie in
+  the states of the segments they join, the plan starts at the spec's initial
+  placements and ends at its goal.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from taskc.errors import ArtifactError
+from taskc.plan.artifact import read_plan, resolve_spec
+
+
+@dataclass
+class Violation:
+    kind: str
+    segment: int | None
+    t: float | None
+    message: str
+
+    def to_json(self) -> dict:
+        return {"kind": self.kind, "segment": self.segment, "t": self.t, "message": self.message}
+
+    def format(self) -> str:
+        where = "" if self.segment is None else f"segment {self.segment}"
+        if self.t is not None:
+            where += f" at t={self.t:.3f}s"
+        return f"{self.kind}: {where + ': ' if where else ''}{self.message}"
+
+
+class PlanChecker:
+    def __init__(self, world, graph, plan: dict, fine_step: float | None = None, max_violations: int = 50):
+        from taskc.plan.path import Leaf, grasped_objects
+        from taskc.plan.timing import joint_limits
+        from taskc.plan.validation import PathValidator
+
+        self.world, self.graph, self.plan = world, graph, plan
+        settings = world.spec.planner
+        self.threshold = settings.error_threshold
+        self.fine_step = fine_step or settings.validation_step / 2
+        self.validator = PathValidator(world, self.fine_step)
+        self.vmax, self.amax = joint_limits(world)
+        self.violations: list[Violation] = []
+        self.max_violations = max_violations
+        self._Leaf, self._grasped = Leaf, grasped_objects
+        self.samples = 0
+
+    def add(self, kind, segment, t, message) -> None:
+        if len(self.violations) < self.max_violations:
+            self.violations.append(Violation(kind, segment, t, message))
+
+    def run(self) -> list[Violation]:
+        plan, world, graph = self.plan, self.world, self.graph
+        if plan["graph_hash"] != graph.hash:
+            self.add("graph", None, None, f"the plan was made on graph {plan['graph_hash'][:12]}, the spec now gives "
+                     f"{graph.hash[:12]}: re-run `taskc plan`")
+            return self.violations
+        if list(plan["q_names"]) != list(world.q_names):
+            self.add("layout", None, None, "configuration layout differs from the spec's world")
+            return self.violations
+        previous_end = None
+        for segment in plan["segments"]:
+            self._segment(segment, previous_end)
+            previous_end = (np.array(segment["q"][-1]), segment["t_end"], segment["target_state"])
+        self._ends()
+        return self.violations
+
+    # ---------------------------------------------------------------- per segment
+
+    def _segment(self, segment: dict, previous_end) -> None:
+        world, model = self.world, self.world.model
+        index = segment["index"]
+        name = segment["transition"]
+        if name not in self.graph.transitions:
+            self.add("transition", index, None, f"unknown transition `{name}`")
+            return
+        transition = self.graph.transitions[name]
+        times = np.asarray(segment["times"], dtype=float)
+        qs = np.asarray(segment["q"], dtype=float)
+        vs = np.asarray(segment["v"], dtype=float)
+        if np.any(np.diff(times) <= 0):
+            self.add("time", index, None, "sample times are not increasing")
+            return
+        if previous_end is not None:
+            q_end, t_end, state = previous_end
+            if abs(times[0] - t_end) > 1e-9:
+                self.add("continuity", index, times[0], f"starts at {times[0]:.6f}s, previous ended at {t_end:.6f}s")
+            gap = float(np.linalg.norm(pin.difference(model, q_end, qs[0])))
+            if gap > 1e-9:
+                self.add("continuity", index, times[0], f"starts {gap:.3g} away from where the previous segment ended")
+            for s in (state, transition.source):
+                residual = self.graph.states[s].residual(qs[0])
+                if residual >= self.threshold:
+                    self.add("junction", index, times[0], f"junction not in state `{s}` (error {residual:.3g})")
+        grasped = self._grasped(world, self.graph.states[transition.containing_state])
+        rhs = transition.leaf_of(qs[0])
+        constraints = transition.constraints_with_rhs(rhs)
+        leaf = self._Leaf(world, transition, qs[0], grasped, self.threshold, constraints=constraints)
+        data = model.createData()
+        pin.framesForwardKinematics(model, data, qs[0])
+        reference = {}
+        for obj, info in world.objects.items():
+            pose = pin.XYZQUATToSE3(qs[0][info.q_slice])
+            if obj in grasped:
+                frame = world.grippers[grasped[obj]].frame_id
+                reference[obj] = (frame, data.oMf[frame].actInv(pose))
+            else:
+                reference[obj] = (None, pose)
+        self.validator.use_leaf(None)
+        for k in (0, len(qs) - 1):
+            if not self.validator.is_free(qs[k]):
+                pairs = ", ".join(f"{a} / {b}" for a, b in self.validator.colliding_pairs(qs[k]))
+                self.add("collision", index, times[k], f"in collision: {pairs}")
+        for k in range(len(qs)):
+            q, t = qs[k], float(times[k])
+            self.samples += 1
+            residual = leaf.residual(q)
+            if residual > self.threshold:
+                self.add("constraint", index, t, f"constraints of `{name}` violated (error {residual:.3g} > "
+                         f"{self.threshold:g})")
+            pin.framesForwardKinematics(model, data, q)
+            for obj, (frame, ref) in reference.items():
+                pose = pin.XYZQUATToSE3(q[world.objects[obj].q_slice])
+                current = pose if frame is None else data.oMf[frame].actInv(pose)
+                drift = float(np.linalg.norm(pin.log6(ref.actInv(current)).vector))
+                if drift > self.threshold:
+                    what = f"moved in its gripper `{grasped[obj]}`" if frame is not None else "moved while not grasped"
+                    self.add("leaf", index, t, f"object `{obj}` {what} by {drift:.3g}")
+            if not world.within_limits(q, 1e-9):
+                self.add("joint-limit", index, t, "configuration outside the joint limits")
+            over = np.abs(vs[k]) > self.vmax * (1 + 1e-6) + 1e-9
+            if over.any():
+                i = int(np.flatnonzero(over)[0])
+                self.add("velocity", index, t, f"{self.plan.get('v_names', ['?'] * model.nv)[i]}: |v| "
+                         f"{abs(vs[k][i]):.4g} > {self.vmax[i]:.4g}")
+        limited = np.isfinite(self.amax)
+        for k in range(len(qs) - 1):
+            dt = times[k + 1] - times[k]
+            acc = (vs[k + 1] - vs[k]) / dt
+            over = np.abs(acc) > self.amax * (1 + 1e-3) + 1e-6
+            if over.any():
+                i = int(np.flatnonzero(over)[0])
+                self.add("acceleration", index, float(times[k]), f"{self.plan.get('v_names', ['?'] * model.nv)[i]}: "
+                         f"|a| {abs(acc[i]):.4g} > {self.amax[i]:.4g}")
+            mean = pin.difference(model, qs[k], qs[k + 1]) / dt
+            expected = 0.5 * (vs[k] + vs[k + 1])
+            mismatch = np.abs(mean - expected)[limited]
+            tolerance = 0.05 * self.vmax[limited] + 1e-3
+            if np.any(mismatch > tolerance):
+                self.add("velocity", index, float(times[k]), "velocities inconsistent with positions "
+                         f"(mismatch {float(mismatch.max()):.3g} rad/s)")
+            self._check_between(leaf, grasped, qs[k], qs[k + 1], index, float(times[k]))
+
+    def _check_between(self, leaf, grasped, qa, qb, index, t) -> None:
+        distance = self.validator.metric.distance(qa, qb)
+        n = math.ceil(distance / self.fine_step)
+        if n <= 1 and self.validator.is_free(qb):
+            return
+        self.validator.use_leaf(grasped)
+        for j in range(1, n + 1):
+            q = leaf.follow(pin.interpolate(self.world.model, qa, qb, j / n))
+            if not self.validator.is_free(q):
+                pairs = ", ".join(f"{a} / {b}" for a, b in self.validator.colliding_pairs(q))
+                self.add("collision", index, t, f"in collision between samples: {pairs}")
+                self.validator.use_leaf(None)
+                return
+        self.validator.use_leaf(None)
+
+    # ---------------------------------------------------------------- start and end
+
+    def _ends(self) -> None:
+        plan, world = self.plan, self.world
+        if not plan["segments"]:
+            self.add("empty", None, None, "the plan has no segment")
+            return
+        goal = world.spec.task.goal
+        first = np.asarray(plan["segments"][0]["q"][0], dtype=float)
+        last = np.asarray(plan["segments"][-1]["q"][-1], dtype=float)
+        initial = world.initial_configuration()
+        for name, info in world.objects.items():
+            error = pin.log6(pin.XYZQUATToSE3(initial[info.q_slice]).actInv(pin.XYZQUATToSE3(first[info.q_slice])))
+            if np.linalg.norm(error.linear) > goal.position_tolerance:
+                self.add("start", 0, 0.0, f"object `{name}` does not start at its initial placement")
+        for name, pose in world.goal_object_poses().items():
+            error = pin.log6(pose.actInv(world.object_pose(last, name))).vector
+            if np.linalg.norm(error[:3]) > goal.position_tolerance or np.linalg.norm(error[3:]) > goal.orientation_tolerance:
+                self.add("goal", len(plan["segments"]) - 1, plan["segments"][-1]["t_end"],
+                         f"object `{name}` ends {np.linalg.norm(error[:3]):.4g} m / {np.linalg.norm(error[3:]):.4g} rad "
+                         "from its goal")
+        for robot, joints in goal.robots.items():
+            for joint, value in joints.items():
+                if abs(last[world.joint_q_index(robot, joint)] - value) > 1e-6:
+                    self.add("goal", len(plan["segments"]) - 1, plan["segments"][-1]["t_end"],
+                             f"robot `{robot}` joint `{joint}` ends at {last[world.joint_q_index(robot, joint)]:.6g}, "
+                             f"goal {value:.6g}")
+
+
+def check_plan(path: str | Path, fine_step: float | None = None) -> tuple[list[Violation], dict]:
+    """Check a plan file; returns (violations, info). ArtifactError if it cannot be read or matched."""
+    from taskc.graph import build_graph
+    from taskc.world import build_world
+
+    plan = read_plan(path)
+    spec_path = resolve_spec(plan, path)
+    world = build_world(spec_path)
+    graph = build_graph(world)
+    checker = PlanChecker(world, graph, plan, fine_step)
+    violations = checker.run()
+    info = {"segments": len(plan["segments"]), "samples": checker.samples,
+            "collision_checks": checker.validator.checks, "fine_step": checker.fine_step}
+    if not isinstance(plan.get("segments"), list):
+        raise ArtifactError(f"{path}: no segments")
+    return violations, info

@@ -26,15 +26,18 @@ def polygon_normal(vertices: np.ndarray) -> np.ndarray:
 
 def polygon_problem(points: list[list[float]], tolerance: float = PLANARITY_TOLERANCE) -> tuple[str, str] | None:
     """``(message, hint)`` saying what is wrong with the polygon, or None when it is valid."""
-    vertices = np.asarray(points, dtype=float)
+    with np.errstate(all="ignore"):  # absurd coordinates (1e300) overflow: reported, not warned
+        return _problem(np.asarray(points, dtype=float), tolerance)
+
+
+def _problem(vertices: np.ndarray, tolerance: float) -> tuple[str, str] | None:
     count = len(vertices)
     for i in range(count):
         if np.linalg.norm(vertices[i] - vertices[i - 1]) <= tolerance:
             return (f"vertex {i} repeats vertex {(i - 1) % count}",
                     "remove the repeated vertex; a polygon needs 3 distinct vertices or more")
-    with np.errstate(all="ignore"):
-        normal = polygon_normal(vertices)
-        doubled_area = float(np.linalg.norm(normal))
+    normal = polygon_normal(vertices)
+    doubled_area = float(np.linalg.norm(normal))
     if not math.isfinite(doubled_area):
         return "the polygon's coordinates are too large to compute with", "coordinates are in metres"
     if doubled_area <= tolerance:

@@ -460,10 +460,17 @@ class _Compiler:
         ids_a = self.world_frame(frame_a)
         ids_b = self.world_frame(frame_b)
         series = np.empty((len(times), 7))
+        planned = {side: np.empty((len(times), 7)) for side, k in (("a", a_kind), ("b", b_kind)) if k == "measured"}
         for k, q in enumerate(qs):
             world.forward(q)
-            series[k] = se3_to_xyzquat(world.data.oMf[ids_a].actInv(world.data.oMf[ids_b]))
+            T_a, T_b = world.data.oMf[ids_a], world.data.oMf[ids_b]
+            series[k] = se3_to_xyzquat(T_a.actInv(T_b))
+            for side, rows in planned.items():
+                rows[k] = se3_to_xyzquat(T_a if side == "a" else T_b)
         arrays[key] = series
+        prefix = f"task{entry['template_index']}"
+        for side, rows in planned.items():
+            arrays[f"{prefix}__planned_{side}"] = rows
         measured = ["joint encoders"]
         if decision["used"]:
             measured += [f"{t} pose in {decision['camera']} (vision)" for t in decision["tags"]]
@@ -480,11 +487,14 @@ class _Compiler:
             world.forward(qs[0])
             T_g = world.data.oMf[world.grippers[roles.gripper].frame_id]
             grasp = se3_to_xyzquat(T_g.actInv(world.data.oMf[ids_b])).tolist()
+        def planned_key(side, kind):
+            return {"planned_key": f"{prefix}__planned_{side}"} if kind == "measured" else {}
+
         entry.update({
             "robot": robot,
-            "frame_a": {"name": frame_a, "kind": a_kind},
-            "frame_b": {"name": frame_b, "kind": b_kind, **({"gripper": roles.gripper, "T_gripper_b": grasp}
-                                                          if grasp is not None else {})},
+            "frame_a": {"name": frame_a, "kind": a_kind, **planned_key("a", a_kind)},
+            "frame_b": {"name": frame_b, "kind": b_kind, **planned_key("b", b_kind),
+                        **({"gripper": roles.gripper, "T_gripper_b": grasp} if grasp is not None else {})},
             "measurement": measurement,
             "measured_inputs": measured,
             "reference": ({"kind": "frozen_at_start", "key": key,
@@ -521,7 +531,7 @@ class _Compiler:
         base.update(camera=camera.name, tags=names, visibility=report.to_dict())
         if report.visible_fraction + 1e-9 >= task.vision.min_visible_fraction:
             return {**base, "used": True,
-                    "reason": f"{', '.join(names)} predicted visible from {camera.name} on "
+                    "reason": f"{', '.join(report.seen)} predicted visible from {camera.name} on "
                               f"{report.visible_fraction:.0%} of the segment"}
         return {**base, "reason": f"{', '.join(names)} predicted visible on only {report.visible_fraction:.0%} "
                                   f"of the segment (needs {task.vision.min_visible_fraction:.0%}); first at "

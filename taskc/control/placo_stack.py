@@ -38,6 +38,12 @@ from taskc.control.compiler import se3_to_xyzquat, xyzquat_to_se3
 from taskc.errors import ArtifactError
 
 
+#: Joint limits are widened by this much (rad or m) in PlaCo. Plans run along joint limits
+#: (time-optimal timing, projections clamp onto them); with a limit met exactly, PlaCo's
+#: hard limit constraint and a scaled task become nearly infeasible (scale ~1e-5).
+LIMIT_SLACK = 1e-6
+
+
 def _origin(element, T: pin.SE3) -> None:
     rpy = pin.rpy.matrixToRpy(T.rotation)
     ET.SubElement(element, "origin", xyz=" ".join(f"{x:.17g}" for x in T.translation),
@@ -129,6 +135,9 @@ def build_placo_robot(manifest: dict, robot_name: str) -> PlacoRobot:
     robot = PlacoRobot(robot_name, wrapper, root_link, base, list(desc["joints"]), fingers, gripper_links)
     for name, _, _ in virtual:
         robot.frame_ids[name] = wrapper.model.getFrameId(name)
+    for joint in robot.joints:
+        lower, upper = wrapper.get_joint_limits(joint)
+        wrapper.set_joint_limits(joint, float(lower) - LIMIT_SLACK, float(upper) + LIMIT_SLACK)
     scale = float(desc.get("velocity_scale", 1.0))
     if scale != 1.0:
         for joint in robot.joints:
@@ -182,7 +191,8 @@ class SegmentStack:
         self.posture = None
         self.posture_gain = None
         self.posture_ref = None
-        self.measured_frames: set[str] = set()
+        #: measured frame -> its planned world poses (N x 7), to predict it one tick ahead
+        self.measured_frames: dict[str, np.ndarray | None] = {}
         self.tasks_summary: list[dict] = []
         for joint in robot.finger_joints:
             self.solver.mask_dof(joint)
@@ -231,7 +241,8 @@ class SegmentStack:
         if spec["kind"] == "robot":
             return spec["name"]
         if spec["kind"] == "measured":
-            self.measured_frames.add(spec["name"])
+            planned = self.arrays.get(spec.get("planned_key", ""))
+            self.measured_frames[spec["name"]] = planned
             return f"measured/{spec['name']}"
         if spec["kind"] == "held":
             frame = f"held/{spec['gripper']}/{spec['name']}"
@@ -240,9 +251,19 @@ class SegmentStack:
 
     # ---------------------------------------------------------------- running
 
-    def _measure(self, measured_q: np.ndarray, world_pose_of) -> None:
-        for name in self.measured_frames:
-            self.robot.place_measured(f"measured/{name}", world_pose_of(name, measured_q))
+    def _measure(self, measured_q: np.ndarray, world_pose_of, k: int | None = None) -> None:
+        """Place the measured frames; with ``k``, predicted at ``t[k+1]`` by the plan's motion over the tick.
+
+        A measurement made at ``t[k]`` drives the robot until ``t[k+1]``: a frame that moves
+        along the plan (an object carried by another robot) is moved forward by its planned
+        displacement, ``T(t[k+1]) = T_measured(t[k]) · T*(t[k])^-1 · T*(t[k+1])``, so the
+        controller does not lag it by one tick.
+        """
+        for name, planned in self.measured_frames.items():
+            T = world_pose_of(name, measured_q)
+            if k is not None and planned is not None and k + 1 < len(planned):
+                T = T * xyzquat_to_se3(planned[k]).actInv(xyzquat_to_se3(planned[k + 1]))
+            self.robot.place_measured(f"measured/{name}", T)
 
     def start(self, measured_q: np.ndarray, world_pose_of) -> None:
         """Segment entry: place held frames at the measured grasp, freeze frozen references."""
@@ -268,18 +289,21 @@ class SegmentStack:
         """One control tick from ``t[k]`` to ``t[k+1]``."""
         if encoders is not None:
             self.robot.set_joints(encoders)
-        self._measure(measured_q, world_pose_of)
-        self.robot.wrapper.update_kinematics()
         dt = float(self.times[k + 1] - self.times[k])
         if dt <= 0:
             return
         self.solver.dt = dt
-        for rel in self.relative:
+        # The error is measured now (t[k]); the target is set for t[k+1] with the measured frames predicted there.
+        self._measure(measured_q, world_pose_of)
+        self.robot.wrapper.update_kinematics()
+        currents = [pin.SE3(self.robot.wrapper.get_T_a_b(rel.frame_a, rel.frame_b)) for rel in self.relative]
+        self._measure(measured_q, world_pose_of, k)
+        self.robot.wrapper.update_kinematics()
+        for rel, current in zip(self.relative, currents):
             if rel.frozen:
                 target = rel.frozen_value
             else:
                 now, nxt = xyzquat_to_se3(rel.reference[k]), xyzquat_to_se3(rel.reference[k + 1])
-                current = pin.SE3(self.robot.wrapper.get_T_a_b(rel.frame_a, rel.frame_b))
                 left = _decay(rel.entry.get("gain"), dt)
                 target = nxt * pin.exp6(left * pin.log6(now.actInv(current)).vector) if left > 0 else nxt
             rel.task.T_a_b = target.homogeneous

@@ -74,11 +74,13 @@ class VisibilityReport:
     first_failure: str | None = None
     min_pixels: float | None = None
     per_sample: list[bool] = field(default_factory=list)
+    seen: list[str] = field(default_factory=list)  # tags found visible at some sample
 
     def to_dict(self) -> dict:
         return {"visible_fraction": round(self.visible_fraction, 4), "samples": self.samples,
                 "first_failure_t": self.first_failure_t, "first_failure": self.first_failure,
-                "min_tag_pixels": None if self.min_pixels is None else round(self.min_pixels, 1)}
+                "min_tag_pixels": None if self.min_pixels is None else round(self.min_pixels, 1),
+                "seen_tags": self.seen}
 
 
 def cameras(world: World) -> dict[str, CameraInfo]:
@@ -202,6 +204,7 @@ class VisibilityChecker:
         count = len(times)
         picks = np.unique(np.linspace(0, count - 1, min(count, max_samples)).round().astype(int))
         flags = []
+        seen_tags: set[str] = set()
         first_t = first_reason = None
         min_pixels = None
         for i in picks:
@@ -209,18 +212,24 @@ class VisibilityChecker:
             pin.updateFramePlacements(self.world.model, self.world.data)
             ok = True
             for tag_set in tag_sets:
-                views = [self.view(qs[i], camera, tag, update=False) for tag in tag_set]
-                seen = [v for v in views if v.visible]
-                if seen:
-                    best = max(v.pixels for v in seen)
-                    min_pixels = best if min_pixels is None else min(min_pixels, best)
+                # The tag seen last time first: one visible tag per set is enough.
+                order = sorted(tag_set, key=lambda t: t.name not in seen_tags)
+                views = []
+                for tag in order:
+                    views.append(self.view(qs[i], camera, tag, update=False))
+                    if views[-1].visible:
+                        seen_tags.add(tag.name)
+                        break
+                if views and views[-1].visible:
+                    min_pixels = views[-1].pixels if min_pixels is None else min(min_pixels, views[-1].pixels)
                     continue
                 ok = False
                 if first_reason is None:
                     first_t, first_reason = float(times[i]), "; ".join(v.reason for v in views)
             flags.append(ok)
         fraction = float(np.mean(flags)) if flags else 0.0
-        return VisibilityReport(fraction, len(flags), first_t, first_reason, min_pixels, flags)
+        return VisibilityReport(fraction, len(flags), first_t, first_reason, min_pixels, flags,
+                                sorted(seen_tags))
 
 
 def _worst(values: np.ndarray, limit: float) -> float:

@@ -34,21 +34,8 @@ from taskc.graph.graph import ConstraintGraph, State, Transition
 
 
 def spec_location(world, path: tuple) -> str:
-    """``file:line: dotted.path`` of a spec entry (line when the spec's source map is available)."""
-    from taskc.spec.yamlsource import dotted, parse_yaml  # the spec engineer's positioned reader
-
-    where = str(world.spec_path)
-    try:
-        parsed = parse_yaml(world.spec_path.read_text(), where)
-        source_map = parsed.source_map  # the spec loader's API is young: use what it offers
-        finder = getattr(source_map, "entry", None) or getattr(source_map, "key", None) or source_map.value
-        position = finder(tuple(path))
-        if position is not None:
-            where += f":{position.line}:{position.column}"
-        text = dotted(tuple(path))
-    except Exception:  # noqa: BLE001 - a location is a courtesy; never fail on it
-        text = ".".join(str(p) if not isinstance(p, int) else f"[{p}]" for p in path).replace(".[", "[")
-    return f"{where}: {text}"
+    """``file:line:column: dotted.path`` of a spec entry (see :meth:`SpecDocument.location`)."""
+    return world.document.location(path)
 
 
 # --------------------------------------------------------------------------- rules

@@ -24,7 +24,7 @@ from taskc.errors import SpecError, SpecIssue
 from taskc.spec.crosscheck import crosscheck
 from taskc.spec.messages import show, validation_issues
 from taskc.spec.models import Spec
-from taskc.spec.yamlsource import SourceMap, line_column, parse_yaml
+from taskc.spec.yamlsource import SourceMap, dotted, line_column, parse_yaml
 
 
 @dataclass
@@ -40,6 +40,15 @@ class SpecDocument:
     def base_dir(self) -> Path:
         """Directory relative paths of the spec are resolved from."""
         return self.path.parent
+
+    def location(self, path: tuple) -> str:
+        """``file:line:column: dotted.path`` of the entry at document ``path`` (or its closest written ancestor).
+
+        ``path`` mixes keys and list indices: ``("task", "goal", "objects", "cube")``.
+        """
+        position = self.source_map.key(tuple(path))
+        where = str(self.path) if position is None else f"{self.path}:{position.line}:{position.column}"
+        return f"{where}: {dotted(tuple(path))}"
 
 
 def load_spec(path: str | Path) -> SpecDocument:

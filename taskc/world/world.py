@@ -56,8 +56,7 @@ class ObjectInfo:
 class World:
     """Everything taskc knows about the scene, built once from a spec (see :func:`build_world`)."""
 
-    spec: Spec
-    spec_path: Path
+    document: SpecDocument
     model: pin.Model
     collision_model: pin.GeometryModel
     visual_model: pin.GeometryModel
@@ -75,6 +74,14 @@ class World:
     robot_joint_names: dict[str, list[str]] = field(default_factory=dict)
     data: pin.Data = field(init=False)
     collision_data: pin.GeometryData = field(init=False)
+
+    @property
+    def spec(self) -> Spec:
+        return self.document.spec
+
+    @property
+    def spec_path(self) -> Path:
+        return self.document.path
 
     def __post_init__(self):
         self.data = self.model.createData()
@@ -286,7 +293,7 @@ def build_world(source: SpecDocument | str | Path) -> World:
         active_v[model.idx_vs[joint_id]] = False
 
     return World(
-        spec=spec, spec_path=document.path, model=model, collision_model=collision,
+        document=document, model=model, collision_model=collision,
         visual_model=assembled.visual, grippers=grippers, handles=handles, objects=objects,
         surfaces=assembled.surfaces, q_names=_q_names(model), locked_q=locked_q, active_v=active_v,
         lower=lower, upper=upper, pair_report=report, robot_q=robot_q, robot_joint_names=robot_joint_names,

@@ -156,9 +156,29 @@ class TemplateSet:
         return self.templates[kind]
 
 
+_CACHE: dict[tuple, Template] = {}
+
+
 def load_template(path: str | Path) -> Template:
-    """Read and validate one template file; raises :class:`SpecError` with every issue (line:column)."""
+    """Read and validate one template file; raises :class:`SpecError` with every issue (line:column).
+
+    Valid templates are cached by (path, mtime, size): a copy is returned.
+    """
     path = Path(path)
+    try:
+        stat = path.stat()
+        key = (str(path.resolve()), stat.st_mtime_ns, stat.st_size)
+    except OSError:
+        key = None
+    if key in _CACHE:
+        return _CACHE[key].model_copy(deep=True)
+    template = _load_template_uncached(path)
+    if key is not None:
+        _CACHE[key] = template.model_copy(deep=True)
+    return template
+
+
+def _load_template_uncached(path: Path) -> Template:
     shown = str(path)
     try:
         text = path.read_text(encoding="utf-8-sig")

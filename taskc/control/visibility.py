@@ -119,6 +119,15 @@ class VisibilityChecker:
             for g in info.geometries:
                 self._owner[g] = info.name
         self.request = coal.CollisionRequest()
+        # Bounding spheres (centre in the geometry frame, radius) for a vectorized broad phase.
+        centres, radii = [], []
+        for obj in self.geometries:
+            geometry = obj.geometry
+            geometry.computeLocalAABB()
+            centres.append(np.array(geometry.aabb_center, dtype=float))
+            radii.append(float(geometry.aabb_radius))
+        self._centres = np.array(centres).reshape(-1, 3)
+        self._radii = np.array(radii)
 
     def _excluded(self, camera: CameraInfo, tag: TagInfo) -> set[int]:
         model = self.world.model
@@ -181,16 +190,20 @@ class VisibilityChecker:
         if length <= 0:
             return None
         z_axis = direction / np.linalg.norm(direction)
-        helper = np.array([1.0, 0, 0]) if abs(z_axis[0]) < 0.9 else np.array([0, 1.0, 0])
-        x_axis = np.cross(helper, z_axis)
-        x_axis /= np.linalg.norm(x_axis)
-        rotation = np.column_stack([x_axis, np.cross(z_axis, x_axis), z_axis])
+        rotation = _frame_with_z(z_axis)
+        data = self.world.collision_data
+        # Broad phase: geometries whose bounding sphere meets the segment.
+        centres = np.array([data.oMg[i].act(self._centres[i]) for i in range(len(self.geometries))])
+        along = np.clip((centres - start) @ z_axis, 0.0, length)
+        closest = start + along[:, None] * z_axis
+        near = np.linalg.norm(centres - closest, axis=1) <= self._radii + RAY_RADIUS
+        candidates = [int(i) for i in np.flatnonzero(near) if int(i) not in excluded]
+        if not candidates:
+            return None
         capsule = coal.Capsule(RAY_RADIUS, length)
         pose = coal.Transform3s(rotation, start + z_axis * length / 2)
-        data = self.world.collision_data
-        for index, obj in enumerate(self.geometries):
-            if index in excluded:
-                continue
+        for index in candidates:
+            obj = self.geometries[index]
             placement = data.oMg[index]
             result = coal.CollisionResult()
             if coal.collide(capsule, pose, obj.geometry, coal.Transform3s(placement.rotation, placement.translation),
@@ -236,3 +249,14 @@ def _worst(values: np.ndarray, limit: float) -> float:
     """The coordinate farthest outside ``[0, limit]``."""
     low, high = values.min(), values.max()
     return low if -low > high - limit else high
+
+
+def _frame_with_z(z: np.ndarray) -> np.ndarray:
+    """A rotation whose third column is the unit vector ``z``."""
+    if abs(z[0]) < 0.9:  # x = e_x × z
+        x = np.array([0.0, -z[2], z[1]])
+    else:  # x = e_y × z
+        x = np.array([z[2], 0.0, -z[0]])
+    x /= np.linalg.norm(x)
+    y = np.array([z[1] * x[2] - z[2] * x[1], z[2] * x[0] - z[0] * x[2], z[0] * x[1] - z[1] * x[0]])
+    return np.column_stack([x, y, z])

@@ -31,8 +31,45 @@ def to_dot(graph: ConstraintGraph) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: Column offset of each waypoint kind between a state (column 4k, k grasps) and the next (4k + 4).
+_WAYPOINT_COLUMN = {"pregrasp": 1, "intersec": 2, "preplace": 3}
+
+
+def layer_of(graph: ConstraintGraph, name: str) -> int:
+    """Column of a state in the layered drawing: 4 per grasp, waypoints in between (as the paper's Fig. 4)."""
+    state = graph.states[name]
+    if not state.is_waypoint:
+        return 4 * len(state.grasps)
+    before = graph.states[state.between[0]]
+    offset = _WAYPOINT_COLUMN[state.kind] if state.kind != "pregrasp" or graph.states[state.between[1]] else 1
+    return 4 * len(before.grasps) + offset
+
+
+def _row_key(graph: ConstraintGraph, name: str) -> tuple:
+    """Order within a column: by the grasps a state holds, a waypoint's after its own, so chains line up."""
+    state = graph.states[name]
+    grasps = sorted(graph.states[state.between[0]].grasps) + [state.approach] if state.is_waypoint else \
+        sorted(state.grasps)
+    return (tuple(grasps), name)
+
+
+def _layered_positions(graph: ConstraintGraph, names: list[str]) -> dict[str, tuple[float, float]]:
+    columns: dict[int, list[str]] = {}
+    for name in names:
+        columns.setdefault(layer_of(graph, name), []).append(name)
+    position = {}
+    for layer, members in columns.items():
+        members.sort(key=lambda n: _row_key(graph, n))
+        for row, name in enumerate(members):
+            position[name] = (float(layer), (len(members) - 1) / 2.0 - row)
+    return position
+
+
 def draw(graph: ConstraintGraph, path: str | Path, max_labels: int = 40) -> Path:
-    """Draw the graph to ``path`` (``.svg`` or ``.png``, by suffix) with a deterministic layout."""
+    """Draw the graph to ``path`` (``.svg`` or ``.png``, by suffix), left to right by number of grasps.
+
+    The layout is deterministic: columns by :func:`layer_of`, states in name order within a column.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -40,15 +77,16 @@ def draw(graph: ConstraintGraph, path: str | Path, max_labels: int = 40) -> Path
     import networkx as nx
 
     g = nx.MultiDiGraph()
-    for state in graph.states.values():
-        g.add_node(state.name)
+    for name in sorted(graph.states, key=lambda n: (layer_of(graph, n), n)):
+        g.add_node(name, layer=layer_of(graph, name))
     for t in graph.transitions.values():
         if t.source != t.target:
             g.add_edge(t.source, t.target, kind=t.kind, name=t.name)
-    n = max(len(g), 1)
-    size = min(4 + 1.2 * n ** 0.5 * 2, 40)
-    figure, axes = plt.subplots(figsize=(size, size * 0.75))
-    position = nx.kamada_kawai_layout(g) if 1 < len(g) <= 200 else nx.spring_layout(g, seed=0)
+    columns = len({d["layer"] for _, d in g.nodes(data=True)})
+    rows = max([sum(1 for _, d in g.nodes(data=True) if d["layer"] == layer)
+                for layer in {d["layer"] for _, d in g.nodes(data=True)}] or [1])
+    figure, axes = plt.subplots(figsize=(min(3 + 2.6 * columns, 60), min(2 + 1.3 * rows, 60)))
+    position = _layered_positions(graph, list(g.nodes))
     colours = [_COLOURS[graph.states[s].kind] for s in g.nodes]
     nx.draw_networkx_nodes(g, position, node_color=colours, node_size=900, ax=axes,
                            edgecolors=["black" if s == graph.initial_state else "none" for s in g.nodes])
@@ -57,8 +95,9 @@ def draw(graph: ConstraintGraph, path: str | Path, max_labels: int = 40) -> Path
         nx.draw_networkx_edges(g, position, edgelist=edges, edge_color=colour, ax=axes, arrows=True,
                                connectionstyle="arc3,rad=0.12", node_size=900)
     if len(g) <= max_labels:
-        nx.draw_networkx_labels(g, position, labels={s: s.replace(" | ", "\n| ").replace(" : ", "\n: ")
-                                                     for s in g.nodes}, font_size=7, ax=axes)
+        below = {name: (x, y - 0.16) for name, (x, y) in position.items()}  # under the node, off the edges
+        nx.draw_networkx_labels(g, below, labels={s: s.replace(" | ", "\n| ").replace(" : ", "\n: ")
+                                                  for s in g.nodes}, font_size=7, ax=axes, verticalalignment="top")
     loops = sum(1 for t in graph.transitions.values() if t.kind == "loop")
     axes.set_title(f"{graph.world.spec.name}: {len(graph.states)} states, {len(graph.transitions)} transitions "
                    f"({loops} loops not drawn)")
@@ -67,6 +106,7 @@ def draw(graph: ConstraintGraph, path: str | Path, max_labels: int = 40) -> Path
     kinds = sorted({t.kind for t in graph.transitions.values()})
     axes.legend([Line2D([0], [0], color=_EDGE_COLOURS[k]) for k in kinds], kinds, loc="lower right", fontsize=7)
     axes.axis("off")
+    axes.margins(0.12)
     path = Path(path)
     figure.savefig(path, bbox_inches="tight", metadata={"Date": None} if path.suffix == ".svg" else None)
     plt.close(figure)

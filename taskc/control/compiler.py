@@ -71,6 +71,14 @@ class PlanData:
     spec_sha256: str | None
 
 
+def _jsonable(value):
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"{type(value).__name__} is not JSON serializable")
+
+
 def read_plan(plan) -> PlanData:
     """A plan artifact from a dict, a JSON path, or an object with ``to_dict()`` / ``to_json()``."""
     spec_path = None
@@ -115,7 +123,7 @@ def read_plan(plan) -> PlanData:
                                     t_start, float(relative[-1]), relative, q))
     if not segments:
         raise CompileError("the plan has no segment")
-    text = json.dumps(raw, sort_keys=True, separators=(",", ":"))
+    text = json.dumps(raw, sort_keys=True, separators=(",", ":"), default=_jsonable)
     spec = raw.get("spec") or {}
     return PlanData(raw, hashlib.sha256(text.encode()).hexdigest(), list(raw.get("q_names", [])), segments,
                     spec_path or spec.get("path"), spec.get("sha256"))

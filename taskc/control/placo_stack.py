@@ -37,7 +37,6 @@ import placo
 from taskc.control.compiler import se3_to_xyzquat, xyzquat_to_se3
 from taskc.errors import ArtifactError
 
-
 #: Joint limits are widened by this much (rad or m) in PlaCo. Plans run along joint limits
 #: (time-optimal timing, projections clamp onto them); with a limit met exactly, PlaCo's
 #: hard limit constraint and a scaled task become nearly infeasible (scale ~1e-5).

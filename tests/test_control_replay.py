@@ -1,0 +1,103 @@
+"""Evidence on REAL plans (taskc.plan, seed 0, planned once per session for every example spec).
+
+For every example: each segment's stack instantiates in PlaCo; replaying the bundle open
+loop in PlaCo alone, with the plan's configurations as the measurements of everything
+outside each robot, reproduces the plan within 1 mm on every gripper frame and every
+held object frame; compiling takes at most 1 s.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = sorted(p.stem for p in (ROOT / "specs").glob("*.yaml"))
+
+try:
+    from taskc.plan.planner import plan_spec
+except ImportError as error:  # pragma: no cover - the planner is part of taskc
+    plan_spec = None
+    PLANNER_MISSING = f"taskc.plan.planner is not importable ({error})"
+
+
+@pytest.fixture(scope="session")
+def real_plans(tmp_path_factory):
+    """spec name -> (world, graph, plan dict), planned once with seed 0."""
+    if plan_spec is None:
+        pytest.skip(PLANNER_MISSING)
+    from taskc.graph import build_graph
+    from taskc.world import build_world
+
+    out = {}
+    directory = tmp_path_factory.mktemp("plans")
+    for name in EXAMPLES:
+        spec = ROOT / "specs" / f"{name}.yaml"
+        outcome = plan_spec(spec, directory / f"{name}.plan.json", seed=0)
+        if not outcome.success:
+            out[name] = None
+            continue
+        world = build_world(spec)
+        out[name] = (world, build_graph(world, prune=False), outcome.plan)
+    return out
+
+
+def _get(real_plans, name):
+    if real_plans.get(name) is None:
+        pytest.fail(f"the planner found no plan for {name} with seed 0")
+    return real_plans[name]
+
+
+@pytest.fixture(scope="session")
+def compiled(real_plans):
+    from taskc.control import compile_bundle
+
+    bundles = {}
+    for name in EXAMPLES:
+        if real_plans.get(name) is None:
+            continue
+        world, graph, plan = real_plans[name]
+        compile_bundle(plan, graph, world=world)  # warm the template cache
+        bundles[name] = compile_bundle(plan, graph, world=world)
+    return bundles
+
+
+@pytest.mark.parametrize("name", EXAMPLES)
+def test_compile_time_within_one_second(name, real_plans, compiled):
+    _get(real_plans, name)
+    assert compiled[name].compile_time_s <= 1.0
+
+
+@pytest.mark.parametrize("name", EXAMPLES)
+def test_roles_and_stacks_follow_the_transitions(name, real_plans, compiled):
+    _, _, plan = _get(real_plans, name)
+    bundle = compiled[name]
+    assert [s["transition"] for s in bundle.segments] == [s["transition"] for s in plan["segments"]]
+    for segment in bundle.segments:
+        assert segment["roles"]["from"] == "graph"
+        relations = [t["relation"] for t in segment["tasks"] if t["type"] == "relative_pose"]
+        expected = {"grasp": ["object_in_gripper"], "release": ["object_in_gripper"],
+                    "lift": ["object_in_surface"], "put": ["object_in_surface"]}.get(segment["kind"])
+        if expected is not None:
+            assert relations == expected, segment["transition"]
+        if segment["kind"] == "grasp":
+            assert [a["command"] for a in segment["gripper_actions"]["at_end"]] == ["close"]
+
+
+@pytest.mark.parametrize("name", EXAMPLES)
+def test_open_loop_replay_within_one_millimetre(name, real_plans, compiled, tmp_path):
+    from taskc.control import load_bundle, write_bundle
+    from taskc.control.replay import replay_bundle
+
+    world, _, _ = _get(real_plans, name)
+    bundle = load_bundle(write_bundle(compiled[name], tmp_path / "bundle"))
+    report = replay_bundle(bundle, world)
+    grippers = set(world.grippers)
+    assert grippers <= set(report.position_error)
+    assert set(report.position_error) - grippers, "no held object frame was compared"
+    for frame, error in report.position_error.items():
+        assert error < 1e-3, f"{name}: {frame} off by {error * 1e3:.3f} mm"
+    assert report.min_scale > 0.5  # scaled tasks were never starved
+    print(f"{name}: replay max error per frame (mm):",
+          {k: round(v * 1e3, 4) for k, v in report.position_error.items()})

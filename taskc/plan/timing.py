@@ -150,7 +150,14 @@ def _sample(world, leaf, qs, ss, tangents, profile: Profile, max_dt: float) -> T
     model = world.model
     T = profile.duration
     n = max(1, math.ceil(T / max_dt - 1e-9))
-    times = sorted(set([k * T / n for k in range(n + 1)] + [t for t in profile.switch_times() if 0 < t < T]))
+    candidates = sorted([k * T / n for k in range(n + 1)] + [t for t in profile.switch_times() if 0 < t < T])
+    # Merge times closer than 1 ns (a triangle profile's two switches coincide; a switch may fall on the
+    # grid): the plan file rounds times to 12 decimals, where near-equal samples would collide.
+    times = [candidates[0]]
+    for t in candidates[1:]:
+        if t - times[-1] > 1e-9:
+            times.append(t)
+    times[-1] = T
     times = np.array(times)
     out_q = np.empty((len(times), model.nq))
     out_v = np.zeros((len(times), model.nv))

@@ -69,6 +69,11 @@ task:
   goal:
     objects:
       cube: {pose: {position: [0.45, 0.15, 0.025]}}
+    # Back to the ready pose once the cube is placed.
+    robots:
+      panda: {panda_joint1: 0.0, panda_joint2: -0.7853981633974483, panda_joint3: 0.0,
+              panda_joint4: -2.356194490192345, panda_joint5: 0.0, panda_joint6: 1.5707963267948966,
+              panda_joint7: 0.7853981633974483}
 
 planner:
   seed: 0

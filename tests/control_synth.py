@@ -63,23 +63,20 @@ def synthetic_plan(world: World, handle: str = "cube/top_x", gripper: str = "pan
     q_pre_B = ik(world, q_grasp_B, gripper, gripper_at(T_obj_B, pregrasp))
     g, h = gripper, handle
     grasped = f"{g} grasps {h}"
+    pre, inter, place = (f"{g} > {h} | f_pregrasp", f"{g} > {h} | f_intersec", f"{g} > {h} | f_preplace")
     legs = [
-        (f"Loop | f", "loop", "free", "free", q_init, q_pre_A, None, 1.5),
-        (f"{g} > {h} | f_12", "grasp", f"{g} > {h} | f_pregrasp", f"{g} > {h} | f_intersec",
-         q_pre_A, q_grasp_A, None, 1.0),
-        (f"{g} > {h} | f_23", "lift", f"{g} > {h} | f_intersec", f"{g} > {h} | f_preplace",
-         q_grasp_A, q_lift_A, "held", 0.8),
-        (f"Loop | 0-0", "loop", grasped, grasped, q_lift_A, q_lift_B, "held", 1.5),
-        (f"{g} < {h} | 0-0_32", "put", f"{g} < {h} | 0-0_preplace", f"{g} < {h} | 0-0_intersec",
-         q_lift_B, q_grasp_B, "held", 0.8),
-        (f"{g} < {h} | 0-0_21", "release", f"{g} < {h} | 0-0_intersec", f"{g} < {h} | 0-0_pregrasp",
-         q_grasp_B, q_pre_B, None, 1.0),
+        (f"{g} > {h} | f_01", "other", "free", pre, q_init, q_pre_A, None, 1.5),
+        (f"{g} > {h} | f_12", "grasp", pre, inter, q_pre_A, q_grasp_A, None, 1.0),
+        (f"{g} > {h} | f_23", "lift", inter, place, q_grasp_A, q_lift_A, "held", 0.8),
+        ("Loop | 0-0", "loop", grasped, grasped, q_lift_A, q_lift_B, "held", 1.5),
+        (f"{g} < {h} | 0-0_32", "put", place, inter, q_lift_B, q_grasp_B, "held", 0.8),
+        (f"{g} < {h} | 0-0_21", "release", inter, pre, q_grasp_B, q_pre_B, None, 1.0),
     ]
     segments, junctions = [], []
     t = 0.0
     T_grasp = None
     for name, kind, source, target, qa, qb, held, duration in legs:
-        count = int(round(duration / dt))
+        count = round(duration / dt)
         times = t + np.arange(count + 1) * dt
         rows, vels = [], []
         qa = qa.copy()

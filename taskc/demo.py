@@ -94,16 +94,28 @@ def _short(value) -> str:
     return f"{value:.4g}" if isinstance(value, float) else str(value)
 
 
+def _cell(text) -> str:
+    """Text safe inside a markdown table cell (transition names contain `|`)."""
+    return str(text).replace("|", "\\|")
+
+
 def segments_table(stage: Stage) -> list[str]:
+    """Markdown rows of a plan's or a bundle's segments (bundles also say what each stack holds)."""
     segments = (stage.result or {}).get("segments")
     if not isinstance(segments, list) or not segments:
         return []
-    lines = ["", "| # | transition | kind | duration (s) |", "|---|---|---|---|"]
+    bundle = any("tasks" in segment for segment in segments)
+    header = "| # | transition | kind | duration (s) |" + (" visual servoing | tasks (level) |" if bundle else "")
+    lines = ["", header, "|---|---|---|---|" + ("---|---|" if bundle else "")]
     for index, segment in enumerate(segments):
         duration = segment.get("duration_s")
-        lines.append(f"| {index} | `{segment.get('transition')}` | {segment.get('kind')} | "
-                     f"{duration:.3f} |" if isinstance(duration, (int, float)) else
-                     f"| {index} | `{segment.get('transition')}` | {segment.get('kind')} | |")
+        row = (f"| {index} | `{_cell(segment.get('transition'))}` | {segment.get('kind')} | "
+               f"{duration:.3f} |" if isinstance(duration, (int, float)) else "")
+        if bundle:
+            servo = segment.get("visual_servoing") or {}
+            tasks = ", ".join(f"{t.get('type')} ({t.get('level')})" for t in segment.get("tasks", []))
+            row += f" {'yes' if servo.get('used') else 'no'}: {_cell(servo.get('reason', ''))} | {tasks} |"
+        lines.append(row)
     return lines
 
 
@@ -113,8 +125,8 @@ def write_report(spec: Path, out: Path, chain: list[Stage]) -> Path:
              "| stage | command | status | time (s) | figures |", "|---|---|---|---|---|"]
     for stage in chain:
         status = "not run" if stage.seconds == 0 and stage.error is None else ("FAILED" if stage.error else "ok")
-        lines.append(f"| {stage.title} | `taskc {' '.join(stage.arguments)}` | {status} | {stage.seconds:.2f} | "
-                     f"{key_figures(stage)} |")
+        lines.append(f"| {stage.title} | `taskc {_cell(' '.join(stage.arguments))}` | {status} | "
+                     f"{stage.seconds:.2f} | {key_figures(stage)} |")
     for stage in chain:
         if stage.error:
             lines += ["", f"## {stage.title} failed", "", "```", stage.error, "```"]

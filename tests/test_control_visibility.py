@@ -1,9 +1,9 @@
 """Visibility (paper IV-B h): the visual-servoing decision flips with the frustum and with occlusion.
 
-Cases are built on real worlds: the example spec's wrist camera (looks past the
-cube at pregrasp: out of frustum), the same camera tilted towards the fingers
-(visible: visual servoing), and that tilted camera with a small plate hung in the
-line of sight (occluded).
+Cases are built on real worlds: the example spec's wrist camera, tilted towards the
+fingers (the tag is visible: visual servoing), the same camera looking straight along
+the hand (it looks past the cube at pregrasp: out of frustum), and the tilted camera
+with a small plate hung in the line of sight (occluded).
 """
 
 from __future__ import annotations
@@ -22,14 +22,14 @@ from taskc.control.visibility import VisibilityChecker, cameras, tags
 from taskc.world import build_world
 
 ROOT = Path(__file__).resolve().parent.parent
-CAMERA = "pose: {position: [0.05, 0, 0.03], rpy: [0, 0, -1.5707963267948966]}"
+STRAIGHT = "pose: {position: [0.05, 0, 0.03], rpy: [0, 0, -1.5707963267948966]}"
 TILTED = "pose: {position: [0.05, 0, 0.03], rpy: [0.6, 0, -1.5707963267948966]}"
 
 
 def _variant(tmp_path_factory, name: str, camera: str, blocker: bool = False) -> Path:
     text = (ROOT / "specs" / "panda_pick_place.yaml").read_text()
-    assert CAMERA in text
-    text = text.replace(CAMERA, camera)
+    assert TILTED in text  # the example's camera
+    text = text.replace(TILTED, camera)
     if blocker:
         # A 2 cm plate in the line of sight from the camera to the tag at pregrasp.
         text = text.replace("  contact_surfaces:\n    - name: table_top",
@@ -44,8 +44,8 @@ def _variant(tmp_path_factory, name: str, camera: str, blocker: bool = False) ->
 @pytest.fixture(scope="module")
 def cases(tmp_path_factory, pick_place_world):
     worlds = {
-        "original": pick_place_world,
-        "tilted": build_world(_variant(tmp_path_factory, "tilted", TILTED)),
+        "straight": build_world(_variant(tmp_path_factory, "straight", STRAIGHT)),
+        "tilted": pick_place_world,
         "occluded": build_world(_variant(tmp_path_factory, "occluded", TILTED, blocker=True)),
     }
     plan = synthetic_plan(worlds["tilted"])  # one trajectory, three cameras/scenes
@@ -58,7 +58,7 @@ def _grasp(bundle):
 
 def test_out_of_frustum_falls_back(cases):
     worlds, plan = cases
-    grasp = _grasp(compile_bundle(plan, world=worlds["original"]))
+    grasp = _grasp(compile_bundle(plan, world=worlds["straight"]))
     assert grasp["visual_servoing"]["used"] is False
     assert "out of the frustum of panda/wrist_camera" in grasp["visual_servoing"]["reason"]
     task = next(t for t in grasp["tasks"] if t["type"] == "relative_pose")

@@ -106,5 +106,5 @@ def synthetic_plan(world: World, handle: str = "cube/top_x", gripper: str = "pan
         junctions.append({"t": float(times[-1]), "state": target, "q": rows[-1].tolist()})
         t = float(times[-1])
     return {"format": "taskc-plan", "version": 1,
-            "spec": {"path": str(world.spec_path), "sha256": ""}, "graph_hash": "synthetic", "seed": 0,
+            "spec": {"path": str(world.spec_path), "sha256": ""}, "graph_hash": None, "seed": 0,  # made without a graph
             "q_names": list(world.q_names), "segments": segments, "junctions": junctions}

@@ -15,18 +15,13 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = sorted(p.stem for p in (ROOT / "specs").glob("*.yaml"))
 
-try:
-    from taskc.plan.planner import plan_spec
-except ImportError as error:  # pragma: no cover - the planner is part of taskc
-    plan_spec = None
-    PLANNER_MISSING = f"taskc.plan.planner is not importable ({error})"
+from taskc.errors import CompileError
+from taskc.plan.planner import plan_spec
 
 
 @pytest.fixture(scope="session")
 def real_plans(tmp_path_factory):
     """spec name -> (world, graph, plan dict), planned once with seed 0."""
-    if plan_spec is None:
-        pytest.skip(PLANNER_MISSING)
     from taskc.graph import build_graph
     from taskc.world import build_world
 
@@ -39,7 +34,7 @@ def real_plans(tmp_path_factory):
             out[name] = None
             continue
         world = build_world(spec)
-        out[name] = (world, build_graph(world, prune=False), outcome.plan)
+        out[name] = (world, build_graph(world), outcome.plan)
     return out
 
 
@@ -101,3 +96,25 @@ def test_open_loop_replay_within_one_millimetre(name, real_plans, compiled, tmp_
     assert report.min_scale > 0.5  # scaled tasks were never starved
     print(f"{name}: replay max error per frame (mm):",
           {k: round(v * 1e3, 4) for k, v in report.position_error.items()})
+
+
+def test_plan_on_another_graph_is_refused(real_plans):
+    from taskc.control import compile_bundle
+    from taskc.graph import build_graph
+
+    world, _, plan = _get(real_plans, "panda_pick_place")
+    unpruned = build_graph(world, prune=False)  # another graph hash than the planner's pruned graph
+    with pytest.raises(CompileError, match="the plan was made on graph"):
+        compile_bundle(plan, unpruned, world=world)
+
+
+def test_plan_of_an_edited_spec_is_refused(real_plans):
+    import copy
+
+    from taskc.control import compile_bundle
+
+    world, graph, plan = _get(real_plans, "panda_pick_place")
+    edited = copy.deepcopy(plan)
+    edited["spec"]["sha256"] = "0" * 64  # as if the spec had been edited after planning
+    with pytest.raises(CompileError, match="changed since the plan was made"):
+        compile_bundle(edited, graph, world=world)

@@ -90,7 +90,7 @@ def compile_command(
 
         data = read_plan(plan)
         world = build_world(data.spec_path)
-        graph = build_graph(world, prune=False)
+        graph = build_graph(world)  # as the planner builds it: the plan's graph hash must match
         bundle = compile_bundle(data.raw, graph, templates, world=world)
         directory = write_bundle(bundle, output)
         result = {"ok": True, "bundle": str(directory), "segments": len(bundle.segments),

@@ -586,6 +586,17 @@ def robot_descriptions(world: World) -> list[dict]:
     return out
 
 
+def _check_provenance(data: PlanData, world: World, graph) -> None:
+    """Refuse a plan made on another version of the spec, or on another graph than ``graph``."""
+    if data.spec_sha256 and data.spec_sha256 != _spec_sha(Path(world.spec_path)):
+        raise CompileError(f"{world.spec_path} changed since the plan was made (sha256 {data.spec_sha256[:12]} in "
+                           f"the plan, {_spec_sha(Path(world.spec_path))[:12]} now): plan again with `taskc plan`")
+    planned_on = data.raw.get("graph_hash")
+    if graph is not None and planned_on and planned_on != graph.hash:
+        raise CompileError(f"the plan was made on graph {planned_on[:12]}, the graph given is {graph.hash[:12]}: "
+                           f"build it as the planner does (`build_graph(world)`, pruned, default seed)")
+
+
 def compile_bundle(plan, graph=None, templates: TemplateSet | str | Path | None = None, *,
                    world: World | None = None) -> CompiledBundle:
     """Compile ``plan`` (a taskc-plan v1 dict, path or object) into a :class:`CompiledBundle`.
@@ -606,6 +617,7 @@ def compile_bundle(plan, graph=None, templates: TemplateSet | str | Path | None 
         from taskc.world import build_world
 
         world = build_world(data.spec_path)
+    _check_provenance(data, world, graph)
     if data.q_names and list(data.q_names) != list(world.q_names):
         raise CompileError(f"the plan's configuration layout ({len(data.q_names)} names) does not match the "
                            f"world of {world.spec_path} ({len(world.q_names)}): was it planned on another spec?")

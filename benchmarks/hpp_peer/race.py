@@ -22,20 +22,21 @@ SPEC = ROOT / "specs" / "hpp_panda_box.yaml"
 def run_taskc(seeds: list[int]) -> list[dict]:
     from taskc.graph import build_graph
     from taskc.plan.mrrt import ManipulationRRT
-    from taskc.plan.planner import path_metrics
+    from taskc.plan.planner import path_metrics, piece_follower
     from taskc.world import build_world
 
     world = build_world(SPEC)
     graph = build_graph(world)
     out = []
     for seed in seeds:
-        result = ManipulationRRT(world, graph, seed=seed).solve()
+        planner = ManipulationRRT(world, graph, seed=seed)
+        result = planner.solve()
         row = {"seed": seed, "success": result.success, "plan_time_s": result.plan_time_s,
                "collision_checks": result.stats.collision_checks,
                "time_collision_s": result.stats.time_collision_s,
                "time_projection_s": result.stats.time_projection_s}
         if result.success:
-            metrics = path_metrics(world, result.pieces)
+            metrics = path_metrics(world, result.pieces, piece_follower(planner))
             row.update(arm_path_length_rad=metrics["arm_path_length_rad"], tcp_path_length_m=metrics["tcp_path_length_m"],
                        box_path_length_m=next(iter(metrics["object_path_length_m"].values()), 0.0),
                        n_transitions=len(result.pieces))

@@ -13,7 +13,7 @@ def quantile(values, q: float) -> float | None:
 
 def bench_world(world, graph, seeds: list[int], timeout_s: float | None = None, progress=None) -> dict:
     from taskc.plan.mrrt import ManipulationRRT
-    from taskc.plan.planner import path_metrics
+    from taskc.plan.planner import path_metrics, piece_follower
 
     runs = []
     for seed in seeds:
@@ -26,7 +26,7 @@ def bench_world(world, graph, seeds: list[int], timeout_s: float | None = None, 
                "time_collision_s": result.stats.time_collision_s}
         if result.success:
             run["n_transitions"] = len(result.pieces)
-            run.update({k: v for k, v in path_metrics(world, result.pieces).items()
+            run.update({k: v for k, v in path_metrics(world, result.pieces, piece_follower(planner)).items()
                         if k != "object_path_length_m"})
         runs.append(run)
         if progress is not None:

@@ -107,6 +107,7 @@ class ManipulationRRT:
         for index in world.locked_q:
             self.robot_v[index] = False
         self._grasped = {name: grasped_objects(world, s) for name, s in graph.states.items()}
+        self.validator.prepare([self._grasped[t.containing_state] for t in graph.transitions.values()])
         self._moves = self._explorable_moves()
         self._reverse = self._reverse_transitions()
         self._goal_objects = world.goal_object_poses()
@@ -251,10 +252,10 @@ class ManipulationRRT:
         leaf = self._leaf(transition, q0)
         self.validator.use_leaf(leaf.grasped)
         start = time.perf_counter()
-        free = self.validator.is_free(q_target)
+        free = self.validator.is_free_fast(q_target)
         stats.time_collision_s += time.perf_counter() - start
         if not free:
-            stats.failure(transition.name, "target-collision", self.validator.colliding_pairs(q_target))
+            stats.failure(transition.name, "target-collision", self.validator.last_collision_pairs)
             return None, "target-collision"
         start = time.perf_counter()
         path = interpolate(leaf, q0, q_target, self.validator.step, self.metric)
@@ -263,10 +264,10 @@ class ManipulationRRT:
             stats.failure(transition.name, "path-projection" if path.reason == "projection" else path.reason)
             return None, path.reason
         start = time.perf_counter()
-        index = self.validator.first_collision(path.qs)
+        collides = self.validator.path_collision(path.qs, leaf.follow)
         stats.time_collision_s += time.perf_counter() - start
-        if index is not None:
-            stats.failure(transition.name, "collision", self.validator.colliding_pairs(path.qs[index]))
+        if collides:
+            stats.failure(transition.name, "collision", self.validator.last_collision_pairs)
             return None, "collision"
         stats.transition(transition.name).succeeded += 1
         return q_target, path
@@ -332,10 +333,10 @@ class ManipulationRRT:
                     continue
                 self.validator.use_leaf(leaf.grasped)
                 start = time.perf_counter()
-                index = self.validator.first_collision(path.qs)
+                collides = self.validator.path_collision(path.qs, leaf.follow)
                 self.stats.time_collision_s += time.perf_counter() - start
-                if index is not None:
-                    self.stats.failure(transition.name, "collision", self.validator.colliding_pairs(path.qs[index]))
+                if collides:
+                    self.stats.failure(transition.name, "collision", self.validator.last_collision_pairs)
                     continue
                 self.stats.transition(transition.name).succeeded += 1
                 self.stats.connections_made += 1

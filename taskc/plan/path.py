@@ -187,6 +187,8 @@ class Leaf:
                 if new_norm < norm:
                     break
                 step *= 0.5
+            else:
+                return q, False  # no descent along the Newton direction: stuck (a local minimum, a limit)
             q, norm, e, J = candidate, new_norm, new_e, new_J
         return q, norm < self.threshold
 
@@ -208,22 +210,36 @@ class Leaf:
                 J[:, v_slice] = 0.0
         return float(np.sqrt(e @ e)), e, J
 
-    def point(self, qa: np.ndarray, qb: np.ndarray, s: float) -> tuple[np.ndarray, bool]:
-        """The path's configuration at parameter ``s``: interpolated, objects following, projected if needed."""
-        q = self.follow(pin.interpolate(self.model, qa, qb, s))
-        if not self.needs_projection or self.residual(q) < self.threshold:
-            return q, True
-        q, ok = self.project(q)
-        return q, ok
+    def point(self, qa: np.ndarray, qb: np.ndarray, s: float, offset: np.ndarray | None = None
+              ) -> tuple[np.ndarray, bool]:
+        """The path's configuration at parameter ``s``: interpolated, objects following, projected if needed.
+
+        ``offset`` (a velocity-space correction, e.g. the previous point's projection minus its
+        interpolation) warm-starts the projection.
+        """
+        q = pin.interpolate(self.model, qa, qb, s)
+        if not self.needs_projection:
+            return self.follow(q), True
+        if offset is not None:
+            q = pin.integrate(self.model, q, offset)
+        return self.project(q)
 
 
 def interpolate(leaf: Leaf, qa: np.ndarray, qb: np.ndarray, step: float, metric, max_refine: int = 5) -> PathResult:
-    """Configurations of the projected straight path ``qa -> qb`` on ``leaf``, at most ``step`` apart."""
+    """Configurations of the projected straight path ``qa -> qb`` on ``leaf``, at most ``step`` apart.
+
+    A leaf that needs no projection gives just ``[qa, qb]``: the path is the straight
+    line (objects following), validated continuously and timed from its two ends.
+    """
+    if not leaf.needs_projection:
+        return PathResult(True, [np.array(qa, dtype=float), np.array(qb, dtype=float)], [0.0, 1.0], "", 0)
     distance = metric.distance(qa, qb)
     n = max(1, math.ceil(distance / step))
     qs = [np.array(qa, dtype=float)]
     ss = [0.0]
     projections = 0
+    model = leaf.model
+    offset = None  # correction of the last projected point: a first-order warm start for the next one
     for k in range(1, n + 1):
         target_s = k / n
         pending = [target_s]
@@ -232,7 +248,10 @@ def interpolate(leaf: Leaf, qa: np.ndarray, qb: np.ndarray, step: float, metric,
             if s == 1.0:
                 q = np.array(qb, dtype=float)
             else:
-                q, ok = leaf.point(qa, qb, s)
+                q, ok = leaf.point(qa, qb, s, offset)
+                if ok:
+                    offset = pin.difference(model, pin.interpolate(model, qa, qb, s), q)
+                    offset[~leaf.world.active_v] = 0.0
                 projections += 1 if leaf.needs_projection else 0
                 if not ok:
                     return PathResult(False, qs, ss, "projection", projections)

@@ -39,8 +39,14 @@ def v_names(world) -> list[str]:
     return names
 
 
-def path_metrics(world, pieces) -> dict:
-    """Arm joint length (sum of L2 steps over robot joints), gripper-frame length, object travel."""
+def path_metrics(world, pieces, follow_of=None, max_step: float = 0.01) -> dict:
+    """Arm joint length (sum of L2 steps over robot joints), gripper-frame length, object travel.
+
+    Pieces are resampled so that no robot joint moves more than ``max_step`` rad between two
+    samples (a straight piece is stored by its two ends only); ``follow_of(piece)`` gives the
+    function that puts the objects on the piece's leaf (without it, grasped objects' travel
+    is only counted at the stored points).
+    """
     model, data = world.model, world.model.createData()
     robot_q = np.zeros(world.nq, dtype=bool)
     for indices in world.robot_q.values():
@@ -52,7 +58,14 @@ def path_metrics(world, pieces) -> dict:
     frames = [g.frame_id for g in world.grippers.values()]
     previous = None
     for piece in pieces:
-        for q in piece.qs:
+        follow = follow_of(piece) if follow_of is not None else None
+        samples = [piece.qs[0]]
+        for qa, qb in zip(piece.qs[:-1], piece.qs[1:]):
+            n = max(1, int(np.ceil(np.max(np.abs((qb - qa)[robot_q]), initial=0.0) / max_step)))
+            for k in range(1, n + 1):
+                q = qb if k == n else pin.interpolate(model, qa, qb, k / n)
+                samples.append(follow(q) if (follow is not None and k < n) else q)
+        for q in samples:
             pin.framesForwardKinematics(model, data, q)
             points = [data.oMf[f].translation.copy() for f in frames]
             if previous is not None:
@@ -66,6 +79,13 @@ def path_metrics(world, pieces) -> dict:
             "object_path_length_m": objects}
 
 
+def piece_follower(planner):
+    """``follow_of`` for :func:`path_metrics`: the leaf of each piece of ``planner``'s graph."""
+    def follow_of(piece):
+        return planner._leaf(planner.graph.transitions[piece.transition], piece.qs[0]).follow
+    return follow_of
+
+
 def plan_world(world, graph, spec_path: str | Path, out_path: str | Path, seed: int | None = None,
                timeout_s: float | None = None, progress=None, graph_time_s: float = 0.0) -> PlanOutcome:
     planner = ManipulationRRT(world, graph, seed=seed, timeout_s=timeout_s, progress=progress)
@@ -77,11 +97,11 @@ def plan_world(world, graph, spec_path: str | Path, out_path: str | Path, seed: 
         timing["optimize_time_s"] = 0.0
         return PlanOutcome(False, None, timing, result, planner, {})
     start = time.perf_counter()
-    raw_metrics = path_metrics(world, result.pieces)
+    raw_metrics = path_metrics(world, result.pieces, piece_follower(planner))
     pieces, merges = shortcut(planner, result.pieces, world.spec.planner.shortcut_iterations)
     plan = _assemble(world, graph, planner, pieces, spec_path, out_path)
     timing["optimize_time_s"] = time.perf_counter() - start
-    metrics = path_metrics(world, pieces)
+    metrics = path_metrics(world, pieces, piece_follower(planner))
     metrics["raw_arm_path_length_rad"] = raw_metrics["arm_path_length_rad"]
     metrics["shortcut_merges"] = merges
     metrics["duration_s"] = plan["segments"][-1]["t_end"] if plan["segments"] else 0.0

@@ -45,7 +45,7 @@ def shortcut(planner, pieces: list[Piece], iterations: int) -> tuple[list[Piece]
             if not path.ok:
                 continue
             planner.validator.use_leaf(leaf.grasped)
-            if planner.validator.first_collision(path.qs) is not None:
+            if planner.validator.path_collision(path.qs, leaf.follow):
                 continue
             run[i:j] = [Piece(run[i].transition, path.qs, path.s)]
             merges += 1

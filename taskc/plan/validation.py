@@ -18,6 +18,7 @@ at the path's start configuration instead of at every step (:meth:`PathValidator
 from __future__ import annotations
 
 import re
+import weakref
 
 import numpy as np
 import pinocchio as pin
@@ -124,6 +125,11 @@ class PathValidator:
         self._rigid_root = {0: 0}
         for j in range(1, model.njoints):
             self._rigid_root[j] = self._rigid_root[model.parents[j]] if j in locked_joints else j
+        self._active = np.ones(len(self._pair_joints), dtype=bool)
+        self._bounds = None  # SphereBounds, built on first continuous use (the plan checker never needs it)
+        self._motion = {}
+        self.pair_evaluations = 0
+        self.last_collision_pairs: list[tuple[str, str]] = []
 
     # ---------------------------------------------------------------- pair activation
 
@@ -140,6 +146,7 @@ class PathValidator:
         if grasped is None:
             for k in range(len(self._pair_joints)):
                 self.gdata.activateCollisionPair(k)
+            self._active[:] = True
             return
         body_of = {}
         for joint, name in self._object_joints.items():
@@ -155,6 +162,7 @@ class PathValidator:
                 self.gdata.deactivateCollisionPair(k)
             else:
                 self.gdata.activateCollisionPair(k)
+            self._active[k] = ba != bb
 
     # ---------------------------------------------------------------- checks
 
@@ -194,6 +202,148 @@ class PathValidator:
                 return index
             free.add(index)
         return None
+
+
+    # ---------------------------------------------------------------- continuous validation (planner)
+
+    def _sphere_bounds(self):
+        if self._bounds is None:
+            from taskc.plan.bounds import SphereBounds
+
+            entry = _WORLD_CACHE.get(id(self.world))
+            if entry is None or entry[0]() is not self.world:
+                entry = (weakref.ref(self.world), {})
+                _WORLD_CACHE[id(self.world)] = entry
+                weakref.finalize(self.world, _WORLD_CACHE.pop, id(self.world), None)
+            cache = entry[1]
+            if "bounds" not in cache:
+                cache["bounds"] = SphereBounds(self.world)
+                cache["motion"] = {}
+            self._bounds = cache["bounds"]
+            self._motion = cache["motion"]  # per leaf key: shared by every planner on this world
+        return self._bounds
+
+    def _motion_matrix(self) -> np.ndarray:
+        bounds = self._sphere_bounds()
+        key = self._active_key
+        if key not in self._motion:
+            grasped = None if key is None else dict(key)
+            self._motion[key] = bounds.motion_matrix(grasped, self._active)
+        return self._motion[key]
+
+    def prepare(self, leaf_keys) -> None:
+        """Build the sphere model and the motion bounds of the given leaves now (setup, not search)."""
+        for grasped in leaf_keys:
+            self.use_leaf(grasped)
+            self._motion_matrix()
+        self.use_leaf(None)
+
+    def _lower_bounds(self, q: np.ndarray, mask: np.ndarray, need) -> np.ndarray | None:
+        """Distance lower bounds of the pairs in ``mask`` at ``q`` (None: one of them collides).
+
+        Spheres first (all pairs, vectorized) when many pairs are asked, then coal
+        (``computeCollision``: exact collision test + its ``distance_lower_bound``) for
+        the pairs whose sphere bound is below ``need`` (<= 0 at least).
+        """
+        self.checks += 1
+        count = int(np.count_nonzero(mask))
+        if count > _SPHERES_FROM:
+            lb = self._sphere_bounds().lower_bounds(q)
+            refine = np.flatnonzero(mask & ((lb <= 0.0) | (lb < need)))
+        else:
+            lb = np.full(len(mask), -np.inf)
+            refine = np.flatnonzero(mask)
+        if len(refine):
+            cm, gdata = self.cm, self.gdata
+            pin.updateGeometryPlacements(self.model, self.data, cm, gdata, q)
+            results = gdata.collisionResults
+            self.pair_evaluations += len(refine)
+            for k in refine.tolist():
+                if pin.computeCollision(cm, gdata, k):
+                    pair = cm.collisionPairs[k]
+                    names = cm.geometryObjects
+                    self.last_collision_pairs = [(names[pair.first].name, names[pair.second].name)]
+                    return None
+                bound = results[k].distance_lower_bound
+                lb[k] = max(lb[k], bound)
+        return lb
+
+    def is_free_fast(self, q: np.ndarray) -> bool:
+        """Same answer as :meth:`is_free` on the active pairs (spheres prove most pairs free, coal the rest)."""
+        return self._lower_bounds(q, self._active, 0.0) is not None
+
+    def path_collision(self, qs: list[np.ndarray], follow=None) -> bool:
+        """True when the polyline ``qs`` (objects moved by ``follow`` between points) collides.
+
+        Continuous (HPP's Dichotomy with distance lower bounds): for a pair with lower
+        bounds ``d_a``, ``d_b`` at the ends of a piece of the path along which its bodies
+        move relative to each other by at most ``L`` (:meth:`SphereBounds.motion_matrix`),
+        the piece is free for that pair when ``d_a + d_b >= L``; otherwise the piece is
+        split at its middle (a point of ``qs`` while the piece spans several). Pieces are
+        visited breadth first, so a colliding path is usually rejected after few
+        evaluations. ``last_collision_pairs`` names the colliding pair.
+        """
+        n = len(qs) - 1
+        active = self._active
+        if n < 1:
+            return self._lower_bounds(qs[0], active, 0.0) is None
+        model = self.model
+        M = self._motion_matrix()
+        dq = np.abs(np.array([pin.difference(model, qs[k], qs[k + 1]) for k in range(n)]))
+        B = dq @ M  # (n, pairs): relative displacement bound of each pair along each segment
+        L = np.vstack([np.zeros((1, B.shape[1])), np.cumsum(B, axis=0)])
+
+        def arc(t: float) -> np.ndarray:
+            k = min(int(t), n - 1)
+            return L[k] + (t - k) * B[k]
+
+        def config(t: float) -> np.ndarray:
+            k = int(t)
+            if k == t:
+                return qs[k]
+            q = pin.interpolate(model, qs[k], qs[k + 1], t - k)
+            return follow(q) if follow is not None else q
+
+        l0 = self._lower_bounds(qs[0], active, 0.0)
+        if l0 is None:
+            return True
+        ln = self._lower_bounds(qs[n], active, 0.0)
+        if ln is None:
+            return True
+        queue = [(0.0, float(n), l0, ln, active & (l0 + ln < L[n]))]
+        head = 0
+        while head < len(queue):
+            ta, tb, la, lb, uncovered = queue[head]
+            head += 1
+            if not uncovered.any():
+                continue
+            if tb - ta < 1e-9:
+                names = self.cm.geometryObjects
+                k = int(np.flatnonzero(uncovered)[0])
+                pair = self.cm.collisionPairs[k]
+                self.last_collision_pairs = [(names[pair.first].name, names[pair.second].name)]
+                return True  # touching: no positive bound
+            tm = float((int(ta) + int(tb)) // 2) if tb - ta >= 2 and ta == int(ta) and tb == int(tb) \
+                else 0.5 * (ta + tb)
+            Aa, Am, Ab = arc(ta), arc(tm), arc(tb)
+            need = np.maximum(Am - Aa - la, Ab - Am - lb)
+            lm = self._lower_bounds(config(tm), uncovered, need)
+            if lm is None:
+                return True
+            left = uncovered & (la + lm < Am - Aa)
+            right = uncovered & (lm + lb < Ab - Am)
+            if left.any():
+                queue.append((ta, tm, la, lm, left))
+            if right.any():
+                queue.append((tm, tb, lm, lb, right))
+        return False
+
+
+#: Sphere model and motion bounds per world (they depend on the model only).
+_WORLD_CACHE: dict = {}  # id(world) -> (weakref to it, {"bounds", "motion"})
+
+#: Above this many pairs to bound at one configuration, the vectorized sphere bounds go first.
+_SPHERES_FROM = 12
 
 
 def _bisection_order(start: int, stop: int):

@@ -1,0 +1,293 @@
+"""Cheap, vectorized distance lower bounds for every collision pair, and per-pair motion bounds.
+
+Every collision geometry is covered by a few spheres (a mesh: its triangles split
+into clusters by recursive median cuts of their centroids, each cluster's vertices
+inside one sphere; a box or cylinder: slabs along its longest axis). Boxes and
+cylinders are also kept as exact solids. For a pair, the lower bound of the
+distance is the smallest of
+
+* sphere vs sphere: ``|c_a - c_b| - r_a - r_b`` (both sides covered by spheres), or
+* sphere vs solid: the exact distance from a sphere centre to the box / cylinder
+  minus the sphere radius (the primitive side is exact),
+
+computed for all pairs at once with numpy from the joint placements (one forward
+kinematics). A positive bound proves the pair free; a bound <= 0 proves nothing and
+the caller falls back to coal (whose ``distance_lower_bound`` is tighter).
+Geometries of other types (planes, octrees...) get ``-inf``: always coal.
+
+:meth:`SphereBounds.motion_matrix` gives, per pair, how far the two bodies can move
+relative to each other per unit of each velocity coordinate (HPP's continuous
+validation bound): joint ``i`` moves a point of body ``a`` by at most
+``|dq_i| * (distance from joint i to the point)``, bounded by the chain of link
+offsets from joint ``i`` to the body plus the body's radius about its joint; the
+joints that are ancestors of both bodies move them together and count 0. Grasped
+objects move with their gripper's joint (radius: the gripper frame offset plus the
+object's radius about any of its handles); other objects do not move.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+_ANALYTIC = ("box", "cylinder")
+
+
+def _cluster(tri_vertices: np.ndarray, count: int) -> list[np.ndarray]:
+    """Split triangles (T x 3 x 3) into ``count`` clusters by median cuts of their centroids."""
+    groups = [np.arange(len(tri_vertices))]
+    while len(groups) < count:
+        groups.sort(key=len)
+        biggest = groups.pop()
+        if len(biggest) < 2:
+            groups.append(biggest)
+            break
+        centroids = tri_vertices[biggest].mean(axis=1)
+        axis = int(np.argmax(np.ptp(centroids, axis=0)))
+        order = biggest[np.argsort(centroids[:, axis], kind="stable")]
+        half = len(order) // 2
+        groups += [order[:half], order[half:]]
+    return [tri_vertices[g].reshape(-1, 3) for g in groups if len(g)]
+
+
+def _bounding_sphere(points: np.ndarray) -> tuple[np.ndarray, float]:
+    centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
+    return centre, float(np.sqrt(((points - centre) ** 2).sum(axis=1).max()))
+
+
+def _slabs(half: np.ndarray, count: int) -> list[tuple[np.ndarray, float]]:
+    """Spheres covering a box of half extents ``half``: ``count`` slabs along its longest axis."""
+    axis = int(np.argmax(half))
+    out = []
+    for k in range(count):
+        centre = np.zeros(3)
+        centre[axis] = -half[axis] + (2 * k + 1) * half[axis] / count
+        slab = half.copy()
+        slab[axis] = half[axis] / count
+        out.append((centre, float(np.linalg.norm(slab))))
+    return out
+
+
+def geometry_spheres(geometry, mesh_spheres: int = 8):
+    """(kind, spheres [(centre, radius)] in the geometry frame, solid parameters) of a coal geometry."""
+    name = type(geometry).__name__
+    swept = float(geometry.getSweptSphereRadius()) if hasattr(geometry, "getSweptSphereRadius") else 0.0
+    if name == "Box":
+        half = np.asarray(geometry.halfSide, dtype=float)
+        count = int(min(8, max(1, math.ceil(half.max() / max(half.min(), 1e-9) - 1e-9))))
+        spheres = [(c, r + swept) for c, r in _slabs(half, count)]
+        return "box", spheres, half + swept
+    if name == "Cylinder":
+        r, hl = float(geometry.radius), float(geometry.halfLength)
+        count = int(min(8, max(1, math.ceil(hl / max(r, 1e-9) - 1e-9))))
+        spheres = [(np.array([0.0, 0.0, -hl + (2 * k + 1) * hl / count]), math.hypot(r, hl / count) + swept)
+                   for k in range(count)]
+        return "cylinder", spheres, np.array([r + swept, hl + swept])
+    if name == "Sphere":
+        return "spheres", [(np.zeros(3), float(geometry.radius) + swept)], None
+    if name == "Capsule":
+        r, hl = float(geometry.radius), float(geometry.halfLength)
+        count = int(min(8, max(1, math.ceil(hl / max(r, 1e-9)))))
+        return "spheres", [(np.array([0.0, 0.0, -hl + (2 * k + 1) * hl / count]), r + hl / count + swept)
+                           for k in range(count)], None
+    if name.startswith("BVHModel") and geometry.num_tris > 0:
+        vertices = np.asarray(geometry.vertices(), dtype=float)
+        tris = np.array([[int(t[0]), int(t[1]), int(t[2])] for t in
+                         (geometry.tri_indices(i) for i in range(geometry.num_tris))])
+        clusters = _cluster(vertices[tris], mesh_spheres)
+        return "spheres", [(c, r + swept) for c, r in map(_bounding_sphere, clusters)], None
+    if name.startswith("Convex") and hasattr(geometry, "points"):
+        points = np.asarray(geometry.points(), dtype=float)
+        if points.ndim == 2 and len(points):
+            return "spheres", [_bounding_sphere(points)], None
+    return "unknown", [], None
+
+
+class SphereBounds:
+    """Lower bounds of the distance of every collision pair of ``world``, vectorized."""
+
+    def __init__(self, world, mesh_spheres: int = 8):
+        self.world = world
+        model, cm = world.model, world.collision_model
+        self.model = model
+        self.data = model.createData()
+        n_geoms = len(cm.geometryObjects)
+        self.geom_joint = np.array([g.parentJoint for g in cm.geometryObjects], dtype=int)
+        self.geom_placement = np.array([g.placement.homogeneous for g in cm.geometryObjects])
+        kinds, solids, sphere_geom, centres, radii, geom_radius = [], [], [], [], [], []
+        for gi, g in enumerate(cm.geometryObjects):
+            kind, spheres, solid = geometry_spheres(g.geometry, mesh_spheres)
+            kinds.append(kind)
+            solids.append(solid)
+            reach = 0.0
+            for c, r in spheres:
+                sphere_geom.append(gi)
+                centres.append(c)
+                radii.append(r)
+                reach = max(reach, float(np.linalg.norm(g.placement.act(c))) + r)
+            geom_radius.append(reach if spheres else math.inf)
+        self.kinds = kinds
+        self.geom_radius = np.array(geom_radius)  # about the parent joint's origin
+        self.sphere_geom = np.array(sphere_geom, dtype=int)
+        self.sphere_centre = np.array(centres).reshape(-1, 3)
+        self.sphere_radius = np.array(radii)
+        self._spheres_of = [np.flatnonzero(self.sphere_geom == gi) for gi in range(n_geoms)]
+        self.pairs = [(int(p.first), int(p.second)) for p in cm.collisionPairs]
+        self.n_pairs = len(self.pairs)
+        # entries: (sphere, sphere) / (sphere, solid geometry), grouped by pair and by kind
+        ss_a, ss_b, ss_pair = [], [], []
+        sb_s, sb_g, sb_pair = [], [], []
+        sc_s, sc_g, sc_pair = [], [], []
+        self.unknown = np.zeros(self.n_pairs, dtype=bool)
+        for k, (a, b) in enumerate(self.pairs):
+            if kinds[a] == "unknown" or kinds[b] == "unknown":
+                self.unknown[k] = True
+                continue
+            solid = None
+            if kinds[a] in _ANALYTIC and kinds[b] in _ANALYTIC:
+                solid, other = (a, b) if self.geom_radius[a] - np.linalg.norm(self.geom_placement[a][:3, 3]) >= \
+                    self.geom_radius[b] - np.linalg.norm(self.geom_placement[b][:3, 3]) else (b, a)
+            elif kinds[a] in _ANALYTIC:
+                solid, other = a, b
+            elif kinds[b] in _ANALYTIC:
+                solid, other = b, a
+            if solid is None:
+                for sa in self._spheres_of[a]:
+                    for sb in self._spheres_of[b]:
+                        ss_a.append(sa)
+                        ss_b.append(sb)
+                        ss_pair.append(k)
+            else:
+                target = (sb_s, sb_g, sb_pair) if kinds[solid] == "box" else (sc_s, sc_g, sc_pair)
+                for s in self._spheres_of[other]:
+                    target[0].append(s)
+                    target[1].append(solid)
+                    target[2].append(k)
+        self.ss_a, self.ss_b = np.array(ss_a, dtype=int), np.array(ss_b, dtype=int)
+        self.sb_s, self.sb_g = np.array(sb_s, dtype=int), np.array(sb_g, dtype=int)
+        self.sc_s, self.sc_g = np.array(sc_s, dtype=int), np.array(sc_g, dtype=int)
+        self.box_half = np.array([solids[g] for g in self.sb_g]).reshape(-1, 3)
+        cyl = np.array([solids[g] for g in self.sc_g]).reshape(-1, 2)
+        self.cyl_radius, self.cyl_half = cyl[:, 0], cyl[:, 1]
+        self.ss_sum_r = self.sphere_radius[self.ss_a] + self.sphere_radius[self.ss_b]
+        entry_pair = np.array(ss_pair + sb_pair + sc_pair, dtype=int)
+        # entries are contiguous per pair within each kind and each pair has one kind
+        starts = np.flatnonzero(np.r_[True, entry_pair[1:] != entry_pair[:-1]]) if len(entry_pair) else np.zeros(0, int)
+        self._starts = starts
+        self._start_pair = entry_pair[starts] if len(entry_pair) else np.zeros(0, int)
+        # evaluation layout: spheres in their joint's frame (homogeneous), solids' placements
+        self._joints = [int(j) for j in np.unique(self.geom_joint)]
+        slot = {j: i for i, j in enumerate(self._joints)}
+        self._sphere_slot = np.array([slot[int(self.geom_joint[g])] for g in self.sphere_geom], dtype=int)
+        local = np.einsum("sij,sj->si", self.geom_placement[self.sphere_geom][:, :3, :3], self.sphere_centre) \
+            + self.geom_placement[self.sphere_geom][:, :3, 3] if len(self.sphere_geom) else np.zeros((0, 3))
+        self._c_h = np.hstack([local, np.ones((len(local), 1))])
+        solids = sorted(set(self.sb_g.tolist()) | set(self.sc_g.tolist()))
+        solid_index = {g: i for i, g in enumerate(solids)}
+        self._solid_slot = np.array([slot[int(self.geom_joint[g])] for g in solids], dtype=int)
+        self._solid_placement = self.geom_placement[solids] if solids else np.zeros((0, 4, 4))
+        n_spheres = len(self.sphere_geom)
+        # solid entries (boxes then cylinders): index into the spheres expressed in every solid's frame
+        solid_of = [solid_index[g] for g in self.sb_g.tolist()] + [solid_index[g] for g in self.sc_g.tolist()]
+        spheres = self.sb_s.tolist() + self.sc_s.tolist()
+        self._solid_flat = np.array([i * n_spheres + s for i, s in zip(solid_of, spheres)], dtype=int)
+        n_box = len(self.sb_s)
+        self._is_cyl = np.r_[np.zeros(n_box, bool), np.ones(len(self.sc_s), bool)]
+        half = np.zeros((3, len(spheres)))
+        half[:, :n_box] = self.box_half.T
+        half[0, n_box:] = self.cyl_radius
+        half[1, n_box:] = np.inf  # the radial coordinate is in row 0 for a cylinder
+        half[2, n_box:] = self.cyl_half
+        self._solid_half = half
+        self._solid_r = self.sphere_radius[np.array(spheres, dtype=int)] if spheres else np.zeros(0)
+        self._universe = 0 in slot
+
+    # ---------------------------------------------------------------- evaluation
+
+    def _joint_placements(self, q: np.ndarray) -> np.ndarray:
+        pin.forwardKinematics(self.model, self.data, q)
+        oMi = self.data.oMi
+        return np.array([oMi[j].homogeneous for j in self._joints])
+
+    def lower_bounds(self, q: np.ndarray) -> np.ndarray:
+        """Per pair, a lower bound of its distance at ``q`` (-inf for geometries without spheres)."""
+        H = self._joint_placements(q)
+        # (``take`` rather than fancy indexing: several times faster on these small arrays)
+        C = np.einsum("sij,sj->si", H.take(self._sphere_slot, axis=0)[:, :3], self._c_h)
+        parts = []
+        if len(self.ss_a):
+            Ct = C.T
+            diff = Ct.take(self.ss_a, axis=1) - Ct.take(self.ss_b, axis=1)
+            parts.append(np.sqrt(np.einsum("ie,ie->e", diff, diff)) - self.ss_sum_r)
+        if len(self._solid_flat):
+            S = H.take(self._solid_slot, axis=0) @ self._solid_placement
+            # every sphere centre in every solid's frame: (n_solids, 3, n_spheres), then the entries
+            P = np.matmul(S[:, :3, :3].transpose(0, 2, 1), C.T[None] - S[:, :3, 3, None])
+            p = np.abs(P.transpose(1, 0, 2).reshape(3, -1).take(self._solid_flat, axis=1))
+            p[0] = np.where(self._is_cyl, np.sqrt(p[0] ** 2 + p[1] ** 2), p[0])
+            out = np.maximum(p - self._solid_half, 0.0)
+            parts.append(np.sqrt(np.einsum("ie,ie->e", out, out)) - self._solid_r)
+        out = np.full(self.n_pairs, -np.inf)
+        if parts:
+            out[self._start_pair] = np.minimum.reduceat(np.concatenate(parts), self._starts)
+        return out
+
+    # ---------------------------------------------------------------- motion
+
+    def motion_matrix(self, grasped: dict[str, str] | None, active_pairs: np.ndarray) -> np.ndarray:
+        """(nv, n_pairs): bound of the relative displacement of each pair's bodies per unit |dq_i|."""
+        world, model = self.world, self.model
+        object_joint = {info.joint_id: name for name, info in world.objects.items()}
+        grasped = grasped or {}
+        object_radius = {}
+        for handle in world.handles.values():
+            info = world.objects[handle.object]
+            offset = float(np.linalg.norm(model.frames[handle.frame_id].placement.translation))
+            reach = max((self.geom_radius[g] for g in info.geometries), default=0.0)
+            object_radius[handle.object] = max(object_radius.get(handle.object, 0.0), offset + reach)
+
+        def body(g):
+            """(joint the geometry moves with, radius about that joint's origin), or None if static."""
+            j = int(self.geom_joint[g])
+            if j in object_joint:
+                name = object_joint[j]
+                if name not in grasped:
+                    return None
+                frame = model.frames[world.grippers[grasped[name]].frame_id]
+                return frame.parentJoint, float(np.linalg.norm(frame.placement.translation)) + object_radius.get(
+                    name, self.geom_radius[g])
+            return (j, float(self.geom_radius[g])) if j != 0 else None
+
+        def column(b):
+            """{joint i: reach from i to the body} over the robot ancestors of the body's joint."""
+            if b is None:
+                return {}
+            j, radius = b
+            out = {}
+            length = 0.0
+            while j != 0:
+                if j not in object_joint:
+                    out[j] = length + radius
+                length += float(np.linalg.norm(model.jointPlacements[j].translation))
+                j = model.parents[j]
+            return out
+
+        M = np.zeros((model.nv, self.n_pairs))
+        cache = {}
+        for k, (a, b) in enumerate(self.pairs):
+            if not active_pairs[k]:
+                continue
+            ca = cache.setdefault(a, column(body(a)))
+            cb = cache.setdefault(b, column(body(b)))
+            for own, other in ((ca, cb), (cb, ca)):
+                for j, reach in own.items():
+                    if j in other:
+                        continue
+                    start, count = model.idx_vs[j], model.nvs[j]
+                    shortname = model.joints[j].shortname()
+                    revolute = "Revolute" in shortname or shortname.startswith("JointModelR")
+                    M[start:start + count, k] += reach if revolute else max(reach, 1.0)
+        M[~world.active_v] = 0.0
+        return M

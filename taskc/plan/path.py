@@ -23,6 +23,7 @@ interval is bisected ``max_refine`` times (the projection jumped to another bran
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -48,6 +49,33 @@ def grasped_objects(world: World, state) -> dict[str, str]:
     return dict(sorted(out.items()))
 
 
+#: Projected paths (lift, put, closed chains) keep a point every this many validation steps.
+PROJECTED_SPACING = 4.0
+
+_SHARED: dict = {}  # id(world) -> (weakref, per-world constants and scratch data of the leaves)
+
+
+def _shared(world: World) -> dict:
+    entry = _SHARED.get(id(world))
+    if entry is not None and entry[0]() is world:
+        return entry[1]
+    model = world.model
+    robot_v = world.active_v.copy()
+    for info in world.objects.values():
+        robot_v[info.v_slice] = False
+    lower, upper = model.lowerPositionLimit, model.upperPositionLimit
+    limited = np.zeros(model.nq, dtype=bool)
+    for name in world.robot_q:
+        limited[world.robot_q[name]] = True
+    limited &= np.isfinite(lower) & np.isfinite(upper)
+    limited_index = np.flatnonzero(limited)
+    shared = {"data": model.createData(), "robot_v": np.flatnonzero(robot_v), "limited": limited_index,
+              "lower": lower[limited_index], "upper": upper[limited_index], "preserved": {}}
+    _SHARED[id(world)] = (weakref.ref(world), shared)
+    weakref.finalize(world, _SHARED.pop, id(world), None)
+    return shared
+
+
 @dataclass
 class PathResult:
     ok: bool
@@ -67,37 +95,39 @@ class Leaf:
         self.q0 = np.array(q0, dtype=float)
         self.grasped = grasped
         self.model = world.model
-        self.data = world.model.createData()
+        shared = _shared(world)
+        self.data = shared["data"]  # scratch only: no state is kept in it between calls
         if constraints is None:
             constraints = transition.constraints_with_rhs(transition.leaf_of(self.q0))
         self.items = list(constraints)
         self.threshold = float(threshold)
         # object poses relative to their gripper (grasped) or the world (not grasped), at q0
-        pin.framesForwardKinematics(self.model, self.data, self.q0)
         self._relative = {}
         self._fixed = {}
+        if grasped:
+            pin.framesForwardKinematics(self.model, self.data, self.q0)
         for name, info in world.objects.items():
-            pose = pin.XYZQUATToSE3(self.q0[info.q_slice])
             if name in grasped:
+                pose = pin.XYZQUATToSE3(self.q0[info.q_slice])
                 frame = world.grippers[grasped[name]].frame_id
                 self._relative[name] = (frame, self.data.oMf[frame].actInv(pose), info.q_slice)
             else:
                 self._fixed[name] = (info.q_slice, self.q0[info.q_slice].copy())
-        self._newton_items = [(c, rhs) for c, rhs in self.items if not self._preserved(c)]
+        key = tuple(sorted(grasped.items()))
+        preserved = shared["preserved"]
+        newton = []
+        for c, rhs in self.items:
+            flag = preserved.get((id(c), key))
+            if flag is None:
+                flag = preserved[(id(c), key)] = self._preserved(c)
+            if not flag:
+                newton.append((c, rhs))
+        self._newton_items = newton
         self.needs_projection = bool(self._newton_items)
         self._attached = [(frame, relative, qs, world.objects[name].v_slice)
                           for name, (frame, relative, qs) in self._relative.items()]
-        robot_v = world.active_v.copy()
-        for info in world.objects.values():
-            robot_v[info.v_slice] = False
-        self._robot_v = np.flatnonzero(robot_v)
-        lower, upper = self.model.lowerPositionLimit, self.model.upperPositionLimit
-        limited = np.zeros(self.model.nq, dtype=bool)
-        for name in world.robot_q:
-            limited[world.robot_q[name]] = True
-        limited &= np.isfinite(lower) & np.isfinite(upper)
-        self._limited = np.flatnonzero(limited)
-        self._lower, self._upper = lower[self._limited], upper[self._limited]
+        self._robot_v = shared["robot_v"]
+        self._limited, self._lower, self._upper = shared["limited"], shared["lower"], shared["upper"]
         self.max_iterations = max_iterations
 
     # ---------------------------------------------------------------- structure
@@ -230,9 +260,12 @@ def interpolate(leaf: Leaf, qa: np.ndarray, qb: np.ndarray, step: float, metric,
 
     A leaf that needs no projection gives just ``[qa, qb]``: the path is the straight
     line (objects following), validated continuously and timed from its two ends.
+    Projected points are ``PROJECTED_SPACING * step`` apart (the collision validation of
+    the polyline is continuous; the spacing only serves the continuity test and timing).
     """
     if not leaf.needs_projection:
         return PathResult(True, [np.array(qa, dtype=float), np.array(qb, dtype=float)], [0.0, 1.0], "", 0)
+    step = step * PROJECTED_SPACING
     distance = metric.distance(qa, qb)
     n = max(1, math.ceil(distance / step))
     qs = [np.array(qa, dtype=float)]

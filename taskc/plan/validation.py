@@ -279,9 +279,13 @@ class PathValidator:
         bounds ``d_a``, ``d_b`` at the ends of a piece of the path along which its bodies
         move relative to each other by at most ``L`` (:meth:`SphereBounds.motion_matrix`),
         the piece is free for that pair when ``d_a + d_b >= L``; otherwise the piece is
-        split at its middle (a point of ``qs`` while the piece spans several). Pieces are
-        visited breadth first, so a colliding path is usually rejected after few
-        evaluations. ``last_collision_pairs`` names the colliding pair.
+        split at its middle (a point of ``qs`` while the piece spans several). Splitting a
+        pair stops when its bodies move relative to each other by at most ``step`` along the
+        piece (both ends free): the discretized resolution of ``planner.validation_step``,
+        reached only by pairs closer than that (nearly touching links), every other pair
+        is certified continuously. Pieces are visited breadth first, so a colliding path is
+        usually rejected after few evaluations. ``last_collision_pairs`` names the
+        colliding pair.
         """
         n = len(qs) - 1
         active = self._active
@@ -330,8 +334,10 @@ class PathValidator:
             lm = self._lower_bounds(config(tm), uncovered, need)
             if lm is None:
                 return True
-            left = uncovered & (la + lm < Am - Aa)
-            right = uncovered & (lm + lb < Ab - Am)
+            # a pair stays to split while its bounds do not cover the piece and its bodies move relative
+            # to each other by more than the resolution ``step`` along it (both ends are free)
+            left = uncovered & (la + lm < Am - Aa) & (Am - Aa > self.step)
+            right = uncovered & (lm + lb < Ab - Am) & (Ab - Am > self.step)
             if left.any():
                 queue.append((ta, tm, la, lm, left))
             if right.any():

@@ -129,6 +129,7 @@ class PathValidator:
         self._bounds = None  # SphereBounds, built on first continuous use (the plan checker never needs it)
         self._motion = {}
         self.pair_evaluations = 0
+        self._end_cache: dict = {}
         self.last_collision_pairs: list[tuple[str, str]] = []
 
     # ---------------------------------------------------------------- pair activation
@@ -238,39 +239,53 @@ class PathValidator:
             self._motion_matrix()
         self.use_leaf(None)
 
-    def _lower_bounds(self, q: np.ndarray, mask: np.ndarray, need) -> np.ndarray | None:
-        """Distance lower bounds of the pairs in ``mask`` at ``q`` (None: one of them collides).
+    def _lower_bounds(self, q: np.ndarray, idx: np.ndarray, need=None) -> np.ndarray | None:
+        """Distance lower bounds of the pairs ``idx`` at ``q`` (aligned with ``idx``; None: one collides).
 
         Spheres first (all pairs, vectorized) when many pairs are asked, then coal
         (``computeCollision``: exact collision test + its ``distance_lower_bound``) for
-        the pairs whose sphere bound is below ``need`` (<= 0 at least).
+        the pairs whose sphere bound is <= 0 or below ``need``.
         """
         self.checks += 1
-        count = int(np.count_nonzero(mask))
-        if count > _SPHERES_FROM:
-            lb = self._sphere_bounds().lower_bounds(q)
-            refine = np.flatnonzero(mask & ((lb <= 0.0) | (lb < need)))
+        if len(idx) > _SPHERES_FROM:
+            lb = self._sphere_bounds().lower_bounds(q).take(idx)
+            weak = lb <= 0.0 if need is None else (lb <= 0.0) | (lb < need)
+            refine = np.flatnonzero(weak)
         else:
-            lb = np.full(len(mask), -np.inf)
-            refine = np.flatnonzero(mask)
+            lb = np.full(len(idx), -np.inf)
+            refine = range(len(idx))
         if len(refine):
             cm, gdata = self.cm, self.gdata
             pin.updateGeometryPlacements(self.model, self.data, cm, gdata, q)
             results = gdata.collisionResults
             self.pair_evaluations += len(refine)
-            for k in refine.tolist():
+            pairs = idx.tolist()
+            for i in (refine.tolist() if isinstance(refine, np.ndarray) else refine):
+                k = pairs[i]
                 if pin.computeCollision(cm, gdata, k):
                     pair = cm.collisionPairs[k]
                     names = cm.geometryObjects
                     self.last_collision_pairs = [(names[pair.first].name, names[pair.second].name)]
                     return None
                 bound = results[k].distance_lower_bound
-                lb[k] = max(lb[k], bound)
+                lb[i] = max(lb[i], bound)
+        return lb
+
+    def _end_bounds(self, q: np.ndarray, idx: np.ndarray) -> np.ndarray | None:
+        """:meth:`_lower_bounds` of every active pair at a node or target (the last few are cached)."""
+        key = (q.tobytes(), self._active_key)
+        cache = self._end_cache
+        if key in cache:
+            return cache[key]
+        lb = self._lower_bounds(q, idx)
+        if len(cache) >= 64:
+            cache.pop(next(iter(cache)))
+        cache[key] = lb
         return lb
 
     def is_free_fast(self, q: np.ndarray) -> bool:
         """Same answer as :meth:`is_free` on the active pairs (spheres prove most pairs free, coal the rest)."""
-        return self._lower_bounds(q, self._active, 0.0) is not None
+        return self._end_bounds(q, np.flatnonzero(self._active)) is not None
 
     def path_collision(self, qs: list[np.ndarray], follow=None) -> bool:
         """True when the polyline ``qs`` (objects moved by ``follow`` between points) collides.
@@ -288,60 +303,62 @@ class PathValidator:
         colliding pair.
         """
         n = len(qs) - 1
-        active = self._active
+        active = np.flatnonzero(self._active)
         if n < 1:
-            return self._lower_bounds(qs[0], active, 0.0) is None
+            return self._end_bounds(qs[0], active) is None
         model = self.model
         M = self._motion_matrix()
-        dq = np.abs(np.array([pin.difference(model, qs[k], qs[k + 1]) for k in range(n)]))
-        B = dq @ M  # (n, pairs): relative displacement bound of each pair along each segment
+        if n == 1:
+            dq = np.abs(pin.difference(model, qs[0], qs[1]))[None, :]
+        else:
+            dq = np.abs(np.array([pin.difference(model, qs[k], qs[k + 1]) for k in range(n)]))
+        B = dq @ M.take(active, axis=1)  # (n, active pairs): relative displacement bounds per segment
         L = np.vstack([np.zeros((1, B.shape[1])), np.cumsum(B, axis=0)])
-
-        def arc(t: float) -> np.ndarray:
-            k = min(int(t), n - 1)
-            return L[k] + (t - k) * B[k]
-
-        def config(t: float) -> np.ndarray:
-            k = int(t)
-            if k == t:
-                return qs[k]
-            q = pin.interpolate(model, qs[k], qs[k + 1], t - k)
-            return follow(q) if follow is not None else q
-
-        l0 = self._lower_bounds(qs[0], active, 0.0)
+        step = self.step
+        l0 = self._end_bounds(qs[0], active)
         if l0 is None:
             return True
-        ln = self._lower_bounds(qs[n], active, 0.0)
+        ln = self._end_bounds(qs[n], active)
         if ln is None:
             return True
-        queue = [(0.0, float(n), l0, ln, active & (l0 + ln < L[n]))]
+        sel = np.flatnonzero(l0 + ln < L[n])  # positions (into ``active``) still to certify
+        queue = [(0.0, float(n), sel, l0.take(sel), ln.take(sel))] if len(sel) else []
         head = 0
         while head < len(queue):
-            ta, tb, la, lb, uncovered = queue[head]
+            ta, tb, sel, la, lb = queue[head]
             head += 1
-            if not uncovered.any():
-                continue
             if tb - ta < 1e-9:
                 names = self.cm.geometryObjects
-                k = int(np.flatnonzero(uncovered)[0])
-                pair = self.cm.collisionPairs[k]
+                pair = self.cm.collisionPairs[int(active[sel[0]])]
                 self.last_collision_pairs = [(names[pair.first].name, names[pair.second].name)]
                 return True  # touching: no positive bound
-            tm = float((int(ta) + int(tb)) // 2) if tb - ta >= 2 and ta == int(ta) and tb == int(tb) \
-                else 0.5 * (ta + tb)
-            Aa, Am, Ab = arc(ta), arc(tm), arc(tb)
-            need = np.maximum(Am - Aa - la, Ab - Am - lb)
-            lm = self._lower_bounds(config(tm), uncovered, need)
+            if tb - ta >= 2 and ta == int(ta) and tb == int(tb):
+                tm = float((int(ta) + int(tb)) // 2)
+                q = qs[int(tm)]
+                Am = L[int(tm)].take(sel)
+            else:
+                tm = 0.5 * (ta + tb)
+                k = min(int(tm), n - 1)
+                q = pin.interpolate(model, qs[k], qs[k + 1], tm - k)
+                if follow is not None:
+                    q = follow(q)
+                Am = L[k].take(sel) + (tm - k) * B[k].take(sel)
+            ka, kb = min(int(ta), n - 1), min(int(tb), n - 1)
+            Aa = L[ka].take(sel) + (ta - ka) * B[ka].take(sel)
+            Ab = L[kb].take(sel) + (tb - kb) * B[kb].take(sel)
+            left_len, right_len = Am - Aa, Ab - Am
+            need = np.maximum(left_len - la, right_len - lb) if len(sel) > _SPHERES_FROM else None
+            lm = self._lower_bounds(q, active.take(sel), need)
             if lm is None:
                 return True
             # a pair stays to split while its bounds do not cover the piece and its bodies move relative
             # to each other by more than the resolution ``step`` along it (both ends are free)
-            left = uncovered & (la + lm < Am - Aa) & (Am - Aa > self.step)
-            right = uncovered & (lm + lb < Ab - Am) & (Ab - Am > self.step)
-            if left.any():
-                queue.append((ta, tm, la, lm, left))
-            if right.any():
-                queue.append((tm, tb, lm, lb, right))
+            left = np.flatnonzero((la + lm < left_len) & (left_len > step))
+            right = np.flatnonzero((lm + lb < right_len) & (right_len > step))
+            if len(left):
+                queue.append((ta, tm, sel.take(left), la.take(left), lm.take(left)))
+            if len(right):
+                queue.append((tm, tb, sel.take(right), lm.take(right), lb.take(right)))
         return False
 
 

@@ -20,3 +20,26 @@ def pick_place_world(pick_place_spec):
     from taskc.world import build_world
 
     return build_world(pick_place_spec)
+
+
+EXAMPLES = sorted(p.stem for p in SPECS.glob("*.yaml"))
+
+
+@pytest.fixture(scope="session")
+def real_plans(tmp_path_factory):
+    """spec name -> (world, graph, plan dict), planned once per session with seed 0 (None if no plan)."""
+    from taskc.graph import build_graph
+    from taskc.plan.planner import plan_spec
+    from taskc.world import build_world
+
+    out = {}
+    directory = tmp_path_factory.mktemp("plans")
+    for name in EXAMPLES:
+        spec = SPECS / f"{name}.yaml"
+        outcome = plan_spec(spec, directory / f"{name}.plan.json", seed=0)
+        if not outcome.success:
+            out[name] = None
+            continue
+        world = build_world(spec)
+        out[name] = (world, build_graph(world), outcome.plan)
+    return out

@@ -12,30 +12,10 @@ from pathlib import Path
 
 import pytest
 
+from taskc.errors import CompileError
+
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = sorted(p.stem for p in (ROOT / "specs").glob("*.yaml"))
-
-from taskc.errors import CompileError
-from taskc.plan.planner import plan_spec
-
-
-@pytest.fixture(scope="session")
-def real_plans(tmp_path_factory):
-    """spec name -> (world, graph, plan dict), planned once with seed 0."""
-    from taskc.graph import build_graph
-    from taskc.world import build_world
-
-    out = {}
-    directory = tmp_path_factory.mktemp("plans")
-    for name in EXAMPLES:
-        spec = ROOT / "specs" / f"{name}.yaml"
-        outcome = plan_spec(spec, directory / f"{name}.plan.json", seed=0)
-        if not outcome.success:
-            out[name] = None
-            continue
-        world = build_world(spec)
-        out[name] = (world, build_graph(world), outcome.plan)
-    return out
 
 
 def _get(real_plans, name):

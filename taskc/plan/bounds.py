@@ -236,6 +236,21 @@ class SphereBounds:
 
     # ---------------------------------------------------------------- motion
 
+    def _axis_radius(self, g: int, j: int) -> float:
+        """Largest distance from joint ``j``'s rotation axis to geometry ``g`` (on joint ``j``); the
+        origin radius when the joint is not a revolute joint about a known axis."""
+        axes = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0),
+                "JointModelRUBX": (1.0, 0.0, 0.0), "JointModelRUBY": (0.0, 1.0, 0.0),
+                "JointModelRUBZ": (0.0, 0.0, 1.0)}
+        axis = axes.get(self.model.joints[j].shortname())
+        spheres = self._spheres_of[g]
+        if axis is None or not len(spheres):
+            return float(self.geom_radius[g])
+        e = np.array(axis)
+        c = self._c_h[spheres, :3]  # centres in the joint frame
+        perp = c - np.outer(c @ e, e)
+        return float(np.max(np.linalg.norm(perp, axis=1) + self.sphere_radius[spheres]))
+
     def motion_matrix(self, grasped: dict[str, str] | None, active_pairs: np.ndarray) -> np.ndarray:
         """(nv, n_pairs): bound of the relative displacement of each pair's bodies per unit |dq_i|."""
         world, model = self.world, self.model
@@ -249,27 +264,33 @@ class SphereBounds:
             object_radius[handle.object] = max(object_radius.get(handle.object, 0.0), offset + reach)
 
         def body(g):
-            """(joint the geometry moves with, radius about that joint's origin), or None if static."""
+            """(joint the geometry moves with, radius about its origin, radius about its axis), or None."""
             j = int(self.geom_joint[g])
             if j in object_joint:
                 name = object_joint[j]
                 if name not in grasped:
                     return None
                 frame = model.frames[world.grippers[grasped[name]].frame_id]
-                return frame.parentJoint, float(np.linalg.norm(frame.placement.translation)) + object_radius.get(
+                radius = float(np.linalg.norm(frame.placement.translation)) + object_radius.get(
                     name, self.geom_radius[g])
-            return (j, float(self.geom_radius[g])) if j != 0 else None
+                return frame.parentJoint, radius, radius
+            if j == 0:
+                return None
+            return j, float(self.geom_radius[g]), self._axis_radius(g, j)
 
         def column(b):
             """{joint i: reach from i to the body} over the robot ancestors of the body's joint."""
             if b is None:
                 return {}
-            j, radius = b
+            j, radius, axis_radius = b
             out = {}
             length = 0.0
+            own = True
             while j != 0:
                 if j not in object_joint:
-                    out[j] = length + radius
+                    # a revolute joint moves its own body's points by |dq| times their distance to its axis
+                    out[j] = axis_radius if own else length + radius
+                own = False
                 length += float(np.linalg.norm(model.jointPlacements[j].translation))
                 j = model.parents[j]
             return out

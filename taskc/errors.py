@@ -11,6 +11,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 
+def describe_os_error(error: OSError) -> str:
+    """``"No such file or directory (/path)"``: what an :class:`OSError` says, and on which path(s)."""
+    what = error.strerror or str(error) or type(error).__name__
+    paths = [str(p) for p in (error.filename, error.filename2) if p is not None]
+    return f"{what} ({' -> '.join(paths)})" if paths else what
+
+
 class TaskcError(Exception):
     """Base class of every error taskc reports to a user."""
 

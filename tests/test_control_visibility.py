@@ -78,7 +78,7 @@ def test_visible_tag_gives_visual_servoing(cases):
     assert release["visual_servoing"]["used"] is True
     # Lift and put need a feature on the support too: the table has none.
     lift = next(s for s in bundle.segments if s["kind"] == "lift")
-    assert lift["visual_servoing"]["used"] is False and "carries no visual feature" in lift["visual_servoing"]["reason"]
+    assert lift["visual_servoing"]["used"] is False and "no visual feature (tag) on the environment" in lift["visual_servoing"]["reason"]
 
 
 def test_occluder_flips_the_decision(cases):

@@ -50,29 +50,37 @@ def _moved_base_spec(tmp_path, source):
     return path
 
 
-def test_gripper_handle_and_link_frames_agree_with_pybullet(tmp_path, pick_place_spec):
-    world = build_world(_moved_base_spec(tmp_path, pick_place_spec))
-    robot = world.spec.robots[0]
-    gripper = robot.grippers[0]
-    rng = np.random.default_rng(7)
+@pytest.mark.parametrize("case", ["pick_place_moved_base", "dual_panda_box_flip"])
+def test_gripper_handle_and_link_frames_agree_with_pybullet(tmp_path, pick_place_spec, case):
+    """Every link, gripper and handle frame, for every robot of the spec, at 20 random configurations."""
     from taskc.spec.resolve import resolve_path
 
-    urdf = resolve_path(robot.urdf, world.spec_path.parent)
-    worst_position, worst_rotation = 0.0, 0.0
+    spec = (_moved_base_spec(tmp_path, pick_place_spec) if case == "pick_place_moved_base"
+            else pick_place_spec.parent / f"{case}.yaml")
+    world = build_world(spec)
+    rng = np.random.default_rng(7)
+    worst_position, worst_rotation, compared = 0.0, 0.0, set()
     for _ in range(20):
         q = world.random_configuration(rng)
-        joints = {name: float(q[world.joint_q_index("panda", name)])
-                  for name in world.robot_joint_names["panda"]}
-        reference = _pybullet_link_poses(urdf, se3_from_pose(robot.base_pose), joints)
-        expected = {f"panda/{link}": pose for link, pose in reference.items()}
-        expected["panda/gripper"] = reference[gripper.link] * se3_from_pose(gripper.pose)
-        cube = world.object_pose(q, "cube")
-        for handle in world.spec.objects[0].handles:
-            expected[f"cube/{handle.name}"] = cube * se3_from_pose(handle.pose)
+        expected = {}
+        for robot in world.spec.robots:
+            urdf = resolve_path(robot.urdf, world.spec_path.parent, robot.package_dirs, "URDF")
+            joints = {name: float(q[world.joint_q_index(robot.name, name)])
+                      for name in world.robot_joint_names[robot.name]}
+            reference = _pybullet_link_poses(urdf, se3_from_pose(robot.base_pose), joints)
+            expected |= {f"{robot.name}/{link}": pose for link, pose in reference.items()}
+            for gripper in robot.grippers:
+                expected[f"{robot.name}/{gripper.name}"] = reference[gripper.link] * se3_from_pose(gripper.pose)
+        for obj in world.spec.objects:
+            pose = world.object_pose(q, obj.name)
+            for handle in obj.handles:
+                expected[f"{obj.name}/{handle.name}"] = pose * se3_from_pose(handle.pose)
         for frame, pose in expected.items():
             ours = world.frame_pose(q, frame)
+            compared.add(frame)
             worst_position = max(worst_position, np.linalg.norm(ours.translation - pose.translation))
             worst_rotation = max(worst_rotation, np.linalg.norm(pin.log3(ours.rotation.T @ pose.rotation)))
+    assert set(world.grippers) | set(world.handles) <= compared
     assert worst_position <= 1e-6  # metres
     assert worst_rotation <= 1e-5  # radians: PyBullet reports link quaternions in single precision
 
@@ -158,3 +166,35 @@ def test_missing_urdf_names_where_it_looked(tmp_path, pick_place_spec, missing):
     with pytest.raises(TaskcError) as error:
         build_world(path)
     assert missing in str(error.value)
+
+
+def test_view_open_serves_a_live_viewer_and_stops_on_sigterm(pick_place_spec):
+    """`taskc view --open` prints a URL that serves the viewer; terminated, it takes its meshcat server along."""
+    import re
+    import signal
+    import subprocess
+    import sys
+    import time
+    import urllib.request
+
+    process = subprocess.Popen([sys.executable, "-m", "taskc", "view", str(pick_place_spec), "--open"],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    url = None
+    try:
+        deadline = time.monotonic() + 90
+        while url is None and time.monotonic() < deadline:
+            line = process.stdout.readline()
+            if not line:
+                break
+            match = re.search(r"live viewer at (http://\S+)", line)
+            url = match.group(1) if match else None
+        assert url, "no URL printed"
+        with urllib.request.urlopen(url, timeout=10) as response:
+            assert response.status == 200
+            assert b"<html" in response.read(2000).lower()
+    finally:
+        process.send_signal(signal.SIGTERM)
+        process.wait(timeout=20)
+    time.sleep(0.5)
+    with pytest.raises(OSError):  # the meshcat server is gone with the command
+        urllib.request.urlopen(url, timeout=5)

@@ -12,8 +12,9 @@ from contextlib import contextmanager
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
-from taskc.errors import TaskcError
+from taskc.errors import TaskcError, describe_os_error
 
 app = typer.Typer(
     name="taskc",
@@ -27,17 +28,30 @@ console = Console()
 err_console = Console(stderr=True)
 
 
+def _report(message: str, kind: str, json_output: bool) -> None:
+    if json_output:
+        print(json.dumps({"ok": False, "error": kind, "message": message}))
+    else:
+        err_console.print(f"[bold red]error[/]: {escape(message)}", highlight=False, markup=True, soft_wrap=True)
+
+
 @contextmanager
 def guarded(json_output: bool = False):
-    """Turn a :class:`TaskcError` into one clear message and its exit code (never a traceback)."""
+    """Turn a user error into one clear message and its exit code (never a traceback).
+
+    :class:`TaskcError` carries its own message and exit code; an :class:`OSError` (an
+    output directory that cannot be created, a file that cannot be read) is reported with
+    its path and exit code 1. Anything else is a bug and keeps its traceback.
+    """
     try:
         yield
     except TaskcError as error:
-        if json_output:
-            print(json.dumps({"ok": False, "error": type(error).__name__, "message": str(error)}))
-        else:
-            err_console.print(f"[bold red]error[/]: {error}", highlight=False, markup=True, soft_wrap=True)
+        _report(str(error), type(error).__name__, json_output)
         raise typer.Exit(error.exit_code) from None
+    except OSError as error:
+        _report(f"{describe_os_error(error)}: check that the path exists, is of the right kind and is writable",
+                "OSError", json_output)
+        raise typer.Exit(1) from None
     except KeyboardInterrupt:
         err_console.print("interrupted")
         raise typer.Exit(130) from None

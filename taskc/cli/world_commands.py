@@ -16,6 +16,7 @@ import typer
 from rich.table import Table
 
 from taskc.cli.app import app, console, guarded, print_json
+from taskc.errors import ArtifactError
 from taskc.world import World, build_world
 
 
@@ -82,6 +83,30 @@ def _print_world(description: dict, build_time: float) -> None:
                   f"colliding in sampling); {description['geometries']} geometries")
 
 
+_ARTIFACT_HINTS = {
+    "taskc-plan": "a plan: check it with `taskc check`, animate it with `taskc view PLAN --html FILE`, "
+                  "or compile it and inspect the bundle",
+    "taskc-graph": "a constraint graph: `taskc graph SPEC` prints its summary",
+    "taskc-bundle": "a bundle manifest: inspect its directory instead",
+}
+
+
+def _refuse_artifact(path: Path) -> None:
+    """A JSON artifact given where a spec is expected: say what it is instead of listing spec errors."""
+    if path.suffix != ".json" or not path.is_file():
+        return
+    import json
+
+    try:
+        head = json.loads(path.read_text(encoding="utf-8"))
+    except (ValueError, UnicodeDecodeError):
+        return
+    kind = head.get("format") if isinstance(head, dict) else None
+    if kind in _ARTIFACT_HINTS:
+        raise ArtifactError(f"{path} is {_ARTIFACT_HINTS[kind]}; `taskc inspect` takes a spec file or a "
+                            "bundle directory")
+
+
 @app.command()
 def inspect(
     path: Annotated[Path, typer.Argument(help="A spec file (world summary) or a bundle directory.")],
@@ -95,6 +120,7 @@ def inspect(
 
             inspect_bundle(path, json_output)
             return
+        _refuse_artifact(path)
         start = time.perf_counter()
         world = build_world(path)
         description = describe_world(world)
@@ -137,16 +163,27 @@ def view(
 
 
 def serve_live(world: World, qs: list[np.ndarray], period_s: float = 0.02) -> None:
-    """Serve a live meshcat viewer showing ``qs`` (looping if several) until interrupted."""
+    """Serve a live meshcat viewer showing ``qs`` (looping if several) until Ctrl-C or SIGTERM.
+
+    The meshcat server is a child process: it is stopped on the way out, also when the
+    command is terminated (``timeout``, a CI job's cancel), not only on Ctrl-C.
+    """
+    import signal
+
     import meshcat
     from pinocchio.visualize import MeshcatVisualizer
 
-    visualizer = MeshcatVisualizer(world.model, world.visual_model, world.visual_model)
-    viewer = meshcat.Visualizer()
-    visualizer.initViewer(viewer=viewer, open=False)
-    visualizer.loadViewerModel(rootNodeName=world.spec.name)
-    console.print(f"live viewer at {viewer.url()} (Ctrl-C to stop)")
+    def terminate(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, terminate)
+    viewer = None
     try:
+        visualizer = MeshcatVisualizer(world.model, world.visual_model, world.visual_model)
+        viewer = meshcat.Visualizer()
+        visualizer.initViewer(viewer=viewer, open=False)
+        visualizer.loadViewerModel(rootNodeName=world.spec.name)
+        console.print(f"live viewer at {viewer.url()} (Ctrl-C to stop)")
         while True:
             for q in qs:
                 visualizer.display(q)
@@ -155,4 +192,9 @@ def serve_live(world: World, qs: list[np.ndarray], period_s: float = 0.02) -> No
                 time.sleep(1.0)
     except KeyboardInterrupt:
         pass
-
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        server = getattr(getattr(viewer, "window", None), "server_proc", None)
+        if server is not None and server.poll() is None:
+            server.kill()
+            server.wait()

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from taskc.control.compiler import BUNDLE_FORMAT, BUNDLE_VERSION, CompiledBundle
-from taskc.errors import ArtifactError
+from taskc.errors import ArtifactError, describe_os_error
 
 MANIFEST = "manifest.json"
 
@@ -67,9 +67,13 @@ def write_bundle(bundle: CompiledBundle, directory: str | Path) -> Path:
         raise ArtifactError(f"{directory} exists and is not a directory")
     if directory.is_dir() and any(directory.iterdir()) and not (directory / MANIFEST).is_file():
         raise ArtifactError(f"{directory} is a non-empty directory that is not a bundle; refusing to replace it")
-    directory.parent.mkdir(parents=True, exist_ok=True)
-    temporary = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
-    os.chmod(temporary, 0o755)
+    try:
+        directory.parent.mkdir(parents=True, exist_ok=True)
+        temporary = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
+        os.chmod(temporary, 0o755)
+    except OSError as error:
+        raise ArtifactError(f"cannot write the bundle {directory}: cannot create a directory beside it: "
+                            f"{describe_os_error(error)}") from None
     try:
         files = {}
         for name, arrays in bundle.arrays.items():
@@ -88,6 +92,9 @@ def write_bundle(bundle: CompiledBundle, directory: str | Path) -> Path:
             shutil.rmtree(old, ignore_errors=True)
         else:
             os.replace(temporary, directory)
+    except OSError as error:
+        shutil.rmtree(temporary, ignore_errors=True)
+        raise ArtifactError(f"cannot write the bundle {directory}: {describe_os_error(error)}") from None
     except BaseException:
         shutil.rmtree(temporary, ignore_errors=True)
         raise

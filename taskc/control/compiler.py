@@ -86,6 +86,9 @@ def read_plan(plan) -> PlanData:
         from taskc.plan import artifact
 
         path = Path(plan)
+        if path.is_dir():
+            what = "a bundle" if (path / "manifest.json").is_file() else "a directory"
+            raise ArtifactError(f"{path} is {what}, not a plan file: give the .json that `taskc plan` wrote")
         if not path.is_file():
             raise ArtifactError(f"plan file {path} not found")
         raw = artifact.read_plan(path)
@@ -457,7 +460,7 @@ class _Compiler:
             a_kind = "robot" if self.robot_of_gripper(roles.second_gripper) == robot else "measured"
             b_kind = "robot"
             features = [[], []]
-            feature_owner = "the grippers"
+            feature_owner = "the grippers (a spec declares tags on objects only)"
         decision = self.decide_vision(seg, task, robot, features, feature_owner, times, qs)
         key = f"task{entry['template_index']}__T_a_b"
         frozen = not decision["used"] and task.fallback.reference == "frozen_at_start"
@@ -533,7 +536,7 @@ class _Compiler:
         if camera is None:
             return {**base, "reason": f"robot `{robot}` has no camera"}
         if any(not f for f in features):
-            return {**base, "reason": f"{feature_owner} carries no visual feature (tag)"}
+            return {**base, "reason": f"no visual feature (tag) on {feature_owner}"}
         report = self.checker(task.vision.min_tag_pixels).along(times, qs, camera, features)
         names = [t.name for f in features for t in f]
         base.update(camera=camera.name, tags=names, visibility=report.to_dict())

@@ -69,21 +69,31 @@ def validate(
     raise typer.Exit(1 if invalid else 0)
 
 
+def generated_schemas() -> dict[str, str]:
+    """File name -> text of every JSON Schema generated from the models (spec files, controller templates)."""
+    from taskc.control.templates import TEMPLATE_SCHEMA_FILENAME, template_schema_text
+
+    return {SCHEMA_FILENAME: schema_text(), TEMPLATE_SCHEMA_FILENAME: template_schema_text()}
+
+
 @app.command()
 def schema(
     output_dir: Annotated[Path, typer.Option("-o", "--output", help="Directory to write into.")] = Path("schemas"),
-    check: Annotated[bool, typer.Option("--check", help="Write nothing; exit 1 if the file on disk is stale.")] = False,
+    check: Annotated[bool, typer.Option("--check", help="Write nothing; exit 1 if a file on disk is stale.")] = False,
 ) -> None:
-    """Write the JSON Schema of spec files (draft-07, for editors) to OUTPUT/taskc-spec.schema.json."""
-    target = output_dir / SCHEMA_FILENAME
-    text = schema_text()
-    if check:
-        current = target.read_text(encoding="utf-8") if target.is_file() else None
-        if current != text:
-            typer.echo(f"{target} is stale or missing: run `taskc schema -o {output_dir}`", err=True)
-            raise typer.Exit(1)
-        typer.echo(f"{target} is up to date")
-        return
-    output_dir.mkdir(parents=True, exist_ok=True)
-    target.write_text(text, encoding="utf-8")
-    typer.echo(f"wrote {target}")
+    """Write the JSON Schemas of spec files and controller templates (draft-07, for editors) to OUTPUT/."""
+    with guarded():
+        schemas = generated_schemas()
+        if check:
+            stale = [name for name, text in schemas.items()
+                     if not (output_dir / name).is_file() or (output_dir / name).read_text(encoding="utf-8") != text]
+            for name in stale:
+                typer.echo(f"{output_dir / name} is stale or missing: run `taskc schema -o {output_dir}`", err=True)
+            if stale:
+                raise typer.Exit(1)
+            typer.echo(f"{', '.join(str(output_dir / n) for n in schemas)} up to date")
+            return
+        output_dir.mkdir(parents=True, exist_ok=True)
+        for name, text in schemas.items():
+            (output_dir / name).write_text(text, encoding="utf-8")
+            typer.echo(f"wrote {output_dir / name}")

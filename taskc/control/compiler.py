@@ -29,7 +29,14 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from taskc.control.templates import KINDS, TaskTemplate, Template, TemplateSet, load_templates
+from taskc.control.templates import (
+    KINDS,
+    LEGGED_TASKS,
+    TaskTemplate,
+    Template,
+    TemplateSet,
+    load_templates,
+)
 from taskc.control.visibility import VisibilityChecker, cameras, tags
 from taskc.errors import ArtifactError, CompileError
 from taskc.world import World
@@ -349,7 +356,8 @@ class _Compiler:
         if decisions:
             reason = "; ".join(d["reason"] for d in decisions)
         elif any(t.type == "relative_pose" for t in template.tasks):
-            reason = "; ".join(t.get("omitted_reason", "") for t in tasks if t.get("omitted_reason")) or \
+            reason = "; ".join(t["omitted_reason"] for t in tasks
+                               if t["type"] == "relative_pose" and t.get("omitted_reason")) or \
                 "the transition task was omitted"
         else:
             reason = f"an `{seg.kind}` transition has no transition-specific task" if seg.kind[0] in "aeiou" else f"a `{seg.kind}` transition has no transition-specific task"
@@ -412,6 +420,8 @@ class _Compiler:
 
     def task(self, seg, roles, task: TaskTemplate, index, times, qs, arrays, robots) -> dict | None:
         entry = self.base_entry(task, index)
+        if task.type in LEGGED_TASKS:
+            return self.legged(task, entry, robots)
         if task.type in ("fixed_base", "joint_limits", "velocity_limits"):
             entry.update({"robots": robots, "measured_inputs": ["joint encoders"] if task.type != "fixed_base" else []})
             if task.type == "velocity_limits":
@@ -425,6 +435,17 @@ class _Compiler:
                                             for r in self.world.spec.robots}})
             return entry
         return self.relative_pose(seg, roles, task, entry, times, qs, arrays)
+
+    def legged(self, task: TaskTemplate, entry: dict, robots: list[str]) -> dict:
+        """``feet_contact`` / ``com_in_support``: omitted for fixed-base robots; floating ones are refused."""
+        floating = [r.name for r in self.world.spec.robots if r.name in robots and r.base != "fixed"]
+        if floating:
+            raise CompileError(f"template task `{task.display_name}`: robot(s) {', '.join(floating)} have a "
+                               "floating base; this compiler and its PlaCo runtime handle fixed-base robots only "
+                               "(no feet contact or centre-of-mass task is generated)")
+        entry.update(omitted=True, omitted_reason="applies to legged (floating-base) robots; every robot here "
+                                                  "has a fixed base")
+        return entry
 
     def relative_pose(self, seg, roles, task: TaskTemplate, entry, times, qs, arrays) -> dict:
         world = self.world
@@ -577,7 +598,7 @@ def robot_descriptions(world: World) -> list[dict]:
             "urdf_sha256": _spec_sha(urdf),
             "spec_urdf": robot.urdf,
             "base_pose": se3_to_xyzquat(se3_from_pose(robot.base_pose)).tolist(),
-            "fixed_base": True,
+            "fixed_base": robot.base == "fixed",
             "joints": world.robot_joint_names[robot.name],
             "q_indices": [int(i) for i in world.robot_q[robot.name]],
             "velocity_scale": robot.velocity_scale,

@@ -210,6 +210,9 @@ class SegmentStack:
             self.solver.enable_joint_limits(True)
         elif kind == "velocity_limits":
             self.solver.enable_velocity_limits(True)
+        elif kind in ("feet_contact", "com_in_support"):
+            raise ArtifactError(f"segment {self.segment['index']}: `{kind}` (legged robots) is not supported by "
+                                "this runtime: robots are fixed-base")
         elif kind == "posture":
             if name not in entry["robots"]:
                 return

@@ -4,7 +4,8 @@ A template is data, one YAML file per transition kind (``grasp``, ``release``,
 ``lift``, ``put``, ``loop``, ``other``) in a template directory. Each lists its
 tasks in decreasing priority, in the paper's three levels:
 
-1. system tasks (``fixed_base``, ``joint_limits``, ``velocity_limits``): PlaCo hard constraints;
+1. system tasks (``fixed_base``, ``joint_limits``, ``velocity_limits``; for a legged robot
+   ``feet_contact`` and ``com_in_support``): PlaCo hard constraints;
 2. the transition's own task (``relative_pose``): PlaCo ``scaled`` (or ``hard``);
 3. the ``posture`` task tracking the planned joint trajectory (eq. 5): PlaCo ``soft``.
 
@@ -29,7 +30,10 @@ from taskc.spec.yamlsource import SourceMap, dotted, parse_yaml
 
 TEMPLATE_VERSION = 1
 KINDS = ("grasp", "release", "lift", "put", "loop", "other")
-SYSTEM_TASKS = ("fixed_base", "joint_limits", "velocity_limits")
+SYSTEM_TASKS = ("fixed_base", "joint_limits", "velocity_limits", "feet_contact", "com_in_support")
+#: System tasks of a legged (floating-base) robot: its feet fixed on the ground, its centre of mass over
+#: their support polygon. Templates may list them; they apply to floating-base robots only.
+LEGGED_TASKS = ("feet_contact", "com_in_support")
 TEMPLATE_SCHEMA_FILENAME = "taskc-template.schema.json"
 
 #: Which relation a transition kind's own task may regulate (paper IV-B d, e, f).
@@ -77,7 +81,11 @@ class FallbackOptions(_Strict):
 class TaskTemplate(_Strict):
     """One task of a stack."""
 
-    type: Literal["fixed_base", "joint_limits", "velocity_limits", "relative_pose", "posture"]
+    type: Literal["fixed_base", "joint_limits", "velocity_limits", "feet_contact", "com_in_support",
+                  "relative_pose", "posture"] = Field(
+        description="System tasks (level 1): `fixed_base`, `joint_limits`, `velocity_limits`, and for a legged "
+                    "(floating-base) robot `feet_contact` (feet fixed) and `com_in_support` (centre of mass over "
+                    "the feet's support polygon); `relative_pose` (level 2); `posture` (level 3).")
     name: str | None = Field(default=None, description="Name shown by `taskc inspect` (default: the type).")
     level: Literal[1, 2, 3] = Field(description="Paper level: 1 system, 2 transition task, 3 posture.")
     priority: Literal["hard", "scaled", "soft"] = Field(description="PlaCo priority.")

@@ -144,7 +144,26 @@ def check_robot_models(spec: Spec, base_dir: Path, report: Report) -> dict[str, 
         if robot.camera is not None:
             _check_link(info, robot.camera.link, base + ("camera", "link"), report)
         _check_joint_values(info, robot.locked_joints, base + ("locked_joints",), report)
+        for f, foot in enumerate(robot.feet):
+            _check_link(info, foot, base + ("feet", f), report)
+    for i, robot in enumerate(spec.robots):
+        _check_base(robot, ("robots", i), report)
     return urdfs
+
+
+def _check_base(robot, base: DocPath, report: Report) -> None:
+    if robot.base == "fixed":
+        if robot.feet:
+            report.error(base + ("feet",), "`feet` describe a legged robot: they need `base: floating`",
+                         hint="set `base: floating`, or remove `feet`")
+        return
+    if not robot.feet:
+        report.error(base + ("base",), "a floating-base robot needs its `feet` (links in contact with the ground)",
+                     hint="list them, e.g. `feet: [FL_FOOT, FR_FOOT, HL_FOOT, HR_FOOT]`")
+    report.warning(base + ("base",), f"robot `{robot.name}` has a floating base: valid spec, but this taskc's "
+                   "world model, planner and controller compiler build fixed-base robots only "
+                   "(`taskc inspect/graph/plan` will refuse it)",
+                   hint="`base: fixed` at base_pose, or see docs/controllers.md, legged robots")
 
 
 def _check_link(info: UrdfInfo, link: str, path: DocPath, report: Report) -> None:

@@ -170,6 +170,11 @@ class Camera(StrictModel):
 class Robot(StrictModel):
     """A robot loaded from URDF, fixed at ``base_pose`` in the world.
 
+    ``base: floating`` with ``feet`` describes a legged robot (its system tasks: feet fixed
+    on the ground, centre of mass over their support polygon). The language accepts it;
+    the world model, planner and controller compiler of this taskc build fixed-base robots
+    only and refuse such a spec with a message (``taskc validate`` warns).
+
     ``urdf`` is a path relative to the spec file, a ``package://pkg/...`` URI
     (resolved through ``package_dirs`` and ``ROS_PACKAGE_PATH``), or the short
     form ``pybullet_data:franka_panda/panda.urdf`` /
@@ -181,6 +186,12 @@ class Robot(StrictModel):
     srdf: str | None = Field(default=None, description="SRDF whose disabled collision pairs are used.")
     package_dirs: list[str] = Field(default_factory=list)
     base_pose: Pose = Field(default_factory=Pose)
+    base: Literal["fixed", "floating"] = Field(
+        default="fixed", description="`fixed`: bolted at base_pose; `floating`: a legged robot standing on its `feet`.")
+    feet: list[str] = Field(
+        default_factory=list,
+        description="Floating base only: links in contact with the ground (kept fixed; the centre of mass stays "
+                    "over their support polygon).")
     grippers: list[Gripper] = Field(default_factory=list)
     camera: Camera | None = None
     locked_joints: dict[str, float] = Field(

@@ -223,6 +223,12 @@ def build_world(source: SpecDocument | str | Path) -> World:
     """Build the :class:`World` of a spec document (or spec file path)."""
     document = source if isinstance(source, SpecDocument) else load_spec(source)
     spec, base_dir = document.spec, document.base_dir
+    for index, robot in enumerate(spec.robots):
+        if robot.base != "fixed":
+            raise WorldError(f"{document.location(('robots', index, 'base'))}: robot `{robot.name}` has a floating "
+                             "base: the world model (and so the graph, planner and controller compiler) supports "
+                             "fixed-base robots only; legged robots (feet fixed, centre of mass over the support "
+                             "polygon) are expressible in specs and templates but not built yet")
     assembled = assemble(spec, base_dir)
     model, collision = assembled.model, assembled.collision
 

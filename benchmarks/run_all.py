@@ -38,7 +38,7 @@ def main() -> int:
         command = [sys.executable, str(path), *extra, *(["--quick"] if args.quick else [])]
         print(f"== {script}", flush=True)
         start = time.perf_counter()
-        result = subprocess.run(command, cwd=HERE.parent)
+        result = subprocess.run(command, cwd=HERE.parent, check=False)  # failures are collected, not raised
         print(f"== {script}: exit {result.returncode} after {time.perf_counter() - start:.1f} s", flush=True)
         if result.returncode != 0:
             failures.append(script)

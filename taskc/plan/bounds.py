@@ -34,6 +34,9 @@ import pinocchio as pin
 
 _ANALYTIC = ("box", "cylinder")
 
+#: Spheres covering one mesh (its triangles clustered by median cuts).
+MESH_SPHERES = 8
+
 
 def _cluster(tri_vertices: np.ndarray, count: int) -> list[np.ndarray]:
     """Split triangles (T x 3 x 3) into ``count`` clusters by median cuts of their centroids."""
@@ -108,7 +111,8 @@ def geometry_spheres(geometry, mesh_spheres: int = 8):
 class SphereBounds:
     """Lower bounds of the distance of every collision pair of ``world``, vectorized."""
 
-    def __init__(self, world, mesh_spheres: int = 8):
+    def __init__(self, world, mesh_spheres: int | None = None):
+        mesh_spheres = MESH_SPHERES if mesh_spheres is None else mesh_spheres
         self.world = world
         model, cm = world.model, world.collision_model
         self.model = model
@@ -203,6 +207,14 @@ class SphereBounds:
         self._solid_half = half
         self._solid_r = self.sphere_radius[np.array(spheres, dtype=int)] if spheres else np.zeros(0)
         self._universe = 0 in slot
+        # flat gather indices: sphere centres from one (3 x joints, spheres) product, and sphere coordinates
+        # in the solids' frames from one (3 x solids, spheres) product
+        axes = np.arange(3)[:, None]
+        self._centre_flat = ((3 * self._sphere_slot[None, :] + axes) * n_spheres + np.arange(n_spheres)[None, :])
+        entry_solid = np.array(solid_of, dtype=int)
+        entry_sphere = np.array(spheres, dtype=int)
+        self._solid_flat3 = (3 * entry_solid[None, :] + axes) * n_spheres + entry_sphere[None, :]
+        self._n_solids = len(solids)
 
     # ---------------------------------------------------------------- evaluation
 
@@ -214,18 +226,19 @@ class SphereBounds:
     def lower_bounds(self, q: np.ndarray) -> np.ndarray:
         """Per pair, a lower bound of its distance at ``q`` (-inf for geometries without spheres)."""
         H = self._joint_placements(q)
+        # sphere centres: all joints' (3 x 4) blocks times all local centres, then each sphere's own block
         # (``take`` rather than fancy indexing: several times faster on these small arrays)
-        C = np.einsum("sij,sj->si", H.take(self._sphere_slot, axis=0)[:, :3], self._c_h)
+        C = (H[:, :3, :].reshape(-1, 4) @ self._c_h.T).take(self._centre_flat)  # (3, spheres)
         parts = []
         if len(self.ss_a):
-            Ct = C.T
-            diff = Ct.take(self.ss_a, axis=1) - Ct.take(self.ss_b, axis=1)
+            diff = C.take(self.ss_a, axis=1) - C.take(self.ss_b, axis=1)
             parts.append(np.sqrt(np.einsum("ie,ie->e", diff, diff)) - self.ss_sum_r)
         if len(self._solid_flat):
             S = H.take(self._solid_slot, axis=0) @ self._solid_placement
-            # every sphere centre in every solid's frame: (n_solids, 3, n_spheres), then the entries
-            P = np.matmul(S[:, :3, :3].transpose(0, 2, 1), C.T[None] - S[:, :3, 3, None])
-            p = np.abs(P.transpose(1, 0, 2).reshape(3, -1).take(self._solid_flat, axis=1))
+            Rt = S[:, :3, :3].transpose(0, 2, 1)  # world -> solid frame
+            shift = np.einsum("nij,nj->ni", Rt, S[:, :3, 3]).reshape(-1, 1)
+            P = Rt.reshape(-1, 3) @ C - shift  # (3 x solids, spheres): every centre in every solid's frame
+            p = np.abs(P.take(self._solid_flat3))
             p[0] = np.where(self._is_cyl, np.sqrt(p[0] ** 2 + p[1] ** 2), p[0])
             out = np.maximum(p - self._solid_half, 0.0)
             parts.append(np.sqrt(np.einsum("ie,ie->e", out, out)) - self._solid_r)

@@ -322,44 +322,96 @@ class PathValidator:
         if ln is None:
             return True
         sel = np.flatnonzero(l0 + ln < L[n])  # positions (into ``active``) still to certify
-        queue = [(0.0, float(n), sel, l0.take(sel), ln.take(sel))] if len(sel) else []
+        small = _SPHERES_FROM
+        act = active.tolist()
+        Lt = Bt = None  # per pair lists over the points, for the scalar (few pairs) branch
+        if len(sel) <= small:
+            Lt, Bt = L.T.tolist(), B.T.tolist()
+            queue = [(0.0, float(n), sel.tolist(), l0.take(sel).tolist(), ln.take(sel).tolist())] if len(sel) else []
+        else:
+            queue = [(0.0, float(n), sel, l0.take(sel), ln.take(sel))]
         head = 0
         while head < len(queue):
             ta, tb, sel, la, lb = queue[head]
             head += 1
             if tb - ta < 1e-9:
                 names = self.cm.geometryObjects
-                pair = self.cm.collisionPairs[int(active[sel[0]])]
+                pair = self.cm.collisionPairs[int(act[sel[0]])]
                 self.last_collision_pairs = [(names[pair.first].name, names[pair.second].name)]
                 return True  # touching: no positive bound
-            if tb - ta >= 2 and ta == int(ta) and tb == int(tb):
+            integer = tb - ta >= 2 and ta == int(ta) and tb == int(tb)
+            if integer:
                 tm = float((int(ta) + int(tb)) // 2)
                 q = qs[int(tm)]
-                Am = L[int(tm)].take(sel)
             else:
                 tm = 0.5 * (ta + tb)
                 k = min(int(tm), n - 1)
                 q = pin.interpolate(model, qs[k], qs[k + 1], tm - k)
                 if follow is not None:
                     q = follow(q)
-                Am = L[k].take(sel) + (tm - k) * B[k].take(sel)
-            ka, kb = min(int(ta), n - 1), min(int(tb), n - 1)
-            Aa = L[ka].take(sel) + (ta - ka) * B[ka].take(sel)
-            Ab = L[kb].take(sel) + (tb - kb) * B[kb].take(sel)
+            ka, kb, km = min(int(ta), n - 1), min(int(tb), n - 1), min(int(tm), n - 1)
+            fa, fb, fm = ta - ka, tb - kb, tm - km
+            if isinstance(sel, list):  # a handful of pairs: plain floats beat numpy's per-call overhead
+                lm = self._bounds_few(q, [act[p] for p in sel])
+                if lm is None:
+                    return True
+                left, right = ([], [], [], []), ([], [], [], [])
+                for i, p in enumerate(sel):
+                    Lp, Bp = Lt[p], Bt[p]
+                    Aa, Am, Ab = Lp[ka] + fa * Bp[ka], Lp[km] + fm * Bp[km], Lp[kb] + fb * Bp[kb]
+                    # a pair stays to split while its bounds do not cover the piece and its bodies move
+                    # relative to each other by more than the resolution ``step`` along it (ends free)
+                    if la[i] + lm[i] < Am - Aa and Am - Aa > step:
+                        left[0].append(p)
+                        left[1].append(la[i])
+                        left[2].append(lm[i])
+                    if lm[i] + lb[i] < Ab - Am and Ab - Am > step:
+                        right[0].append(p)
+                        right[1].append(lm[i])
+                        right[2].append(lb[i])
+                if left[0]:
+                    queue.append((ta, tm, left[0], left[1], left[2]))
+                if right[0]:
+                    queue.append((tm, tb, right[0], right[1], right[2]))
+                continue
+            Aa = L[ka].take(sel) + fa * B[ka].take(sel)
+            Am = L[km].take(sel) + fm * B[km].take(sel)
+            Ab = L[kb].take(sel) + fb * B[kb].take(sel)
             left_len, right_len = Am - Aa, Ab - Am
-            need = np.maximum(left_len - la, right_len - lb) if len(sel) > _SPHERES_FROM else None
+            need = np.maximum(left_len - la, right_len - lb)
             lm = self._lower_bounds(q, active.take(sel), need)
             if lm is None:
                 return True
-            # a pair stays to split while its bounds do not cover the piece and its bodies move relative
-            # to each other by more than the resolution ``step`` along it (both ends are free)
-            left = np.flatnonzero((la + lm < left_len) & (left_len > step))
-            right = np.flatnonzero((lm + lb < right_len) & (right_len > step))
-            if len(left):
-                queue.append((ta, tm, sel.take(left), la.take(left), lm.take(left)))
-            if len(right):
-                queue.append((tm, tb, sel.take(right), lm.take(right), lb.take(right)))
+            for a, b, keep in ((ta, tm, (la + lm < left_len) & (left_len > step)),
+                               (tm, tb, (lm + lb < right_len) & (right_len > step))):
+                child = np.flatnonzero(keep)
+                if not len(child):
+                    continue
+                lo, hi = (la, lm) if a == ta else (lm, lb)
+                if len(child) <= small:
+                    if Lt is None:
+                        Lt, Bt = L.T.tolist(), B.T.tolist()
+                    queue.append((a, b, sel.take(child).tolist(), lo.take(child).tolist(), hi.take(child).tolist()))
+                else:
+                    queue.append((a, b, sel.take(child), lo.take(child), hi.take(child)))
         return False
+
+    def _bounds_few(self, q: np.ndarray, pairs: list[int]) -> list[float] | None:
+        """coal's ``distance_lower_bound`` of a few pairs at ``q`` (None: one collides)."""
+        self.checks += 1
+        cm, gdata = self.cm, self.gdata
+        pin.updateGeometryPlacements(self.model, self.data, cm, gdata, q)
+        results = gdata.collisionResults
+        self.pair_evaluations += len(pairs)
+        out = []
+        for k in pairs:
+            if pin.computeCollision(cm, gdata, k):
+                pair = cm.collisionPairs[k]
+                names = cm.geometryObjects
+                self.last_collision_pairs = [(names[pair.first].name, names[pair.second].name)]
+                return None
+            out.append(results[k].distance_lower_bound)
+        return out
 
 
 #: Sphere model and motion bounds per world (they depend on the model only).

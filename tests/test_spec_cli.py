@@ -107,3 +107,13 @@ def test_schema_writes_and_checks(tmp_path):
     assert _run("schema", "-o", str(tmp_path), "--check").exit_code == 0
     written.write_text("{}")
     assert _run("schema", "-o", str(tmp_path), "--check").exit_code == 1
+
+
+def test_schema_check_covers_the_template_schema_and_the_committed_files(tmp_path):
+    assert _run("schema", "-o", str(ROOT / "schemas"), "--check").exit_code == 0
+    _run("schema", "-o", str(tmp_path))
+    template = tmp_path / "taskc-template.schema.json"
+    assert json.loads(template.read_text())["title"] == "taskc controller template"
+    template.unlink()
+    result = _run("schema", "-o", str(tmp_path), "--check")
+    assert result.exit_code == 1 and "taskc-template.schema.json is stale or missing" in result.output

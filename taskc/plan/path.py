@@ -126,6 +126,8 @@ class Leaf:
         self.needs_projection = bool(self._newton_items)
         self._attached = [(frame, relative, qs, world.objects[name].v_slice)
                           for name, (frame, relative, qs) in self._relative.items()]
+        self._attached_action = [(frame, relative.inverse().toActionMatrix(), v_slice)
+                                 for frame, relative, _, v_slice in self._attached]
         self._robot_v = shared["robot_v"]
         self._limited, self._lower, self._upper = shared["limited"], shared["lower"], shared["upper"]
         self.max_iterations = max_iterations
@@ -202,9 +204,9 @@ class Leaf:
         for _ in range(iterations):
             if norm < self.threshold:
                 return q, True
-            Jr = J[:, self._robot_v]
+            Jr = J.take(self._robot_v, axis=1)
             A = Jr @ Jr.T
-            A[np.diag_indices_from(A)] += 1e-3
+            A.flat[::A.shape[0] + 1] += 1e-3
             dv_r = -Jr.T @ np.linalg.solve(A, e)
             step = 1.0
             for _ in range(5):
@@ -226,17 +228,23 @@ class Leaf:
         """(error norm, stacked error, effective Jacobian) of the constraints Newton must solve, at ``q``."""
         data = self.data
         update_kinematics(self.model, data, q)
-        errors, jacobians = [], []
-        for c, rhs in self._newton_items:
-            value, jac = c.compute(data)
-            errors.append(c.difference(value, rhs))
-            jacobians.append(jac)
-        e = np.concatenate(errors)
-        J = np.vstack(jacobians)
-        if self._relative:
-            for frame, relative, _, v_slice in self._attached:
+        items = self._newton_items
+        if len(items) == 1:
+            c, rhs = items[0]
+            value, J = c.compute(data)
+            e = c.difference(value, rhs)
+        else:
+            errors, jacobians = [], []
+            for c, rhs in items:
+                value, jac = c.compute(data)
+                errors.append(c.difference(value, rhs))
+                jacobians.append(jac)
+            e = np.concatenate(errors)
+            J = np.vstack(jacobians)
+        if self._attached:
+            for frame, action, v_slice in self._attached_action:
                 Jg = pin.getFrameJacobian(self.model, data, frame, pin.ReferenceFrame.LOCAL)
-                J = J + J[:, v_slice] @ relative.inverse().toActionMatrix() @ Jg
+                J = J + J[:, v_slice] @ action @ Jg
                 J[:, v_slice] = 0.0
         return float(np.sqrt(e @ e)), e, J
 

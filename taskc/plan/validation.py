@@ -418,7 +418,7 @@ class PathValidator:
 _WORLD_CACHE: dict = {}  # id(world) -> (weakref to it, {"bounds", "motion"})
 
 #: Above this many pairs to bound at one configuration, the vectorized sphere bounds go first.
-_SPHERES_FROM = 12
+_SPHERES_FROM = 30
 
 
 def _bisection_order(start: int, stop: int):

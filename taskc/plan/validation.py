@@ -130,6 +130,11 @@ class PathValidator:
         self._motion = {}
         self.pair_evaluations = 0
         self._end_cache: dict = {}
+        # pairs of two primitive convex shapes: coal's exact distance costs about a collision test there
+        # (~2 us) and is up to twice coal's collision ``distance_lower_bound``
+        primitive = [type(g.geometry).__name__ in _PRIMITIVES for g in cm.geometryObjects]
+        self._exact = [primitive[p.first] and primitive[p.second] for p in cm.collisionPairs]
+        self._exact_array = np.array(self._exact, dtype=bool)
         self.last_collision_pairs: list[tuple[str, str]] = []
 
     # ---------------------------------------------------------------- pair activation
@@ -249,7 +254,9 @@ class PathValidator:
         self.checks += 1
         if len(idx) > _SPHERES_FROM:
             lb = self._sphere_bounds().lower_bounds(q).take(idx)
-            weak = lb <= 0.0 if need is None else (lb <= 0.0) | (lb < need)
+            # coal where the spheres prove nothing, and for primitive pairs whose exact distance may cover
+            # what the spheres do not (elsewhere coal's collision bound is rarely better than the spheres')
+            weak = lb <= 0.0 if need is None else (lb <= 0.0) | ((lb < need) & self._exact_array.take(idx))
             refine = np.flatnonzero(weak)
         else:
             lb = np.full(len(idx), -np.inf)
@@ -261,13 +268,9 @@ class PathValidator:
             self.pair_evaluations += len(refine)
             pairs = idx.tolist()
             for i in (refine.tolist() if isinstance(refine, np.ndarray) else refine):
-                k = pairs[i]
-                if pin.computeCollision(cm, gdata, k):
-                    pair = cm.collisionPairs[k]
-                    names = cm.geometryObjects
-                    self.last_collision_pairs = [(names[pair.first].name, names[pair.second].name)]
+                bound = self._pair_bound(pairs[i], results)
+                if bound is None:
                     return None
-                bound = results[k].distance_lower_bound
                 lb[i] = max(lb[i], bound)
         return lb
 
@@ -405,17 +408,36 @@ class PathValidator:
         self.pair_evaluations += len(pairs)
         out = []
         for k in pairs:
-            if pin.computeCollision(cm, gdata, k):
-                pair = cm.collisionPairs[k]
-                names = cm.geometryObjects
-                self.last_collision_pairs = [(names[pair.first].name, names[pair.second].name)]
+            bound = self._pair_bound(k, results)
+            if bound is None:
                 return None
-            out.append(results[k].distance_lower_bound)
+            out.append(bound)
         return out
+
+    def _pair_bound(self, k: int, results) -> float | None:
+        """Lower bound of pair ``k``'s distance at the current placements, None if it collides."""
+        cm, gdata = self.cm, self.gdata
+        if self._exact[k]:
+            pin.computeDistance(cm, gdata, k)
+            distance = gdata.distanceResults[k].min_distance
+            if distance > _EXACT_MARGIN:
+                return distance - _EXACT_MARGIN
+        if pin.computeCollision(cm, gdata, k):
+            pair = cm.collisionPairs[k]
+            names = cm.geometryObjects
+            self.last_collision_pairs = [(names[pair.first].name, names[pair.second].name)]
+            return None
+        return results[k].distance_lower_bound
 
 
 #: Sphere model and motion bounds per world (they depend on the model only).
 _WORLD_CACHE: dict = {}  # id(world) -> (weakref to it, {"bounds", "motion"})
+
+#: Geometry types whose pairs get coal's exact distance as their bound (GJK on two primitives).
+_PRIMITIVES = ("Box", "Cylinder", "Sphere", "Capsule", "Cone", "Ellipsoid")
+
+#: Below this exact distance (m) the collision test decides (GJK's tolerance is ~1e-6).
+_EXACT_MARGIN = 1e-5
 
 #: Above this many pairs to bound at one configuration, the vectorized sphere bounds go first.
 _SPHERES_FROM = 30

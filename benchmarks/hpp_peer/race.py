@@ -13,6 +13,8 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
@@ -20,33 +22,46 @@ SPEC = ROOT / "specs" / "hpp_panda_box.yaml"
 
 
 def run_taskc(seeds: list[int]) -> list[dict]:
+    """plan + shortcut + timing per seed (what ``taskc plan`` does); lengths after the shortcut."""
+    import tempfile
+
     from taskc.graph import build_graph
-    from taskc.plan.mrrt import ManipulationRRT
-    from taskc.plan.planner import path_metrics, piece_follower
+    from taskc.plan.planner import plan_world
     from taskc.world import build_world
 
     world = build_world(SPEC)
     graph = build_graph(world)
+    out_path = Path(tempfile.gettempdir()) / "race_plan.json"
+    rise = 2 * world.spec.planner.preplacement_distance
     out = []
     for seed in seeds:
-        planner = ManipulationRRT(world, graph, seed=seed)
-        result = planner.solve()
+        outcome = plan_world(world, graph, SPEC, out_path, seed=seed)
+        result = outcome.result
         row = {"seed": seed, "success": result.success, "plan_time_s": result.plan_time_s,
+               "optimize_time_s": outcome.timing.get("optimize_time_s"),
                "collision_checks": result.stats.collision_checks,
                "time_collision_s": result.stats.time_collision_s,
                "time_projection_s": result.stats.time_projection_s}
         if result.success:
-            metrics = path_metrics(world, result.pieces, piece_follower(planner))
-            row.update(arm_path_length_rad=metrics["arm_path_length_rad"], tcp_path_length_m=metrics["tcp_path_length_m"],
-                       box_path_length_m=next(iter(metrics["object_path_length_m"].values()), 0.0),
-                       n_transitions=len(result.pieces))
+            metrics = outcome.metrics
+            kinds = [s["kind"] for s in outcome.plan["segments"]]
+            box = next(iter(metrics["object_path_length_m"].values()), 0.0)
+            cycles = kinds.count("grasp")
+            # the box must rise and come down by the preplacement distance and travel A -> B at least
+            pose = {name: world.object_pose(outcome.plan["segments"][0]["q"][0], name) for name in world.objects}
+            goal = world.goal_object_poses()
+            straight = sum(float(np.linalg.norm((goal[n].translation - pose[n].translation)[:2])) for n in goal)
+            row.update(arm_path_length_rad=metrics["arm_path_length_rad"],
+                       raw_arm_path_length_rad=metrics["raw_arm_path_length_rad"],
+                       tcp_path_length_m=metrics["tcp_path_length_m"], box_path_length_m=box,
+                       n_transitions=len(kinds), n_grasp_cycles=cycles, useless_regrasp=cycles > 1,
+                       lift_cut=box < cycles * rise + straight - 1e-4,
+                       trajectory_duration_s=metrics["duration_s"])
         out.append(row)
     return out
 
 
 def _q(values, q):
-    import numpy as np
-
     return float(np.quantile(values, q)) if values else float("nan")
 
 
@@ -55,8 +70,12 @@ def summary(rows: list[dict]) -> dict:
     t = [r["plan_time_s"] for r in ok]
     return {"runs": len(rows), "success_rate": len(ok) / max(len(rows), 1), "median_time_s": _q(t, 0.5),
             "p90_time_s": _q(t, 0.9),
+            "median_optimize_time_s": _q([r["optimize_time_s"] for r in ok], 0.5),
             "median_arm_path_length_rad": _q([r["arm_path_length_rad"] for r in ok], 0.5),
-            "median_tcp_path_length_m": _q([r["tcp_path_length_m"] for r in ok], 0.5)}
+            "median_tcp_path_length_m": _q([r["tcp_path_length_m"] for r in ok], 0.5),
+            "median_box_path_length_m": _q([r["box_path_length_m"] for r in ok], 0.5),
+            "lift_cuts": sum(1 for r in ok if r.get("lift_cut")),
+            "useless_regrasps": sum(1 for r in ok if r.get("useless_regrasp"))}
 
 
 def main() -> int:
@@ -75,13 +94,14 @@ def main() -> int:
         hpp_rows = run_hpp(seeds)
     a, b = summary(taskc_rows), summary(hpp_rows) if hpp_rows else None
     print(f"{'':28s}{'taskc':>12s}{'HPP':>12s}")
-    for key in ("runs", "success_rate", "median_time_s", "p90_time_s", "median_arm_path_length_rad",
-                "median_tcp_path_length_m"):
+    for key in ("runs", "success_rate", "median_time_s", "p90_time_s", "median_optimize_time_s",
+                "median_arm_path_length_rad", "median_tcp_path_length_m", "median_box_path_length_m", "lift_cuts",
+                "useless_regrasps"):
         print(f"{key:28s}{a[key]:12.4g}{(b[key] if b else float('nan')):12.4g}")
     if b and b["median_time_s"] == b["median_time_s"]:
         print(f"median plan time ratio taskc / HPP: {a['median_time_s'] / b['median_time_s']:.2f}")
-    if hpp_rows:
-        print(f"HPP lift cuts: {sum(1 for r in hpp_rows if r.get('lift_cut'))}/{len(hpp_rows)}")
+    if b and b["median_time_s"] == b["median_time_s"]:
+        print(f"p90 plan time ratio taskc / HPP: {a['p90_time_s'] / b['p90_time_s']:.2f}")
     if args.json:
         args.json.write_text(json.dumps({"taskc": taskc_rows, "hpp": hpp_rows}, indent=1))
     return 0

@@ -461,28 +461,23 @@ class _Compiler:
             frame_a, frame_b = roles.gripper, roles.object
             a_kind, b_kind = "robot", "measured"
             robot = self.robot_of_gripper(roles.gripper)
-            features = [self.tags[roles.object]]
-            feature_owner = f"object `{roles.object}`"
+            needed = [(f"object `{roles.object}`", self.tags[roles.object]),
+                      *self.gripper_features(robot, [roles.gripper])]
         elif task.relation == "object_in_surface":
             frame_a, frame_b = roles.surface, roles.object
             a_kind, b_kind = "measured", "held"
             robot = self.robot_of_gripper(roles.gripper)
             support_owner = world.surfaces[roles.surface].owner
-            features = [self.tags[roles.object]]
-            if support_owner is None:
-                features.append([])
-                feature_owner = f"the environment (surface `{roles.surface}`)"
-            else:
-                features.append(self.tags[support_owner])
-                feature_owner = f"object `{support_owner}`"
+            support = (f"the environment (surface `{roles.surface}`)", []) if support_owner is None else \
+                (f"object `{support_owner}`", self.tags[support_owner])
+            needed = [(f"object `{roles.object}`", self.tags[roles.object]), support]
         else:  # gripper_in_gripper
             frame_a, frame_b = roles.second_gripper, roles.gripper
             robot = self.robot_of_gripper(roles.gripper)
             a_kind = "robot" if self.robot_of_gripper(roles.second_gripper) == robot else "measured"
             b_kind = "robot"
-            features = [[], []]
-            feature_owner = "the grippers (a spec declares tags on objects only)"
-        decision = self.decide_vision(seg, task, robot, features, feature_owner, times, qs)
+            needed = self.gripper_features(robot, [roles.second_gripper, roles.gripper])
+        decision = self.decide_vision(seg, task, robot, needed, times, qs)
         key = f"task{entry['template_index']}__T_a_b"
         frozen = not decision["used"] and task.fallback.reference == "frozen_at_start"
         if not decision["used"] and task.fallback.measure == "omit":
@@ -546,8 +541,26 @@ class _Compiler:
             return world.surfaces[name].frame_id
         return world.model.getFrameId(name)
 
-    def decide_vision(self, seg, task: TaskTemplate, robot: str, features: list, feature_owner: str,
+    def gripper_features(self, robot: str, grippers: list[str]) -> list[tuple[str, list]]:
+        """Tags to see for each gripper whose pose the camera of ``robot`` must measure.
+
+        A gripper on the camera's own rigid body needs none: its pose in the camera frame is a
+        calibration constant (eye-in-hand). Any other gripper must show one of its tags.
+        """
+        camera = self.cameras.get(robot)
+        if camera is None:
+            return []
+        frames = self.world.model.frames
+        camera_joint = frames[camera.frame_id].parentJoint
+        return [(f"gripper `{g}`", self.tags[g]) for g in grippers
+                if frames[self.world.grippers[g].frame_id].parentJoint != camera_joint]
+
+    def decide_vision(self, seg, task: TaskTemplate, robot: str, needed: list[tuple[str, list]],
                       times, qs) -> dict:
+        """Whether ``task`` runs on vision: every (owner, tags) of ``needed`` must show one visible tag.
+
+        The decision and its reason are recorded in the bundle.
+        """
         base = {"task": task.display_name, "used": False, "camera": None, "tags": []}
         if not self.visual_servoing:
             return {**base, "reason": "visual servoing is disabled (controller.visual_servoing: false)"}
@@ -556,8 +569,12 @@ class _Compiler:
         camera = self.cameras.get(robot)
         if camera is None:
             return {**base, "reason": f"robot `{robot}` has no camera"}
-        if any(not f for f in features):
-            return {**base, "reason": f"no visual feature (tag) on {feature_owner}"}
+        if not needed:
+            return {**base, "reason": "nothing the camera would measure: every frame is rigid with it"}
+        missing = [owner for owner, owner_tags in needed if not owner_tags]
+        if missing:
+            return {**base, "reason": f"no visual feature (tag) on {' nor '.join(missing)}"}
+        features = [owner_tags for _, owner_tags in needed]
         report = self.checker(task.vision.min_tag_pixels).along(times, qs, camera, features)
         names = [t.name for f in features for t in f]
         base.update(camera=camera.name, tags=names, visibility=report.to_dict())

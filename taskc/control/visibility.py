@@ -10,7 +10,7 @@ visible from the robot's camera. At a configuration ``q`` a tag is visible when
 3. its edge in the image is at least ``min_tag_pixels`` long (detection drops below ~15 px);
 4. no collision geometry cuts a line of sight: a thin coal capsule from the camera
    centre to each corner (stopping 2 mm short of the tag) is tested against every
-   collision geometry except the tag's own object and the bodies of the camera's link.
+   collision geometry except the bodies carrying the tag and the bodies of the camera's link.
 
 Frame poses come from the :class:`~taskc.world.World` at the plan's configurations.
 """
@@ -48,11 +48,14 @@ class CameraInfo:
 
 @dataclass(frozen=True)
 class TagInfo:
-    object: str
+    """A tag and what carries it: an object (``"<object>"``) or a gripper (``"<robot>/<gripper>"``)."""
+
+    carrier: str
     tag_id: int
-    name: str  # "<object>/tag<id>"
+    name: str  # "<object>/tag<id>" or "<robot>/<gripper>/tag<id>"
     frame_id: int
     size: float
+    carrier_geometries: tuple[int, ...] = ()  # bodies the tag is stuck on: never occluders of it
 
 
 @dataclass
@@ -99,11 +102,19 @@ def cameras(world: World) -> dict[str, CameraInfo]:
 
 
 def tags(world: World) -> dict[str, list[TagInfo]]:
-    """The tags of every object, by object name (objects without tags map to an empty list)."""
+    """The tags of every object (by object name) and gripper (by ``"<robot>/<gripper>"``); none: empty list."""
     result = {}
     for obj in world.spec.objects:
+        geometries = world.objects[obj.name].geometries
         result[obj.name] = [TagInfo(obj.name, t.id, f"{obj.name}/tag{t.id}",
-                                    world.model.getFrameId(f"{obj.name}/tag{t.id}"), t.size) for t in obj.tags]
+                                    world.model.getFrameId(f"{obj.name}/tag{t.id}"), t.size, geometries)
+                            for t in obj.tags]
+    for robot in world.spec.robots:
+        for gripper in robot.grippers:
+            name = f"{robot.name}/{gripper.name}"
+            geometries = world.grippers[name].body_geometries
+            result[name] = [TagInfo(name, t.id, f"{name}/tag{t.id}", world.model.getFrameId(f"{name}/tag{t.id}"),
+                                    t.size, geometries) for t in gripper.tags]
     return result
 
 
@@ -114,10 +125,6 @@ class VisibilityChecker:
         self.world = world
         self.min_tag_pixels = min_tag_pixels
         self.geometries = world.collision_model.geometryObjects
-        self._owner = {}
-        for info in world.objects.values():
-            for g in info.geometries:
-                self._owner[g] = info.name
         self.request = coal.CollisionRequest()
         # Bounding spheres (centre in the geometry frame, radius) for a vectorized broad phase.
         centres, radii = [], []
@@ -133,7 +140,7 @@ class VisibilityChecker:
         model = self.world.model
         link_frame = model.getFrameId(camera.link_frame)
         link_joint = model.frames[link_frame].parentJoint
-        excluded = {g for g, owner in self._owner.items() if owner == tag.object}
+        excluded = set(tag.carrier_geometries)
         for index, obj in enumerate(self.geometries):
             if obj.parentJoint == link_joint and model.frames[obj.parentFrame].name == camera.link_frame:
                 excluded.add(index)

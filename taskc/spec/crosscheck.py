@@ -316,13 +316,16 @@ def check_grasp_rules(spec: Spec, report: Report) -> None:
 
 
 def check_tags(spec: Spec, report: Report) -> None:
-    """A tag id is used once in the whole spec: the detector cannot tell two apart."""
+    """A tag id is used once in the whole spec (objects and grippers): the detector cannot tell two apart."""
     first: dict[int, str] = {}
-    for i, obj in enumerate(spec.objects):
-        for j, tag in enumerate(obj.tags):
-            path = ("objects", i, "tags", j, "id")
+    carriers = [(("objects", i), obj.name, obj.tags) for i, obj in enumerate(spec.objects)]
+    carriers += [(("robots", i, "grippers", k), f"{robot.name}/{gripper.name}", gripper.tags)
+                 for i, robot in enumerate(spec.robots) for k, gripper in enumerate(robot.grippers)]
+    for prefix, owner, owner_tags in carriers:
+        for j, tag in enumerate(owner_tags):
+            path = (*prefix, "tags", j, "id")
             if tag.id in first:
                 report.error(path, f"tag id {tag.id} is already used by `{first[tag.id]}`",
                              "every tag in the scene needs its own id")
             else:
-                first[tag.id] = f"{obj.name}.tags[{j}]"
+                first[tag.id] = f"{owner}.tags[{j}]"

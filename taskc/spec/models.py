@@ -120,6 +120,18 @@ Shape = Annotated[BoxShape | CylinderShape | SphereShape | MeshShape, Field(disc
 # --------------------------------------------------------------------------- robots
 
 
+class Tag(StrictModel):
+    """A square fiducial (AprilTag 36h11); ``size`` is the black edge (m).
+
+    On an object its pose is in the object frame; on a gripper, in the gripper frame.
+    """
+
+    id: int = Field(ge=0, le=586)
+    size: float = Field(gt=0)
+    pose: Pose = Field(default_factory=Pose, description="Tag frame (z out of the face) in its parent frame "
+                                                        "(the object's, or the gripper's).")
+
+
 class GripperJoint(StrictModel):
     """A finger joint and its values when the gripper is open and closed."""
 
@@ -134,6 +146,8 @@ class Gripper(StrictModel):
     In a grasp the gripper frame coincides with the handle frame. ``bodies``
     are the links whose collision geometry belongs to the gripper itself (hand,
     fingers): only these are checked against the grasped object when pruning.
+    ``tags`` let a camera that is not on the gripper's own link (another arm's, a
+    head's) measure the gripper's pose, as visual servoing on eq. 7 needs.
     """
 
     name: Name
@@ -142,6 +156,7 @@ class Gripper(StrictModel):
     clearance: float = Field(default=0.05, ge=0, description="Pregrasp distance contributed by the gripper (m).")
     bodies: list[str] = Field(default_factory=list, description="Links whose collision bodies are the gripper's own.")
     joints: list[GripperJoint] = Field(default_factory=list, description="Finger joints with open/closed values.")
+    tags: list[Tag] = Field(default_factory=list, description="Fiducials on the gripper (poses in the gripper frame).")
 
 
 class Intrinsics(StrictModel):
@@ -239,14 +254,6 @@ class ContactSurface(StrictModel):
 
     name: Name
     polygon: Annotated[list[Vec3], Field(min_length=3)] = Field(description="Vertices in the parent frame, in order.")
-
-
-class Tag(StrictModel):
-    """A square fiducial (AprilTag 36h11) on an object; ``size`` is the black edge (m)."""
-
-    id: int = Field(ge=0, le=586)
-    size: float = Field(gt=0)
-    pose: Pose = Field(default_factory=Pose, description="Tag frame (z out of the face) in the object frame.")
 
 
 class Object(StrictModel):

@@ -8,7 +8,7 @@ joint. Names are scoped so that two identical robots can coexist:
 * object joint ``"<object>/root_joint"``, body frame ``"<object>/base_link"``;
 * gripper frames ``"<robot>/<gripper>"``, handle frames ``"<object>/<handle>"``,
   surface frames ``"<object>/<surface>"`` or ``"env/<surface>"``, tag frames
-  ``"<object>/tag<id>"``, camera frames ``"<robot>/<camera>"``;
+  ``"<object>/tag<id>"`` and ``"<robot>/<gripper>/tag<id>"``, camera frames ``"<robot>/<camera>"``;
 * obstacles ``"env/<obstacle>"``.
 
 Contact surface frames sit at the polygon centroid with their z axis along the
@@ -237,8 +237,10 @@ class _Assembler:
     def add_task_frames(self):
         for robot in self.spec.robots:
             for gripper in robot.grippers:
-                self.add_frame(f"{robot.name}/{gripper.name}", f"{robot.name}/{gripper.link}",
-                               se3_from_pose(gripper.pose))
+                name = f"{robot.name}/{gripper.name}"
+                self.add_frame(name, f"{robot.name}/{gripper.link}", se3_from_pose(gripper.pose))
+                for tag in gripper.tags:
+                    self.add_frame(f"{name}/tag{tag.id}", name, se3_from_pose(tag.pose))
             if robot.camera is not None:
                 self.add_frame(f"{robot.name}/{robot.camera.name}", f"{robot.name}/{robot.camera.link}",
                                se3_from_pose(robot.camera.pose))

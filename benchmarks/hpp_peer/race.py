@@ -21,8 +21,11 @@ sys.path.insert(0, str(ROOT))
 SPEC = ROOT / "specs" / "hpp_panda_box.yaml"
 
 
-def run_taskc(seeds: list[int]) -> list[dict]:
-    """plan + shortcut + timing per seed (what ``taskc plan`` does); lengths after the shortcut."""
+def run_taskc(seeds: list[int], check: bool = False) -> list[dict]:
+    """plan + shortcut + timing per seed (what ``taskc plan`` does); lengths after the shortcut.
+
+    ``check``: also run the independent plan checker (``taskc check``) on every plan (untimed).
+    """
     import tempfile
 
     from taskc.graph import build_graph
@@ -57,6 +60,12 @@ def run_taskc(seeds: list[int]) -> list[dict]:
                        n_transitions=len(kinds), n_grasp_cycles=cycles, useless_regrasp=cycles > 1,
                        lift_cut=box < cycles * rise + straight - 1e-4,
                        trajectory_duration_s=metrics["duration_s"])
+            if check:
+                from taskc.plan.check import PlanChecker
+
+                violations = PlanChecker(world, graph, outcome.plan).run()
+                row["check_ok"] = not violations
+                row["check_violations"] = [v.format() for v in violations[:3]]
         out.append(row)
     return out
 
@@ -84,9 +93,10 @@ def main() -> int:
     parser.add_argument("--quick", action="store_true", help="10 seeds")
     parser.add_argument("--no-hpp", action="store_true", help="taskc only")
     parser.add_argument("--json", type=Path, help="write both result lists here")
+    parser.add_argument("--check", action="store_true", help="run taskc's plan checker on every plan (untimed)")
     args = parser.parse_args()
     seeds = list(range(10 if args.quick else args.seeds))
-    taskc_rows = run_taskc(seeds)
+    taskc_rows = run_taskc(seeds, check=args.check)
     hpp_rows = []
     if not args.no_hpp:
         from benchmarks.hpp_peer.run_hpp import run_hpp
@@ -102,6 +112,9 @@ def main() -> int:
         print(f"median plan time ratio taskc / HPP: {a['median_time_s'] / b['median_time_s']:.2f}")
     if b and b["median_time_s"] == b["median_time_s"]:
         print(f"p90 plan time ratio taskc / HPP: {a['p90_time_s'] / b['p90_time_s']:.2f}")
+    if args.check:
+        checked = [r for r in taskc_rows if r.get("success")]
+        print(f"taskc check: {sum(1 for r in checked if r.get('check_ok'))}/{len(checked)} plans pass")
     if args.json:
         args.json.write_text(json.dumps({"taskc": taskc_rows, "hpp": hpp_rows}, indent=1))
     return 0

@@ -107,6 +107,7 @@ class ManipulationRRT:
         for index in world.locked_q:
             self.robot_v[index] = False
         self._grasped = {name: grasped_objects(world, s) for name, s in graph.states.items()}
+        self._robot_q = np.zeros((0, int(self.robot_v.sum())))  # robot joints of every node, for nearest queries
         self.validator.prepare([self._grasped[t.containing_state] for t in graph.transitions.values()])
         self._moves = self._explorable_moves()
         self._reverse = self._reverse_transitions()
@@ -149,6 +150,11 @@ class ManipulationRRT:
     def _add_node(self, q: np.ndarray, state: str, tree: int) -> Node:
         node = Node(len(self.nodes), q, [state], tree)
         self.nodes.append(node)
+        if len(self.nodes) > len(self._robot_q):  # grow the (nodes x robot joints) array geometrically
+            grown = np.zeros((2 * len(self._robot_q) + 16, self._robot_q.shape[1]))
+            grown[:len(self.nodes) - 1] = self._robot_q[:len(self.nodes) - 1]
+            self._robot_q = grown
+        self._robot_q[node.id] = q[self.robot_v]
         self.adjacency[node.id] = []
         self.stats.nodes += 1
         self.stats.reached_states.add(state)
@@ -345,18 +351,25 @@ class ManipulationRRT:
                 return True
         return False
 
+    def _distances(self, q: np.ndarray) -> np.ndarray:
+        """Squared robot-joint distance from ``q`` to every node (node id order)."""
+        d = self._robot_q[:len(self.nodes)] - q[self.robot_v]
+        return np.einsum("ij,ij->i", d, d)
+
+    def _roots(self) -> np.ndarray:
+        return np.array([self._find(node.tree) for node in self.nodes])
+
     def _connect(self, new_nodes: list[Node], k: int = 4) -> None:
         for a in new_nodes:
-            others = {}
-            for node in self.nodes:
-                root = self._find(node.tree)
-                if root != self._find(a.tree):
-                    others.setdefault(root, []).append(node)
-            for root in sorted(others):
+            roots = self._roots()
+            distances = self._distances(a.q)
+            own = self._find(a.tree)
+            for root in sorted(set(roots.tolist()) - {own}):
                 if self._find(a.tree) == root:
                     continue
-                candidates = sorted(others[root], key=lambda n: (self._robot_distance(a.q, n.q), n.id))[:k]
-                for b in candidates:
+                ids = np.flatnonzero(roots == root)
+                order = ids[np.argsort(distances[ids], kind="stable")[:k]]  # ties: smaller id first
+                for b in (self.nodes[i] for i in order.tolist()):
                     if self._try_connect(a, b) or self._try_connect(b, a):
                         break
 
@@ -385,8 +398,8 @@ class ManipulationRRT:
                 self.progress(self.stats)
             q_rand = self.world.random_configuration(self.rng)
             created = []
-            trees = sorted({self._find(n.tree) for n in self.nodes})
-            for tree in trees:
+            roots = self._roots()
+            for tree in sorted(set(roots.tolist())):
                 node = self._nearest(tree, q_rand)
                 if node is None:
                     continue
@@ -404,14 +417,12 @@ class ManipulationRRT:
         return PlanResult(True, pieces, self.stats, q_init, time.perf_counter() - start_time)
 
     def _nearest(self, tree: int, q_rand: np.ndarray) -> Node | None:
-        best, best_d = None, None
-        for node in self.nodes:
-            if self._find(node.tree) != tree or not any(s in self._moves for s in node.states):
-                continue
-            d = self._robot_distance(node.q, q_rand)
-            if best is None or d < best_d:
-                best, best_d = node, d
-        return best
+        roots = self._roots()
+        movable = np.array([any(s in self._moves for s in node.states) for node in self.nodes])
+        ids = np.flatnonzero((roots == tree) & movable)
+        if not len(ids):
+            return None
+        return self.nodes[int(ids[np.argmin(self._distances(q_rand)[ids])])]  # ties: smaller id
 
     def _failure(self, why: str, start_time: float) -> PlanResult:
         self.stats.collision_checks = self.validator.checks

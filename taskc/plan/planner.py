@@ -13,6 +13,7 @@ from taskc.plan.artifact import FORMAT, VERSION, spec_reference
 from taskc.plan.mrrt import ManipulationRRT, PlanResult
 from taskc.plan.shortcut import shortcut
 from taskc.plan.timing import joint_limits, time_piece
+from taskc.world.world import v_names
 
 
 @dataclass
@@ -23,20 +24,6 @@ class PlanOutcome:
     result: PlanResult
     planner: ManipulationRRT
     metrics: dict
-
-
-def v_names(world) -> list[str]:
-    model = world.model
-    names = [""] * model.nv
-    for j in range(1, model.njoints):
-        start, count = model.idx_vs[j], model.nvs[j]
-        if count == 1:
-            names[start] = model.names[j]
-        else:
-            suffixes = ["vx", "vy", "vz", "wx", "wy", "wz"] if count == 6 else [str(i) for i in range(count)]
-            for i in range(count):
-                names[start + i] = f"{model.names[j]}:{suffixes[i]}"
-    return names
 
 
 def path_metrics(world, pieces, follow_of=None, max_step: float = 0.01) -> dict:
@@ -152,7 +139,7 @@ def _assemble(world, graph, planner, pieces, spec_path, out_path) -> dict:
         "graph_hash": graph.hash,
         "seed": planner.seed,
         "q_names": list(world.q_names),
-        "v_names": v_names(world),
+        "v_names": v_names(world.model),
         "settings": world.spec.planner.model_dump(),
         "limits": {"velocity": [None if not np.isfinite(x) else x for x in vmax],
                    "acceleration": [None if not np.isfinite(x) else x for x in amax]},

@@ -196,17 +196,32 @@ class World:
         return self.model.idx_qs[joint_id]
 
 
-def _q_names(model: pin.Model) -> list[str]:
-    names = [""] * model.nq
+#: Suffixes of a free-flyer's coordinates in q (position, quaternion xyzw) and in v (LOCAL twist).
+_FREE_FLYER_Q = ["x", "y", "z", "qx", "qy", "qz", "qw"]
+_FREE_FLYER_V = ["vx", "vy", "vz", "wx", "wy", "wz"]
+
+
+def _coordinate_names(model: pin.Model, starts, counts, size: int, free_flyer: list[str]) -> list[str]:
+    """One name per coordinate: the joint's name, suffixed ``:x``... for multi-coordinate joints."""
+    names = [""] * size
     for j in range(1, model.njoints):
-        start, count = model.idx_qs[j], model.nqs[j]
+        start, count = starts[j], counts[j]
         if count == 1:
             names[start] = model.names[j]
         else:
-            suffixes = ["x", "y", "z", "qx", "qy", "qz", "qw"] if count == 7 else [str(i) for i in range(count)]
+            suffixes = free_flyer if count == len(free_flyer) else [str(i) for i in range(count)]
             for i in range(count):
                 names[start + i] = f"{model.names[j]}:{suffixes[i]}"
     return names
+
+
+def _q_names(model: pin.Model) -> list[str]:
+    return _coordinate_names(model, model.idx_qs, model.nqs, model.nq, _FREE_FLYER_Q)
+
+
+def v_names(model: pin.Model) -> list[str]:
+    """Names of the velocity coordinates (a free-flyer's twist is in its LOCAL frame)."""
+    return _coordinate_names(model, model.idx_vs, model.nvs, model.nv, _FREE_FLYER_V)
 
 
 def _workspace_bounds(spec: Spec) -> tuple[np.ndarray, np.ndarray]:

@@ -21,6 +21,7 @@ BENCHMARKS = [
     ("graph_build.py", []),
     ("compile_bench.py", []),
     ("plan_bench.py", []),
+    ("ompl_free_motion.py", []),
     ("hpp_peer/race.py", []),
 ]
 

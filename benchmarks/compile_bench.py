@@ -22,6 +22,7 @@ ROOT = Path(__file__).resolve().parent.parent
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--quick", action="store_true", help="one compile per spec instead of --repeat")
     parser.add_argument("--replay", action="store_true")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("specs", nargs="*", help="spec files (default: specs/*.yaml)")
@@ -44,9 +45,9 @@ def main() -> None:
                 rows.append({"spec": spec.stem, "error": "no plan"})
                 continue
             world = build_world(spec)
-            graph = build_graph(world, prune=False)
+            graph = build_graph(world)  # the planner's graph: compile_bundle checks the plan's graph hash
             times = []
-            for _ in range(args.repeat):
+            for _ in range(1 if args.quick else args.repeat):
                 bundle = compile_bundle(outcome.plan, graph, world=world)
                 times.append(bundle.compile_time_s)
             started = time.perf_counter()

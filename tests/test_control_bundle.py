@@ -113,7 +113,7 @@ def test_wrong_version_refused(bundle_dir):
     manifest = json.loads((bundle_dir / "manifest.json").read_text())
     manifest["version"] = 2
     (bundle_dir / "manifest.json").write_text(json.dumps(manifest))
-    with pytest.raises(ArtifactError, match=r"bundle version 2 is not supported"):
+    with pytest.raises(ArtifactError, match=r"bundle manifest version 2 is not supported"):
         load_bundle(bundle_dir)
 
 

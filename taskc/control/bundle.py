@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from taskc.artifacts import check_format
 from taskc.control.compiler import BUNDLE_FORMAT, BUNDLE_VERSION, CompiledBundle
 from taskc.errors import ArtifactError, describe_os_error
 
@@ -115,12 +116,8 @@ def read_manifest(directory: str | Path) -> dict:
         manifest = json.loads(path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as error:
         raise ArtifactError(f"{path} is not valid JSON ({error}); the bundle is corrupted") from None
-    if not isinstance(manifest, dict) or manifest.get("format") != BUNDLE_FORMAT:
-        found = manifest.get("format") if isinstance(manifest, dict) else type(manifest).__name__
-        raise ArtifactError(f"{path} is not a taskc bundle manifest (format {found!r}, expected {BUNDLE_FORMAT!r})")
-    if manifest.get("version") != BUNDLE_VERSION:
-        raise ArtifactError(f"{path}: bundle version {manifest.get('version')!r} is not supported by this taskc "
-                            f"(reads version {BUNDLE_VERSION}); recompile the plan with `taskc compile`")
+    check_format(manifest, path, BUNDLE_FORMAT, BUNDLE_VERSION, "bundle manifest",
+                 "recompile the plan with `taskc compile`")
     for key in ("segments", "files", "robots", "control", "q_names"):
         if key not in manifest:
             raise ArtifactError(f"{path}: the manifest has no `{key}`; the bundle is corrupted")

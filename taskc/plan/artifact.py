@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from taskc.artifacts import check_format
 from taskc.errors import ArtifactError
 
 FORMAT = "taskc-plan"
@@ -106,12 +107,7 @@ def read_plan(path: str | Path) -> dict:
     except json.JSONDecodeError as error:
         raise ArtifactError(f"{path}: not JSON, truncated or corrupted ({error.msg} at line {error.lineno} "
                             f"column {error.colno}); re-run `taskc plan`") from None
-    if not isinstance(plan, dict) or plan.get("format") != FORMAT:
-        found = plan.get("format") if isinstance(plan, dict) else type(plan).__name__
-        raise ArtifactError(f"{path}: not a taskc plan file (format {found!r}, expected {FORMAT!r})")
-    if plan.get("version") != VERSION:
-        raise ArtifactError(f"{path}: plan format version {plan.get('version')!r}; this taskc reads version "
-                            f"{VERSION}: re-run `taskc plan` with this version")
+    check_format(plan, path, FORMAT, VERSION, "plan file", "re-run `taskc plan` with this version")
     missing = [key for key in REQUIRED if key not in plan]
     if missing:
         raise ArtifactError(f"{path}: plan file lacks {', '.join(missing)} (corrupted?)")

@@ -18,6 +18,7 @@ import pinocchio as pin
 from taskc.errors import WorldError
 from taskc.spec.loader import SpecDocument, load_spec
 from taskc.spec.models import Spec
+from taskc.spec.resolve import resolve_path
 from taskc.world.build import SurfaceGeometry, assemble, se3_from_pose
 from taskc.world.collision import select_pairs
 
@@ -246,26 +247,37 @@ def build_world(source: SpecDocument | str | Path) -> World:
                              "polygon) are expressible in specs and templates but not built yet")
     assembled = assemble(spec, base_dir)
     model, collision = assembled.model, assembled.collision
-
-    srdf_paths = {}
-    urdf_texts = {}
-    for robot in spec.robots:
-        from taskc.spec.resolve import resolve_path
-
-        srdf_paths[robot.name] = resolve_path(robot.srdf, base_dir, robot.package_dirs, "SRDF") if robot.srdf else None
-        urdf_texts[robot.name] = assembled.urdf_paths[robot.name].read_text()
-    pairs, report = select_pairs(assembled, srdf_paths, urdf_texts)
+    pairs, report = _collision_pairs(document, assembled)
     for a, b in pairs:
         collision.addCollisionPair(pin.CollisionPair(a, b))
+    grippers, robot_q, robot_joint_names, locked_q = _robot_parts(spec, model, collision)
+    handles, objects = _object_parts(spec, model, collision)
+    lower, upper = _sampling_bounds(spec, model, objects)
+    return World(
+        document=document, model=model, collision_model=collision,
+        visual_model=assembled.visual, grippers=grippers, handles=handles, objects=objects,
+        surfaces=assembled.surfaces, q_names=_q_names(model), locked_q=locked_q,
+        active_v=_active_velocities(model, locked_q),
+        lower=lower, upper=upper, pair_report=report, robot_q=robot_q, robot_joint_names=robot_joint_names,
+    )
 
+
+def _collision_pairs(document: SpecDocument, assembled) -> tuple[list[tuple[int, int]], dict[str, int]]:
+    """The kept collision pairs (geometry indices) and why the others were dropped."""
+    srdf_paths, urdf_texts = {}, {}
+    for robot in document.spec.robots:
+        srdf_paths[robot.name] = (resolve_path(robot.srdf, document.base_dir, robot.package_dirs, "SRDF")
+                                  if robot.srdf else None)
+        urdf_texts[robot.name] = assembled.urdf_paths[robot.name].read_text()
+    return select_pairs(assembled, srdf_paths, urdf_texts)
+
+
+def _robot_parts(spec: Spec, model: pin.Model, collision: pin.GeometryModel):
+    """Grippers, each robot's q indices and joint names, and the locked coordinates (q index -> value)."""
     geometry_by_link: dict[str, list[int]] = {}
     for index, obj in enumerate(collision.geometryObjects):
         geometry_by_link.setdefault(model.frames[obj.parentFrame].name, []).append(index)
-
-    grippers = {}
-    robot_q = {}
-    robot_joint_names = {}
-    locked_q = {}
+    grippers, robot_q, robot_joint_names, locked_q = {}, {}, {}, {}
     for robot in spec.robots:
         for gripper in robot.grippers:
             name = f"{robot.name}/{gripper.name}"
@@ -279,9 +291,12 @@ def build_world(source: SpecDocument | str | Path) -> World:
             if joint_id >= model.njoints:
                 raise WorldError(f"robot `{robot.name}`: locked joint `{joint}` does not exist")
             locked_q[model.idx_qs[joint_id]] = float(value)
+    return grippers, robot_q, robot_joint_names, locked_q
 
-    handles = {}
-    objects = {}
+
+def _object_parts(spec: Spec, model: pin.Model, collision: pin.GeometryModel):
+    """Handles and objects (free-flyer coordinates, body frame, geometries, surfaces)."""
+    handles, objects = {}, {}
     for obj in spec.objects:
         for handle in obj.handles:
             name = f"{obj.name}/{handle.name}"
@@ -296,7 +311,11 @@ def build_world(source: SpecDocument | str | Path) -> World:
             model.getFrameId(f"{obj.name}/base_link"), geometries,
             tuple(f"{obj.name}/{s.name}" for s in obj.contact_surfaces),
         )
+    return handles, objects
 
+
+def _sampling_bounds(spec: Spec, model: pin.Model, objects: dict[str, ObjectInfo]):
+    """Bounds over q for sampling: joint limits, the workspace box for object positions, [-1, 1] quaternions."""
     lower = model.lowerPositionLimit.copy()
     upper = model.upperPositionLimit.copy()
     box_low, box_high = _workspace_bounds(spec)
@@ -307,15 +326,13 @@ def build_world(source: SpecDocument | str | Path) -> World:
         upper[info.q_slice.start + 3: info.q_slice.stop] = 1.0
     unbounded = ~(np.isfinite(lower) & np.isfinite(upper))
     lower[unbounded], upper[unbounded] = -np.pi, np.pi  # continuous joints
+    return lower, upper
 
+
+def _active_velocities(model: pin.Model, locked_q: dict[int, float]) -> np.ndarray:
+    """Mask over v of the coordinates the planner may move (every one but the locked joints')."""
     active_v = np.ones(model.nv, dtype=bool)
     for q_index in locked_q:
         joint_id = next(j for j in range(1, model.njoints) if model.idx_qs[j] == q_index)
         active_v[model.idx_vs[joint_id]] = False
-
-    return World(
-        document=document, model=model, collision_model=collision,
-        visual_model=assembled.visual, grippers=grippers, handles=handles, objects=objects,
-        surfaces=assembled.surfaces, q_names=_q_names(model), locked_q=locked_q, active_v=active_v,
-        lower=lower, upper=upper, pair_report=report, robot_q=robot_q, robot_joint_names=robot_joint_names,
-    )
+    return active_v

@@ -49,7 +49,10 @@ def plan(
             return
         if not outcome.success:
             report = outcome.result.stats.report(list(outcome.planner.graph.states))
-            raise PlanningError(f"{outcome.result.message}\n{report}")
+            trees = "\n".join(
+                f"tree {t['tree']} (from the {t['from']}): {t['nodes']} nodes in {len(t['states'])} states"
+                + (f"\n  {t['hint']}" if "hint" in t else "") for t in outcome.planner.tree_report())
+            raise PlanningError(f"{outcome.result.message}\n{report}\n{trees}")
         console.print(f"wrote {output}: {len(result['segments'])} segments, "
                       f"{outcome.metrics['duration_s']:.2f} s of motion")
         for s in result["segments"]:

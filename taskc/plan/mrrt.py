@@ -373,6 +373,23 @@ class ManipulationRRT:
                     if self._try_connect(a, b) or self._try_connect(b, a):
                         break
 
+    def tree_report(self) -> list[dict]:
+        """Per tree grown (0: from the initial configuration, then one per goal configuration):
+        its nodes and the states they reached; a goal tree that never left its root is flagged,
+        since it usually means the goal placement is out of the grippers' reach or blocked."""
+        report = []
+        for tree in range(len(self.parent)):
+            members = [n for n in self.nodes if n.tree == tree]
+            states = sorted({n.states[0] for n in members})
+            entry = {"tree": tree, "from": "initial configuration" if tree == 0 else "goal configuration",
+                     "nodes": len(members), "states": states}
+            if tree > 0 and len(members) <= 1:
+                entry["hint"] = ("this goal tree never left the goal configuration: every move out of it failed "
+                                 "(see the transitions out of the goal state above); the goal placement may be "
+                                 "out of the grippers' reach or blocked")
+            report.append(entry)
+        return report
+
     # ---------------------------------------------------------------- main loop
 
     def solve(self) -> PlanResult:

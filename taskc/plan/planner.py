@@ -180,4 +180,5 @@ def summary(outcome: PlanOutcome) -> dict:
         out["message"] = outcome.result.message
         out["stats"] = stats.to_json()
         out["states_never_reached"] = [s for s in outcome.planner.graph.states if s not in stats.reached_states]
+        out["trees"] = outcome.planner.tree_report()
     return out

@@ -21,7 +21,7 @@ def test_goal_out_of_reach_is_reported_with_a_hint(tmp_path):
     result = CliRunner().invoke(app, ["plan", str(spec), "-o", str(tmp_path / "plan.json"), "--timeout", "1.5"])
     assert result.exit_code == 1
     assert "no path within the timeout" in result.output
-    assert "tree 1 (from the goal configuration): 1 nodes" in result.output
+    assert "tree 1 (from the goal configuration): 1 node in 1 state" in result.output
     assert "out of the grippers' reach" in result.output
     assert "Traceback" not in result.output
     assert not (tmp_path / "plan.json").exists()  # a failed plan writes nothing

@@ -50,7 +50,8 @@ def plan(
         if not outcome.success:
             report = outcome.result.stats.report(list(outcome.planner.graph.states))
             trees = "\n".join(
-                f"tree {t['tree']} (from the {t['from']}): {t['nodes']} nodes in {len(t['states'])} states"
+                f"tree {t['tree']} (from the {t['from']}): {_count(t['nodes'], 'node')} in "
+                f"{_count(len(t['states']), 'state')}"
                 + (f"\n  {t['hint']}" if "hint" in t else "") for t in outcome.planner.tree_report())
             raise PlanningError(f"{outcome.result.message}\n{report}\n{trees}")
         console.print(f"wrote {output}: {len(result['segments'])} segments, "
@@ -140,3 +141,7 @@ def view_plan(path: Path, html: Path | None, geometry: str = "visual", open_view
         from taskc.cli.world_commands import serve_live
 
         serve_live(world, list(qs))
+
+
+def _count(number: int, noun: str) -> str:
+    return f"{number} {noun}{'' if number == 1 else 's'}"

@@ -24,6 +24,17 @@ from taskc.plan.mrrt import Piece
 from taskc.plan.path import interpolate
 
 
+def _straight_piece(planner, transition, leaf, qa, qb) -> Piece | None:
+    """The straight piece ``qa -> qb`` on ``leaf`` of ``transition`` when it is continuous and collision-free."""
+    path = interpolate(leaf, qa, qb, planner.validator.step, planner.metric)
+    if not path.ok:
+        return None
+    planner.validator.use_leaf(leaf.grasped)
+    if planner.validator.path_collision(path.qs, leaf.follow):
+        return None
+    return Piece(transition.name, path.qs, path.s)
+
+
 def _direct(planner, qa, state_a: str, qb, state_b: str) -> Piece | None:
     """A valid straight piece ``qa -> qb`` on a transition from ``state_a`` to ``state_b``, if any."""
     graph, threshold = planner.graph, planner.threshold
@@ -35,13 +46,9 @@ def _direct(planner, qa, state_a: str, qb, state_b: str) -> Piece | None:
         leaf = planner._leaf(transition, qa)
         if leaf.residual(qb) >= threshold:
             continue
-        path = interpolate(leaf, qa, qb, planner.validator.step, planner.metric)
-        if not path.ok:
-            continue
-        planner.validator.use_leaf(leaf.grasped)
-        if planner.validator.path_collision(path.qs, leaf.follow):
-            continue
-        return Piece(transition.name, path.qs, path.s)
+        piece = _straight_piece(planner, transition, leaf, qa, qb)
+        if piece is not None:
+            return piece
     return None
 
 
@@ -89,14 +96,10 @@ def shortcut(planner, pieces: list[Piece], iterations: int) -> tuple[list[Piece]
                 continue
             transition = planner.graph.transitions[run[i].transition]
             qa, qb = run[i].qs[0], run[j - 1].qs[-1]
-            leaf = planner._leaf(transition, qa)
-            path = interpolate(leaf, qa, qb, planner.validator.step, planner.metric)
-            if not path.ok:
+            piece = _straight_piece(planner, transition, planner._leaf(transition, qa), qa, qb)
+            if piece is None:
                 continue
-            planner.validator.use_leaf(leaf.grasped)
-            if planner.validator.path_collision(path.qs, leaf.follow):
-                continue
-            run[i:j] = [Piece(run[i].transition, path.qs, path.s)]
+            run[i:j] = [piece]
             merges += 1
         out.extend(run)
     return out, merges

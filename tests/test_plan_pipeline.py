@@ -147,6 +147,22 @@ def test_artifact_refusals(planned, tmp_path):
         read_plan(rows)
 
 
+def test_non_finite_numbers_refused_with_their_position(planned, tmp_path):
+    from taskc.control.compiler import read_plan as read_plan_for_compile
+
+    path, outcome = planned
+    plan = json.loads(path.read_text())
+    plan["segments"][1]["q"][2][0] = float("nan")
+    corrupted = tmp_path / "nan.json"
+    corrupted.write_text(json.dumps(plan))  # Python writes NaN literally, taskc never does
+    with pytest.raises(ArtifactError, match=r"nan\.json:1:\d+: non-finite number `NaN`"):
+        read_plan(corrupted)
+    in_memory = json.loads(json.dumps(outcome.plan, default=lambda a: a.tolist()))
+    in_memory["segments"][0]["q"][1][3] = float("inf")
+    with pytest.raises(ArtifactError, match="segment 0: non-finite"):
+        read_plan_for_compile(in_memory)
+
+
 def test_plan_matches_schema(planned):
     import jsonschema
 

@@ -123,6 +123,9 @@ def read_plan(plan) -> PlanData:
             kind = seg.get("kind", "other")
         except (KeyError, ValueError, TypeError, IndexError) as error:
             raise ArtifactError(f"plan segment {index}: malformed ({error})") from None
+        if not (np.all(np.isfinite(times)) and np.all(np.isfinite(q))):
+            raise ArtifactError(f"plan segment {index}: non-finite times or configurations (NaN or infinity); "
+                                "the plan is corrupted: re-run `taskc plan`")
         if kind not in KINDS:
             raise ArtifactError(f"plan segment {index} ({seg.get('transition')}): unknown kind {kind!r}")
         if q.ndim != 2 or len(q) != len(times) or len(times) < 2:

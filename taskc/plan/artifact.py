@@ -22,6 +22,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import tempfile
 from pathlib import Path
 
@@ -93,6 +94,20 @@ def write_plan(path: str | Path, plan: dict, timing: dict | None = None) -> Path
     return out
 
 
+def _refuse_non_finite(path: Path, text: str):
+    """A ``json.loads`` hook refusing ``NaN`` / ``Infinity``: taskc never writes them, so the file is corrupted."""
+
+    def refuse(constant: str):
+        match = re.search(rf"(?<![\w\"]){re.escape(constant)}(?![\w\"])", text)
+        offset = match.start() if match else 0
+        line = text.count("\n", 0, offset) + 1
+        column = offset - (text.rfind("\n", 0, offset) + 1) + 1
+        raise ArtifactError(f"{path}:{line}:{column}: non-finite number `{constant}` in the plan file (taskc "
+                            f"never writes one: the file is corrupted); re-run `taskc plan`")
+
+    return refuse
+
+
 def read_plan(path: str | Path) -> dict:
     """Load and structurally validate a plan file; :class:`ArtifactError` says what is wrong."""
     path = Path(path)
@@ -103,7 +118,7 @@ def read_plan(path: str | Path) -> dict:
     except (OSError, UnicodeDecodeError) as error:
         raise ArtifactError(f"{path}: unreadable ({error})") from None
     try:
-        plan = json.loads(text)
+        plan = json.loads(text, parse_constant=_refuse_non_finite(path, text))
     except json.JSONDecodeError as error:
         raise ArtifactError(f"{path}: not JSON, truncated or corrupted ({error.msg} at line {error.lineno} "
                             f"column {error.colno}); re-run `taskc plan`") from None

@@ -19,7 +19,7 @@ from pydantic import BaseModel
 from taskc.errors import ResolveError, SpecIssue
 from taskc.spec.models import Pose, Spec
 from taskc.spec.polygons import polygon_problem
-from taskc.spec.resolve import resolve_path
+from taskc.spec.resolve import mesh_package_dirs, resolve_path, resolve_urdf_mesh
 from taskc.spec.suggest import did_you_mean
 from taskc.spec.urdf_info import UrdfInfo, UrdfParseError, read_urdf
 from taskc.spec.yamlsource import DocPath, SourceMap, dotted
@@ -131,6 +131,7 @@ def check_robot_models(spec: Spec, base_dir: Path, report: Report) -> dict[str, 
             report.error(base + ("urdf",), str(error))
             continue
         urdfs[robot.name] = info
+        _check_meshes(info, urdf_path, base_dir, robot.package_dirs, base + ("urdf",), report)
         for g, gripper in enumerate(robot.grippers):
             where = base + ("grippers", g)
             _check_link(info, gripper.link, where + ("link",), report)
@@ -149,6 +150,19 @@ def check_robot_models(spec: Spec, base_dir: Path, report: Report) -> dict[str, 
     for i, robot in enumerate(spec.robots):
         _check_base(robot, ("robots", i), report)
     return urdfs
+
+
+def _check_meshes(info: UrdfInfo, urdf_path: Path, base_dir: Path, package_dirs: list[str], path: DocPath,
+                  report: Report) -> None:
+    """Every mesh the URDF names must be found where building the world will look for it."""
+    dirs = mesh_package_dirs(urdf_path, base_dir, package_dirs)
+    missing = [(link, name) for link, name in info.meshes if resolve_urdf_mesh(name, urdf_path, dirs) is None]
+    for link, name in missing[:3]:
+        report.error(path, f"mesh `{name}` of link `{link}` in {urdf_path.name} not found; searched "
+                           f"{urdf_path.parent} and {', '.join(dirs)}",
+                     hint="fix the file name, or add the directory that holds the package to `package_dirs`")
+    if len(missing) > 3:
+        report.error(path, f"{len(missing) - 3} more meshes of {urdf_path.name} not found")
 
 
 def _check_base(robot, base: DocPath, report: Report) -> None:

@@ -90,3 +90,17 @@ def mesh_package_dirs(urdf_path: Path, base_dir: Path, package_dirs: list[str] =
     dirs = [str(p) for p in search_dirs(base_dir, package_dirs)]
     dirs += [str(urdf_path.parent), str(urdf_path.parent.parent), str(urdf_path.parent.parent.parent)]
     return dirs
+
+
+def resolve_urdf_mesh(filename: str, urdf_path: Path, dirs: list[str]) -> Path | None:
+    """The file a URDF ``<mesh filename=...>`` names, found as Pinocchio finds it, or None.
+
+    ``package://<rest>`` is looked up as ``<dir>/<rest>`` in ``dirs`` (see
+    :func:`mesh_package_dirs`); ``file://`` and plain paths are taken relative to the URDF.
+    """
+    if filename.startswith("package://"):
+        rest = filename[len("package://"):]
+        return next((Path(d) / rest for d in dirs if (Path(d) / rest).is_file()), None)
+    plain = Path(filename.removeprefix("file://"))
+    candidate = plain if plain.is_absolute() else urdf_path.parent / plain
+    return candidate if candidate.is_file() else None

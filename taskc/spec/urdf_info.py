@@ -1,4 +1,4 @@
-"""What the cross-checks need to know of a URDF: its link names and its joints with limits.
+"""What the cross-checks need to know of a URDF: its links, its joints with limits, its mesh files.
 
 Parsed with :mod:`xml.etree` (milliseconds, no Pinocchio) and cached per file
 and modification time, so validating many specs on one robot parses it once.
@@ -40,6 +40,7 @@ class UrdfInfo:
     robot_name: str
     links: frozenset[str]
     joints: dict[str, UrdfJoint]
+    meshes: tuple[tuple[str, str], ...] = ()  # (link, filename as written) of every visual and collision mesh
 
     @property
     def movable_joints(self) -> list[str]:
@@ -71,7 +72,9 @@ def _read_cached(path: Path, mtime_ns: int) -> UrdfInfo:
     for element in root.findall("joint"):
         joint = _joint(element)
         joints[joint.name] = joint
-    return UrdfInfo(robot_name=root.get("name", ""), links=links, joints=joints)
+    meshes = tuple((link.get("name", ""), mesh.get("filename", ""))
+                   for link in root.findall("link") for mesh in link.iter("mesh"))
+    return UrdfInfo(robot_name=root.get("name", ""), links=links, joints=joints, meshes=meshes)
 
 
 def _joint(element: ET.Element) -> UrdfJoint:

@@ -117,3 +117,5 @@ nonunit_quaternion:   # a warning only: the spec loads, normalized
   - {line: 21, column: 50, path: "objects[0].handles[0].pose.orientation", message: "norm 2, not 1", severity: warning}
 
 valid_base: []
+missing_urdf_mesh:
+  - {line: 6, column: 11, path: "robots[0].urdf", message: "mesh `meshes/hand.stl` of link `hand` in two_link_missing_mesh.urdf not found", hint: "package_dirs"}

@@ -140,7 +140,7 @@ def view_plan(path: Path, html: Path | None, geometry: str = "visual", open_view
     if open_viewer:
         from taskc.cli.world_commands import serve_live
 
-        serve_live(world, list(qs))
+        serve_live(world, list(qs), geometry)
 
 
 def _count(number: int, noun: str) -> str:

@@ -159,10 +159,10 @@ def view(
             written = scene_html(world, q, html, geometry)
             console.print(f"wrote {written} ({written.stat().st_size / 1e6:.1f} MB): open it in a browser")
         if open_viewer:
-            serve_live(world, [q])
+            serve_live(world, [q], geometry)
 
 
-def serve_live(world: World, qs: list[np.ndarray], period_s: float = 0.02) -> None:
+def serve_live(world: World, qs: list[np.ndarray], geometry: str = "visual", period_s: float = 0.02) -> None:
     """Serve a live meshcat viewer showing ``qs`` (looping if several) until Ctrl-C or SIGTERM.
 
     The meshcat server is a child process: it is stopped on the way out, also when the
@@ -170,31 +170,22 @@ def serve_live(world: World, qs: list[np.ndarray], period_s: float = 0.02) -> No
     """
     import signal
 
-    import meshcat
-    from pinocchio.visualize import MeshcatVisualizer
+    from taskc.world.viewer import meshcat_visualizer
 
     def terminate(signum, frame):
         raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGTERM, terminate)
-    viewer = None
     try:
-        visualizer = MeshcatVisualizer(world.model, world.visual_model, world.visual_model)
-        viewer = meshcat.Visualizer()
-        visualizer.initViewer(viewer=viewer, open=False)
-        visualizer.loadViewerModel(rootNodeName=world.spec.name)
-        console.print(f"live viewer at {viewer.url()} (Ctrl-C to stop)")
-        while True:
-            for q in qs:
-                visualizer.display(q)
-                time.sleep(period_s)
-            if len(qs) == 1:
-                time.sleep(1.0)
+        with meshcat_visualizer(world, geometry) as (visualizer, _):
+            console.print(f"live viewer at {visualizer.viewer.url()} (Ctrl-C to stop)")
+            while True:
+                for q in qs:
+                    visualizer.display(q)
+                    time.sleep(period_s)
+                if len(qs) == 1:
+                    time.sleep(1.0)
     except KeyboardInterrupt:
         pass
     finally:
         signal.signal(signal.SIGTERM, previous)
-        server = getattr(getattr(viewer, "window", None), "server_proc", None)
-        if server is not None and server.poll() is None:
-            server.kill()
-            server.wait()

@@ -20,8 +20,10 @@ from taskc.world.world import World
 
 
 @contextlib.contextmanager
-def _visualizer(world: World, geometry: str):
-    """A pinocchio MeshcatVisualizer on a private meshcat server, stopped on exit.
+def meshcat_visualizer(world: World, geometry: str = "visual"):
+    """A pinocchio MeshcatVisualizer of ``world`` on a private meshcat server, stopped on exit.
+
+    Yields ``(visualizer, geometry_model)``, the camera aimed at the scene.
 
     meshcat prints its URL on stdout: that is swallowed so ``--json`` output stays clean.
     """
@@ -70,7 +72,7 @@ def _write_atomically(path: Path, text: str) -> Path:
 
 def scene_html(world: World, q: np.ndarray, path: str | Path, geometry: str = "visual") -> Path:
     """Write the scene at configuration ``q`` as a standalone HTML page; returns its path."""
-    with _visualizer(world, geometry) as (visualizer, _):
+    with meshcat_visualizer(world, geometry) as (visualizer, _):
         visualizer.display(q)
         return _write_atomically(path, visualizer.viewer.static_html())
 
@@ -82,7 +84,7 @@ def animation_html(world: World, times: np.ndarray, qs: np.ndarray, path: str | 
     Configurations between samples are interpolated on the configuration manifold
     (``pin.interpolate``), so object quaternions stay unit.
     """
-    with _visualizer(world, geometry) as (visualizer, geometry_model):
+    with meshcat_visualizer(world, geometry) as (visualizer, geometry_model):
         _record(world, visualizer, geometry_model, np.asarray(times, dtype=float), np.asarray(qs, dtype=float), fps)
         return _write_atomically(path, visualizer.viewer.static_html())
 

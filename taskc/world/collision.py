@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from taskc.world.build import AssembledModel
+from taskc.world.build import AssembledModel, Ownership
 
 #: Random samples used to find never-colliding self pairs when no SRDF is given.
 SELF_PAIR_SAMPLES = 2000
@@ -112,9 +112,9 @@ def select_pairs(assembled: AssembledModel, srdf_paths: dict[str, Path | None], 
     report = {"candidates": len(pairs), "srdf": 0, "never_or_always_colliding": 0}
     for robot, srdf in srdf_paths.items():
         prefix = f"{robot}/"
+        owner = Ownership("robot", robot)
         own = [(a, b) for a, b in pairs
-               if assembled.ownership[geoms[a].name].name == robot == assembled.ownership[geoms[b].name].name
-               and assembled.ownership[geoms[a].name].kind == "robot" == assembled.ownership[geoms[b].name].kind]
+               if assembled.ownership[geoms[a].name] == owner == assembled.ownership[geoms[b].name]]
         if srdf is not None:
             disabled_links = srdf_disabled_links(srdf)
             drop = {

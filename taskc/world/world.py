@@ -75,6 +75,7 @@ class World:
     robot_joint_names: dict[str, list[str]] = field(default_factory=dict)
     data: pin.Data = field(init=False)
     collision_data: pin.GeometryData = field(init=False)
+    limited: np.ndarray = field(init=False)
 
     @property
     def spec(self) -> Spec:
@@ -87,6 +88,8 @@ class World:
     def __post_init__(self):
         self.data = self.model.createData()
         self.collision_data = pin.GeometryData(self.collision_model)
+        #: q coordinates with finite joint limits (continuous joints have none)
+        self.limited = np.isfinite(self.model.lowerPositionLimit) & np.isfinite(self.model.upperPositionLimit)
 
     # ------------------------------------------------------------------ kinematics
 
@@ -134,7 +137,7 @@ class World:
     def clamp(self, q: np.ndarray) -> np.ndarray:
         """``q`` clipped to joint limits (objects are not clipped), quaternions normalized."""
         q = q.copy()
-        limited = np.isfinite(self.model.lowerPositionLimit) & np.isfinite(self.model.upperPositionLimit)
+        limited = self.limited
         q[limited] = np.clip(q[limited], self.model.lowerPositionLimit[limited], self.model.upperPositionLimit[limited])
         for info in self.objects.values():
             quaternion = q[info.q_slice.start + 3: info.q_slice.stop]
@@ -142,8 +145,7 @@ class World:
         return q
 
     def within_limits(self, q: np.ndarray, tolerance: float = 1e-9) -> bool:
-        lower, upper = self.model.lowerPositionLimit, self.model.upperPositionLimit
-        limited = np.isfinite(lower) & np.isfinite(upper)
+        lower, upper, limited = self.model.lowerPositionLimit, self.model.upperPositionLimit, self.limited
         return bool(np.all(q[limited] >= lower[limited] - tolerance) and np.all(q[limited] <= upper[limited] + tolerance))
 
     # ------------------------------------------------------------------ collision
@@ -172,8 +174,7 @@ class World:
     def initial_configuration(self) -> np.ndarray:
         """The task's initial configuration as given in the spec (not yet projected on a state)."""
         q = pin.neutral(self.model)
-        lower, upper = self.model.lowerPositionLimit, self.model.upperPositionLimit
-        limited = np.isfinite(lower) & np.isfinite(upper)
+        lower, upper, limited = self.model.lowerPositionLimit, self.model.upperPositionLimit, self.limited
         q[limited] = np.clip(0.0, lower[limited], upper[limited])
         for robot in self.spec.robots:
             for joint, value in self.spec.task.initial.robots.get(robot.name, {}).items():

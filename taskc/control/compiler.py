@@ -630,11 +630,11 @@ def robot_descriptions(world: World) -> list[dict]:
     return out
 
 
-def _check_provenance(data: PlanData, world: World, graph) -> None:
-    """Refuse a plan made on another version of the spec, or on another graph than ``graph``."""
-    if data.spec_sha256 and data.spec_sha256 != _spec_sha(Path(world.spec_path)):
+def _check_provenance(data: PlanData, world: World, graph, spec_sha256: str) -> None:
+    """Refuse a plan made on another version of the spec (now ``spec_sha256``), or on another graph than ``graph``."""
+    if data.spec_sha256 and data.spec_sha256 != spec_sha256:
         raise CompileError(f"{world.spec_path} changed since the plan was made (sha256 {data.spec_sha256[:12]} in "
-                           f"the plan, {_spec_sha(Path(world.spec_path))[:12]} now): plan again with `taskc plan`")
+                           f"the plan, {spec_sha256[:12]} now): plan again with `taskc plan`")
     planned_on = data.raw.get("graph_hash")
     if graph is not None and planned_on and planned_on != graph.hash:
         raise CompileError(f"the plan was made on graph {planned_on[:12]}, the graph given is {graph.hash[:12]}: "
@@ -661,7 +661,8 @@ def compile_bundle(plan, graph=None, templates: TemplateSet | str | Path | None 
         from taskc.world import build_world
 
         world = build_world(data.spec_path)
-    _check_provenance(data, world, graph)
+    spec_sha256 = _spec_sha(Path(world.spec_path))
+    _check_provenance(data, world, graph, spec_sha256)
     if data.q_names and list(data.q_names) != list(world.q_names):
         raise CompileError(f"the plan's configuration layout ({len(data.q_names)} names) does not match the "
                            f"world of {world.spec_path} ({len(world.q_names)}): was it planned on another spec?")
@@ -688,7 +689,7 @@ def compile_bundle(plan, graph=None, templates: TemplateSet | str | Path | None 
         "version": BUNDLE_VERSION,
         "$schema": "taskc-bundle.schema.json",
         "generator": "taskc.control.compile_bundle",
-        "spec": {"path": str(world.spec_path), "sha256": _spec_sha(Path(world.spec_path)), "name": world.spec.name},
+        "spec": {"path": str(world.spec_path), "sha256": spec_sha256, "name": world.spec.name},
         "plan": {"sha256": data.sha256, "seed": data.raw.get("seed"), "graph_hash": data.raw.get("graph_hash"),
                  "spec_sha256": data.spec_sha256},
         "control": {"rate_hz": compiler.rate, "dt": 1.0 / compiler.rate,

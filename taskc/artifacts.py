@@ -1,15 +1,40 @@
-"""What every taskc artifact file shares: a ``format`` name and a ``version`` checked on reading.
+"""What every taskc artifact file shares: atomic writing, and a ``format`` and ``version`` read back.
 
 Plans (``taskc-plan``), bundle manifests (``taskc-bundle``) and graphs (``taskc-graph``)
 are JSON objects whose ``format`` and ``version`` keys say what they are; a reader
 refuses anything else with one message naming the file, what was found and what to do.
+Every artifact is written with :func:`write_atomically`, so a reader never sees half a file.
 """
 
 from __future__ import annotations
 
+import os
+import tempfile
 from pathlib import Path
 
 from taskc.errors import ArtifactError
+
+
+def write_atomically(path: str | Path, text: str) -> Path:
+    """Write ``text`` to ``path`` so that ``path`` holds either its old content or all of ``text``.
+
+    The text goes to a temporary sibling file (same directory, so the same file system),
+    which then replaces ``path`` with ``os.replace`` (atomic on POSIX and Windows); on any
+    failure the temporary file is removed and ``path`` is left as it was. Returns ``path``.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(handle, "w") as stream:
+            stream.write(text)
+        os.chmod(temporary, 0o644)
+        os.replace(temporary, path)
+    except BaseException:
+        if os.path.exists(temporary):
+            os.unlink(temporary)
+        raise
+    return path
 
 
 def check_format(document, path: str | Path, expected_format: str, expected_version: int, what: str,

@@ -23,12 +23,11 @@ import hashlib
 import json
 import os
 import re
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from taskc.artifacts import check_format
+from taskc.artifacts import check_format, write_atomically
 from taskc.errors import ArtifactError
 
 FORMAT = "taskc-plan"
@@ -61,22 +60,6 @@ def file_sha256(path: str | Path) -> str:
 
 def dumps(plan: dict) -> str:
     return json.dumps(rounded(plan), indent=None, separators=(",", ":"), sort_keys=False) + "\n"
-
-
-def write_atomically(path: str | Path, text: str) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(handle, "w") as stream:
-            stream.write(text)
-        os.chmod(temporary, 0o644)
-        os.replace(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-        raise
-    return path
 
 
 def timing_path(plan_path: str | Path) -> Path:

@@ -111,6 +111,28 @@ def test_arm_hitting_table_is_reported(pick_place_world):
     assert any("env/table" in a or "env/table" in b for a, b in pairs)
 
 
+def test_new_data_gives_buffers_of_its_own(pick_place_world):
+    """Kinematics and collision results written to one consumer's data leave the world's and
+    another consumer's untouched."""
+    world = pick_place_world
+    free = world.initial_configuration()
+    hitting = free.copy()
+    hitting[world.joint_q_index("panda", "panda_joint2")] = 1.7
+    hitting[world.joint_q_index("panda", "panda_joint4")] = -0.1
+    mine, other = world.new_data(), world.new_data()
+    assert mine.data is not other.data and mine.collision_data is not other.collision_data
+    hand = world.model.getFrameId("panda/panda_hand")
+    world.forward(free)
+    at_free = world.data.oMf[hand].copy()
+    pin.framesForwardKinematics(world.model, mine.data, hitting)
+    assert world.data.oMf[hand].isApprox(at_free)
+    assert not mine.data.oMf[hand].isApprox(at_free)
+    assert world.is_collision_free(free, other)
+    assert not world.is_collision_free(hitting, mine)
+    assert world.colliding_pairs(hitting, mine) == world.colliding_pairs(hitting)
+    assert world.colliding_pairs(free, other) == []
+
+
 def test_static_pairs_dropped_but_table_vs_link1_kept(pick_place_world):
     names = [(pick_place_world.collision_model.geometryObjects[p.first].name,
               pick_place_world.collision_model.geometryObjects[p.second].name)

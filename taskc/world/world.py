@@ -53,6 +53,23 @@ class ObjectInfo:
     surfaces: tuple[str, ...]
 
 
+@dataclass(frozen=True)
+class WorldData:
+    """Scratch buffers of one consumer of a :class:`World` (from :meth:`World.new_data`).
+
+    Pinocchio and coal write their results into these, not into the model: ``data``
+    (``pin.Data``) receives joint and frame placements and Jacobians, ``collision_data``
+    (``pin.GeometryData``) geometry placements, collision and distance results and which
+    collision pairs are active. Two consumers sharing one buffer (two planners in two
+    threads, a planner and a checker, a validator that deactivates pairs and a plain
+    check) overwrite each other's results, so each consumer takes its own; the model and
+    the geometry model are only read and are shared.
+    """
+
+    data: pin.Data
+    collision_data: pin.GeometryData
+
+
 @dataclass
 class World:
     """Everything taskc knows about the scene, built once from a spec (see :func:`build_world`)."""
@@ -90,6 +107,16 @@ class World:
         self.collision_data = pin.GeometryData(self.collision_model)
         #: q coordinates with finite joint limits (continuous joints have none)
         self.limited = np.isfinite(self.model.lowerPositionLimit) & np.isfinite(self.model.upperPositionLimit)
+
+    def new_data(self) -> WorldData:
+        """Fresh scratch buffers (kinematics and geometry data) owned by the caller.
+
+        Every collision pair of the world is active in the new ``collision_data``. The
+        world's own :attr:`data` and :attr:`collision_data` serve its convenience methods
+        (:meth:`forward`, :meth:`is_collision_free`...) and are not thread-safe: a planner,
+        a validator or a checker keeps a :class:`WorldData` of its own.
+        """
+        return WorldData(self.model.createData(), pin.GeometryData(self.collision_model))
 
     # ------------------------------------------------------------------ kinematics
 
@@ -150,22 +177,26 @@ class World:
 
     # ------------------------------------------------------------------ collision
 
-    def update_geometry(self, q: np.ndarray) -> None:
-        pin.updateGeometryPlacements(self.model, self.data, self.collision_model, self.collision_data, q)
+    def update_geometry(self, q: np.ndarray, scratch: WorldData | None = None) -> None:
+        """Geometry placements at ``q``, written to ``scratch`` (default: the world's own data)."""
+        scratch = scratch or WorldData(self.data, self.collision_data)
+        pin.updateGeometryPlacements(self.model, scratch.data, self.collision_model, scratch.collision_data, q)
 
-    def is_collision_free(self, q: np.ndarray) -> bool:
+    def is_collision_free(self, q: np.ndarray, scratch: WorldData | None = None) -> bool:
         """True when no kept collision pair collides at ``q`` (stops at the first collision)."""
-        self.update_geometry(q)
-        return not pin.computeCollisions(self.collision_model, self.collision_data, True)
+        scratch = scratch or WorldData(self.data, self.collision_data)
+        self.update_geometry(q, scratch)
+        return not pin.computeCollisions(self.collision_model, scratch.collision_data, True)
 
-    def colliding_pairs(self, q: np.ndarray) -> list[tuple[str, str]]:
+    def colliding_pairs(self, q: np.ndarray, scratch: WorldData | None = None) -> list[tuple[str, str]]:
         """Names of every colliding geometry pair at ``q``, for error messages."""
-        self.update_geometry(q)
-        pin.computeCollisions(self.collision_model, self.collision_data, False)
+        scratch = scratch or WorldData(self.data, self.collision_data)
+        self.update_geometry(q, scratch)
+        pin.computeCollisions(self.collision_model, scratch.collision_data, False)
         names = self.collision_model.geometryObjects
         return [
             (names[pair.first].name, names[pair.second].name)
-            for pair, result in zip(self.collision_model.collisionPairs, self.collision_data.collisionResults)
+            for pair, result in zip(self.collision_model.collisionPairs, scratch.collision_data.collisionResults)
             if result.isCollision()
         ]
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 from pydantic import BaseModel, ValidationError
 
 from taskc.errors import SpecIssue
-from taskc.spec.suggest import did_you_mean, field_names, model_at, tag_values, union_members
+from taskc.spec.suggest import annotation_at, did_you_mean, field_names, model_at, tag_values, union_members
 from taskc.spec.yamlsource import DocPath, SourceMap, dotted
 
 #: Hints for fields whose shape is easy to get wrong, by field name.
@@ -25,6 +25,10 @@ SHAPE_HINTS = {
     "scale": "a 3-vector [sx, sy, sz]",
     "mask": "6 booleans [tx, ty, tz, rx, ry, rz]",
     "polygon": "at least 3 vertices [x, y, z], in order",
+    "offset_m": "a 3-vector [x, y, z] in metres",
+    "rotation_deg": "[roll, pitch, yaw] in degrees",
+    "bias_position_m": "a 3-vector [x, y, z] in metres",
+    "bias_rotation_deg": "[roll, pitch, yaw] in degrees",
 }
 
 NAME_HINT = "a name starts with a letter or `_` and holds only letters, digits, `_` and `-`"
@@ -157,17 +161,14 @@ def _unknown_key(root: type[BaseModel], loc: tuple):
 
 
 def _union_tag(kind: str, ctx: dict, root: type[BaseModel], loc: tuple):
-    parent = model_at(root, loc[:-1])
-    tags: list[str] = []
-    if parent is not None and loc and loc[-1] in parent.model_fields:
-        for member in union_members(parent.model_fields[loc[-1]].annotation):
-            tags += [str(t) for t in tag_values(member)]
+    tags = [str(t) for member in union_members(annotation_at(root, loc)) for t in tag_values(member)]
     listed = ", ".join(tags) if tags else str(ctx.get("expected_tags", ""))
     if kind == "union_tag_not_found":
         return "missing key `type`", f"one of: {listed}"
     tag = ctx.get("tag")
     hint = did_you_mean(tag, tags) if tags else None
-    return f"unknown {loc[-1]} type `{tag}`", (hint + " " if hint else "") + f"types: {listed}"
+    what = f"{loc[-1]} type" if loc and isinstance(loc[-1], str) else "type"  # a list item has no key
+    return f"unknown {what} `{tag}`", (hint + " " if hint else "") + f"types: {listed}"
 
 
 def show(value: object) -> str:

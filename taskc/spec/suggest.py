@@ -26,13 +26,18 @@ def did_you_mean(word: object, candidates: typing.Iterable[str]) -> str | None:
 
 def model_at(root: type[BaseModel], loc: tuple) -> type[BaseModel] | None:
     """The model class that validates the mapping at ``loc`` (None if not a model)."""
+    model = _strip(annotation_at(root, loc))
+    return model if isinstance(model, type) and issubclass(model, BaseModel) else None
+
+
+def annotation_at(root: type[BaseModel], loc: tuple) -> object | None:
+    """The type annotation that validates the value at ``loc`` (None if ``loc`` leaves the models)."""
     annotation: object = root
     for part in loc:
         annotation = _child(annotation, part)
         if annotation is None:
             return None
-    model = _strip(annotation)
-    return model if isinstance(model, type) and issubclass(model, BaseModel) else None
+    return annotation
 
 
 def field_names(model: type[BaseModel]) -> list[str]:

@@ -54,13 +54,22 @@ class SpecDocument:
 def load_spec(path: str | Path) -> SpecDocument:
     """Read, validate and cross-check the spec file at ``path``."""
     path = Path(path)
+    return load_spec_text(read_yaml_text(path, "a spec file"), path, file=str(path))
+
+
+def read_yaml_text(path: Path, what: str) -> str:
+    """The text of the YAML file ``path`` (``what`` it should be: ``"a spec file"``).
+
+    A missing, unreadable or non-UTF-8 file raises :class:`SpecError` (UTF-8 errors with
+    their line and column); a binary file's text is returned for the parser to refuse.
+    """
     shown = str(path)
     try:
         raw = path.read_bytes()
     except FileNotFoundError:
         raise SpecError(issues=[SpecIssue(shown, None, None, "", "file not found")]) from None
     except IsADirectoryError:
-        raise SpecError(issues=[SpecIssue(shown, None, None, "", "is a directory, not a spec file")]) from None
+        raise SpecError(issues=[SpecIssue(shown, None, None, "", f"is a directory, not {what}")]) from None
     except OSError as error:
         raise SpecError(issues=[SpecIssue(shown, None, None, "", f"cannot read: {error.strerror}")]) from None
     try:
@@ -74,7 +83,7 @@ def load_spec(path: str | Path) -> SpecDocument:
             raise SpecError(issues=[SpecIssue(
                 shown, line, column, "", f"not UTF-8 text: byte {raw[error.start]:#04x} cannot be decoded",
                 hint="save the file as UTF-8")]) from None
-    return load_spec_text(text, path, file=shown)
+    return text
 
 
 def load_spec_text(text: str, path: str | Path, *, file: str | None = None) -> SpecDocument:

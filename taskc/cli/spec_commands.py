@@ -8,9 +8,10 @@ from typing import Annotated
 import typer
 
 from taskc.cli.app import app, guarded, print_json
+from taskc.data import checkout_root, schemas_dir
 from taskc.errors import SpecError, SpecIssue
 from taskc.spec.loader import load_spec
-from taskc.spec.schema import SCHEMA_FILENAME, schema_text
+from taskc.spec.schema import SCHEMA_FILENAME, schema_text, spec_schema_path
 
 
 def _check_file(path: Path) -> tuple[list[SpecIssue], list[SpecIssue]]:
@@ -76,24 +77,47 @@ def generated_schemas() -> dict[str, str]:
     return {SCHEMA_FILENAME: schema_text(), TEMPLATE_SCHEMA_FILENAME: template_schema_text()}
 
 
+def _default_schema_dir(check: bool) -> Path:
+    """Where ``taskc schema`` writes or checks without ``-o``: the packaged schema directory.
+
+    Checking works anywhere (an installed taskc compares against its own files); writing
+    only in a checkout, where that directory is the source tree's ``taskc/data/schemas``.
+    """
+    if not check and checkout_root() is None:
+        raise typer.BadParameter("this taskc is installed, not run from a checkout: its packaged "
+                                 "schemas are not rewritten; pass `-o DIR` to write them elsewhere",
+                                 param_hint="-o")
+    return schemas_dir()
+
+
 @app.command()
 def schema(
-    output_dir: Annotated[Path, typer.Option("-o", "--output", help="Directory to write into.")] = Path("schemas"),
-    check: Annotated[bool, typer.Option("--check", help="Write nothing; exit 1 if a file on disk is stale.")] = False,
+    output_dir: Annotated[Path | None, typer.Option(
+        "-o", "--output", help="Directory to write into (default: the checkout's schema directory).")] = None,
+    check: Annotated[bool, typer.Option(
+        "--check", help="Write nothing; exit 1 if a file is stale (default: the packaged files).")] = False,
+    path: Annotated[bool, typer.Option(
+        "--path", help="Print the installed spec schema's absolute path (for `$schema` modelines).")] = False,
 ) -> None:
-    """Write the JSON Schemas of spec files and controller templates (draft-07, for editors) to OUTPUT/."""
+    """Write the JSON Schemas of spec files, controller templates and artifacts (draft-07, for editors)."""
     with guarded():
+        if path:
+            typer.echo(spec_schema_path())
+            return
+        directory = output_dir if output_dir is not None else _default_schema_dir(check)
         schemas = generated_schemas()
         if check:
             stale = [name for name, text in schemas.items()
-                     if not (output_dir / name).is_file() or (output_dir / name).read_text(encoding="utf-8") != text]
+                     if not (directory / name).is_file()
+                     or (directory / name).read_text(encoding="utf-8") != text]
             for name in stale:
-                typer.echo(f"{output_dir / name} is stale or missing: run `taskc schema -o {output_dir}`", err=True)
+                typer.echo(f"{directory / name} is stale or missing: run `taskc schema -o {directory}`",
+                           err=True)
             if stale:
                 raise typer.Exit(1)
-            typer.echo(f"{', '.join(str(output_dir / n) for n in schemas)} up to date")
+            typer.echo(f"{', '.join(str(directory / n) for n in schemas)} up to date")
             return
-        output_dir.mkdir(parents=True, exist_ok=True)
+        directory.mkdir(parents=True, exist_ok=True)
         for name, text in schemas.items():
-            (output_dir / name).write_text(text, encoding="utf-8")
-            typer.echo(f"wrote {output_dir / name}")
+            (directory / name).write_text(text, encoding="utf-8")
+            typer.echo(f"wrote {directory / name}")

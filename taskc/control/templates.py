@@ -11,8 +11,9 @@ tasks in decreasing priority, in the paper's three levels:
 
 Templates are loaded like specs: ruamel.yaml positions, pydantic models, and
 every problem reported as a :class:`~taskc.errors.SpecIssue` with line:column.
-The built-in templates live in ``templates/`` at the repository root; a user
-directory may override any subset of the kinds (the others stay built-in).
+The built-in templates are package data (``taskc/data/templates/``, found through
+:mod:`taskc.data`); a user directory may override any subset of the kinds (the
+others stay built-in).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from taskc.data import templates_dir
 from taskc.errors import SpecError, SpecIssue
 from taskc.spec.messages import validation_issues
 from taskc.spec.yamlsource import SourceMap, dotted, parse_yaml
@@ -48,8 +50,8 @@ RELATIONS_BY_KIND = {
 
 
 def builtin_template_dir() -> Path:
-    """The ``templates/`` directory shipped with taskc."""
-    return Path(__file__).resolve().parents[2] / "templates"
+    """The built-in templates directory shipped with taskc (package data)."""
+    return templates_dir()
 
 
 class _Strict(BaseModel):

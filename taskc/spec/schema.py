@@ -1,14 +1,17 @@
 """The JSON Schema of spec files, generated from the pydantic models.
 
-Written to ``schemas/taskc-spec.schema.json`` by ``taskc schema`` and kept in
-sync by a test. It is draft-07 (what yaml-language-server and most editors
-support): pydantic's ``$defs`` become ``definitions``.
+Written to ``taskc/data/schemas/taskc-spec.schema.json`` (package data, also reached as
+``schemas/`` in a checkout) by ``taskc schema`` and kept in sync by a test. It is
+draft-07 (what yaml-language-server and most editors support): pydantic's ``$defs``
+become ``definitions``.
 """
 
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
+from taskc.data import schemas_dir
 from taskc.spec.models import Spec
 
 SCHEMA_FILENAME = "taskc-spec.schema.json"
@@ -24,6 +27,11 @@ def spec_json_schema() -> dict:
         "title": "taskc spec",
         **schema,
     }
+
+
+def spec_schema_path() -> Path:
+    """Absolute path of the spec schema shipped with this taskc: a ``$schema`` that resolves anywhere."""
+    return schemas_dir() / SCHEMA_FILENAME
 
 
 def schema_text() -> str:

@@ -6,6 +6,14 @@ duplicate keys can all be found (ruamel's constructor stops at the first one).
 The node tree is then constructed with the safe constructor into plain dicts,
 lists and scalars, which is what the pydantic models validate.
 
+An alias (``*name``) is composed as the very node its anchor names, so every walk
+of the tree (indexing, validation) visits the anchored subtree once per alias: nine
+anchors of nine aliases each (a "billion laughs") make 9^8 copies of the first list.
+The composer therefore counts, as it meets each alias, how many nodes it adds to
+the document (the expanded size of its target), and refuses the alias that takes
+that sum past :data:`ALIAS_NODE_BUDGET`, before anything is expanded; an alias to
+a node that encloses it (a cycle) is refused too.
+
 Positions are 1-based, as editors show them.
 """
 
@@ -14,7 +22,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from ruamel.yaml import YAML
-from ruamel.yaml.error import MarkedYAMLError, YAMLError
+from ruamel.yaml.composer import Composer
+from ruamel.yaml.error import MarkedYAMLError, StreamMark, YAMLError
+from ruamel.yaml.events import AliasEvent
 from ruamel.yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 from ruamel.yaml.reader import ReaderError
 
@@ -22,6 +32,9 @@ from taskc.errors import SpecIssue
 
 #: A location inside the document: keys (mapping) and indices (sequence) from the root.
 DocPath = tuple
+
+#: Nodes that aliases may add to a document, in all (a spec has a few hundred nodes).
+ALIAS_NODE_BUDGET = 10_000
 
 
 @dataclass(frozen=True)
@@ -76,6 +89,64 @@ class ParsedYaml:
     issues: list[SpecIssue] = field(default_factory=list)
 
 
+class AliasRefused(Exception):
+    """An alias the composer will not expand: the message, the hint and the alias' mark."""
+
+    def __init__(self, mark: StreamMark, message: str, hint: str):
+        super().__init__(message)
+        self.mark, self.message, self.hint = mark, message, hint
+
+
+class BudgetedComposer(Composer):
+    """ruamel's composer, counting the nodes aliases add and refusing cycles and alias bombs.
+
+    ``expanded`` is the sum, over the aliases met so far, of the expanded size of
+    each alias' target: ``size(node) = 1 + sum(size(child))`` over a mapping's keys
+    and values or a sequence's items, memoized per node, so it costs one visit of
+    each distinct node however often it is aliased. The text's own nodes plus
+    ``expanded`` is exactly the number of nodes a walk of the composed tree visits.
+    """
+
+    def __init__(self, loader=None):
+        super().__init__(loader)
+        self.expanded = 0
+        self._sizes: dict[int, int] = {}
+
+    def compose_node(self, parent, index):
+        if self.parser.check_event(AliasEvent):
+            event = self.parser.peek_event()
+            target = self.anchors.get(event.anchor)
+            if target is not None:  # an undefined alias is ruamel's own error, raised below
+                self._count(target, event)
+        return super().compose_node(parent, index)
+
+    def _count(self, target: Node, event: AliasEvent) -> None:
+        if not isinstance(target, ScalarNode) and target.end_mark is None:  # still being composed
+            raise AliasRefused(
+                event.start_mark, f"alias `*{event.anchor}` refers to a node that contains it",
+                "a spec is a tree: an alias cannot repeat the list or mapping it is written in")
+        self.expanded += self._size(target)
+        if self.expanded > ALIAS_NODE_BUDGET:
+            raise AliasRefused(
+                event.start_mark,
+                f"alias `*{event.anchor}` makes aliases repeat more than {ALIAS_NODE_BUDGET} nodes "
+                "(nested aliases multiply: a YAML \"billion laughs\")",
+                "write the repeated entries out, or alias fewer and smaller parts")
+
+    def _size(self, node: Node) -> int:
+        known = self._sizes.get(id(node))
+        if known is not None:
+            return known
+        if isinstance(node, SequenceNode):
+            size = 1 + sum(self._size(item) for item in node.value)
+        elif isinstance(node, MappingNode):
+            size = 1 + sum(self._size(key) + self._size(value) for key, value in node.value)
+        else:
+            size = 1
+        self._sizes[id(node)] = size
+        return size
+
+
 def _position(node: Node) -> Position:
     return Position(node.start_mark.line + 1, node.start_mark.column + 1)
 
@@ -83,6 +154,7 @@ def _position(node: Node) -> Position:
 def _new_yaml() -> YAML:
     yaml = YAML(typ="safe", pure=True)
     yaml.allow_duplicate_keys = True  # duplicates are found (all of them) on the node tree
+    yaml.Composer = BudgetedComposer
     return yaml
 
 
@@ -104,6 +176,9 @@ def parse_yaml(text: str, file: str) -> ParsedYaml:
             return result
         _index(yaml, root, (), file, result)
         result.data = yaml.constructor.construct_document(root)
+    except AliasRefused as error:
+        result.issues.append(SpecIssue(
+            file, error.mark.line + 1, error.mark.column + 1, "", error.message, error.hint))
     except MarkedYAMLError as error:
         result.issues.append(_yaml_issue(error, file))
     except ReaderError as error:

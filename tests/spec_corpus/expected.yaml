@@ -119,3 +119,8 @@ nonunit_quaternion:   # a warning only: the spec loads, normalized
 valid_base: []
 missing_urdf_mesh:
   - {line: 6, column: 11, path: "robots[0].urdf", message: "mesh `meshes/hand.stl` of link `hand` in two_link_missing_mesh.urdf not found", hint: "package_dirs"}
+ordinary_aliases: []   # anchors, aliases and a merge key as people write them: valid
+alias_bomb:   # 9 anchors of 9 aliases each: refused at the alias past the budget, before expanding
+  - {line: 53, column: 8, path: "", message: "alias `*d` makes aliases repeat more than 10000 nodes", hint: "write the repeated entries out"}
+alias_cycle:
+  - {line: 5, column: 5, path: "", message: "alias `*loop` refers to a node that contains it", hint: "a spec is a tree"}

@@ -21,7 +21,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _run(args: list[str], cwd: Path, env: dict[str, str]) -> subprocess.CompletedProcess:
-    return subprocess.run(args, cwd=cwd, env=env, capture_output=True, text=True, timeout=120)
+    return subprocess.run(args, cwd=cwd, env=env, capture_output=True, text=True, timeout=120,
+                          check=False)
 
 
 @pytest.fixture(scope="module")
@@ -56,9 +57,9 @@ def _taskc(installed, *args: str) -> subprocess.CompletedProcess:
 
 def test_the_installed_package_is_imported_not_the_checkout(installed):
     site, env, work = installed
-    probe = _run([sys.executable, "-c", "import taskc, taskc.data as d; "
-                  "print(taskc.__file__); print(d.templates_dir()); print(d.checkout_root())"],
-                 cwd=work, env=env)
+    code = ("import taskc, taskc.data as d; "
+            "print(taskc.__file__); print(d.templates_dir()); print(d.checkout_root())")
+    probe = _run([sys.executable, "-c", code], cwd=work, env=env)
     assert probe.returncode == 0, probe.stderr
     module, templates, checkout = probe.stdout.split("\n")[:3]
     assert Path(module).is_relative_to(site) and not Path(module).is_relative_to(ROOT)
@@ -74,7 +75,8 @@ def test_installed_taskc_validates_plans_and_compiles_a_packaged_example(install
     assert validated.returncode == 0, validated.stdout + validated.stderr
     assert "1 file valid" in validated.stdout
 
-    planned = _taskc(installed, "plan", str(spec), "-o", "plan.json", "--seed", "0", "--timeout", "30")
+    planned = _taskc(installed, "plan", str(spec), "-o", "plan.json", "--seed", "0",
+                     "--timeout", "30")
     assert planned.returncode == 0, planned.stdout + planned.stderr
     compiled = _taskc(installed, "compile", "plan.json", "-o", "bundle")
     assert compiled.returncode == 0, compiled.stdout + compiled.stderr
@@ -89,10 +91,11 @@ def test_installed_taskc_checks_its_packaged_schemas(installed):
     assert checked.returncode == 0, checked.stdout + checked.stderr
     assert str(site / "taskc" / "data" / "schemas") in checked.stdout
 
-    path = _taskc(installed, "schema", "--path")
-    assert path.returncode == 0, path.stderr
-    assert Path(path.stdout.strip()) == site / "taskc" / "data" / "schemas" / "taskc-spec.schema.json"
-    assert json.loads(Path(path.stdout.strip()).read_text())["title"] == "taskc spec"
+    printed = _taskc(installed, "schema", "--path")
+    assert printed.returncode == 0, printed.stderr
+    path = Path(printed.stdout.strip())
+    assert path == site / "taskc" / "data" / "schemas" / "taskc-spec.schema.json"
+    assert json.loads(path.read_text())["title"] == "taskc spec"
 
     refused = _taskc(installed, "schema")
     assert refused.returncode == 2 and "-o DIR" in refused.stderr

@@ -22,8 +22,9 @@ def _data_dir(name: str) -> Path:
     resource = files(__name__) / name
     if not isinstance(resource, Path) or not resource.is_dir():
         raise PackageDataError(
-            f"taskc's package data `{name}/` is missing ({resource}): reinstall taskc from a wheel "
-            "or a checkout (`pip install taskc`, `pip install -e .`); a zipped install is not supported")
+            f"taskc's package data `{name}/` is missing ({resource}): reinstall taskc from a "
+            "wheel or a checkout (`pip install taskc`, `pip install -e .`); a zipped install "
+            "is not supported")
     return resource
 
 

@@ -1,4 +1,4 @@
-"""What every taskc artifact file shares: atomic writing, and a ``format`` and ``version`` read back.
+"""What every taskc artifact file shares: an atomic write, and a ``format`` and ``version`` check.
 
 Plans (``taskc-plan``), bundle manifests (``taskc-bundle``) and graphs (``taskc-graph``)
 are JSON objects whose ``format`` and ``version`` keys say what they are; a reader
@@ -15,19 +15,20 @@ from pathlib import Path
 from taskc.errors import ArtifactError
 
 
-def write_atomically(path: str | Path, text: str) -> Path:
-    """Write ``text`` to ``path`` so that ``path`` holds either its old content or all of ``text``.
+def write_atomically(path: str | Path, content: str | bytes) -> Path:
+    """Write ``content`` (text, or bytes such as a PNG) to ``path``, all of it or none.
 
-    The text goes to a temporary sibling file (same directory, so the same file system),
-    which then replaces ``path`` with ``os.replace`` (atomic on POSIX and Windows); on any
-    failure the temporary file is removed and ``path`` is left as it was. Returns ``path``.
+    The content goes to a temporary sibling file (same directory, so the same file
+    system), which then replaces ``path`` with ``os.replace`` (atomic on POSIX and
+    Windows); on any failure the temporary file is removed and ``path`` is left as it
+    was. Returns ``path``.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
-        with os.fdopen(handle, "w") as stream:
-            stream.write(text)
+        with os.fdopen(handle, "wb" if isinstance(content, bytes) else "w") as stream:
+            stream.write(content)
         os.chmod(temporary, 0o644)
         os.replace(temporary, path)
     except BaseException:

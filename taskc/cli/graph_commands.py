@@ -9,6 +9,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
+from taskc.artifacts import write_atomically
 from taskc.cli.app import app, console, guarded, print_json
 
 
@@ -31,10 +32,9 @@ def graph_command(
 
         world = build_world(spec)
         graph = build_graph(world, prune=not no_prune, rng_seed=seed, tries=tries)
-        out.mkdir(parents=True, exist_ok=True)
-        data = graph.to_json()
-        (out / "graph.json").write_text(json.dumps(data, indent=2) + "\n")
-        (out / "graph.dot").write_text(to_dot(graph))
+        # Each file is whole or absent (old content kept) if taskc stops while writing.
+        write_atomically(out / "graph.json", json.dumps(graph.to_json(), indent=2) + "\n")
+        write_atomically(out / "graph.dot", to_dot(graph))
         files = [str(out / "graph.json"), str(out / "graph.dot")]
         if image != "none":
             files.append(str(draw(graph, out / f"graph.{image}")))

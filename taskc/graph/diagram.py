@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
+from taskc.artifacts import write_atomically
 from taskc.graph.graph import ConstraintGraph
 
 _COLOURS = {"grasp-state": "#9ecae1", "pregrasp": "#fdd0a2", "intersec": "#fdae6b", "preplace": "#e6550d"}
@@ -108,6 +110,8 @@ def draw(graph: ConstraintGraph, path: str | Path, max_labels: int = 40) -> Path
     axes.axis("off")
     axes.margins(0.12)
     path = Path(path)
-    figure.savefig(path, bbox_inches="tight", metadata={"Date": None} if path.suffix == ".svg" else None)
+    image = io.BytesIO()
+    figure.savefig(image, format=path.suffix.lstrip("."), bbox_inches="tight",
+                   metadata={"Date": None} if path.suffix == ".svg" else None)
     plt.close(figure)
-    return path
+    return write_atomically(path, image.getvalue())

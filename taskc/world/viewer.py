@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import contextlib
 import io
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
+from taskc.artifacts import write_atomically
 from taskc.world.world import World
 
 
@@ -60,21 +59,11 @@ def _aim_camera(world: World, visualizer) -> None:
     viewer["/Cameras/default/rotated/<object>"].set_property("position", [offset[0], offset[2], -offset[1]])
 
 
-def _write_atomically(path: Path, text: str) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(handle, "w") as stream:
-        stream.write(text)
-    os.replace(tmp, path)
-    return path
-
-
 def scene_html(world: World, q: np.ndarray, path: str | Path, geometry: str = "visual") -> Path:
     """Write the scene at configuration ``q`` as a standalone HTML page; returns its path."""
     with meshcat_visualizer(world, geometry) as (visualizer, _):
         visualizer.display(q)
-        return _write_atomically(path, visualizer.viewer.static_html())
+        return write_atomically(path, visualizer.viewer.static_html())
 
 
 def animation_html(world: World, times: np.ndarray, qs: np.ndarray, path: str | Path,
@@ -86,7 +75,7 @@ def animation_html(world: World, times: np.ndarray, qs: np.ndarray, path: str | 
     """
     with meshcat_visualizer(world, geometry) as (visualizer, geometry_model):
         _record(world, visualizer, geometry_model, np.asarray(times, dtype=float), np.asarray(qs, dtype=float), fps)
-        return _write_atomically(path, visualizer.viewer.static_html())
+        return write_atomically(path, visualizer.viewer.static_html())
 
 
 def _record(world: World, visualizer, geometry_model, times: np.ndarray, qs: np.ndarray, fps: float) -> None:

@@ -72,6 +72,7 @@ def _ompl_query(world, q_base, arm, q_start, q_goal, timeout_s=5.0):
 def main() -> int:
     from ompl import util as ou
 
+    from taskc.plan.context import PlanningContext
     from taskc.plan.validation import PathValidator
     from taskc.world import build_world
 
@@ -86,7 +87,7 @@ def main() -> int:
           f"{'OMPL ms (straight failed)':>25}")
     for name in SPECS:
         world = build_world(ROOT / "specs" / f"{name}.yaml")
-        validator = PathValidator(world, world.spec.planner.validation_step)
+        validator = PathValidator(PlanningContext(world), world.spec.planner.validation_step)
         validator.use_leaf({})
         q_base = world.initial_configuration()
         arm = np.array([i for i in world.robot_q[world.spec.robots[0].name] if i not in world.locked_q])

@@ -22,7 +22,7 @@ from control_synth import synthetic_plan
 from taskc.cli import app
 from taskc.cli.compile_commands import bundle_summary
 from taskc.control import compile_bundle, load_bundle, write_bundle
-from taskc.control.placo_stack import SegmentStack, build_placo_robot
+from taskc.run.placo_stack import SegmentStack, build_placo_robot
 from taskc.errors import ArtifactError
 from taskc.plan.artifact import spec_reference
 

@@ -152,7 +152,7 @@ def test_stack_holds_one_gripper_in_the_other(double_grasp):
 
 def test_replay_within_one_millimetre(double_grasp, tmp_path):
     from taskc.control import load_bundle, write_bundle
-    from taskc.control.replay import replay_bundle
+    from taskc.run.replay import replay_bundle
 
     world, _, _, _, bundle, loop_index = double_grasp
     report = replay_bundle(load_bundle(write_bundle(bundle, tmp_path / "bundle")), world)
@@ -177,8 +177,8 @@ def test_frozen_relative_pose_follows_a_straying_arm(double_grasp, with_task):
     The stray is applied in the middle half of the segment, where the leading arm is away from the
     singular, joint-limited handover pose the plan reaches (there no controller could follow).
     """
-    from taskc.control.placo_stack import SegmentStack, build_placo_robot
-    from taskc.control.replay import world_pose_function
+    from taskc.run.placo_stack import SegmentStack, build_placo_robot
+    from taskc.run.replay import world_pose_function
 
     world, _, _, _, bundle, loop_index = double_grasp
     manifest, segment = bundle.manifest, copy.deepcopy(bundle.segments[loop_index])

@@ -63,7 +63,7 @@ def test_roles_and_stacks_follow_the_transitions(name, real_plans, compiled):
 @pytest.mark.parametrize("name", EXAMPLES)
 def test_open_loop_replay_within_one_millimetre(name, real_plans, compiled, tmp_path):
     from taskc.control import load_bundle, write_bundle
-    from taskc.control.replay import replay_bundle
+    from taskc.run.replay import replay_bundle
 
     world, _, _ = _get(real_plans, name)
     bundle = load_bundle(write_bundle(compiled[name], tmp_path / "bundle"))

@@ -9,6 +9,7 @@ import pinocchio as pin
 import pytest
 
 from taskc.plan.bounds import SphereBounds
+from taskc.plan.context import PlanningContext
 from taskc.plan.validation import PathValidator
 
 SPECS = Path(__file__).resolve().parents[1] / "specs"
@@ -53,10 +54,10 @@ def test_sphere_bounds_never_exceed_the_distance(world):
 
 def test_motion_bounds_hold(world):
     """Along a straight joint motion, no point of a pair's spheres moves more (relative to the other body)."""
-    validator = PathValidator(world, 0.01)
+    validator = PathValidator(PlanningContext(world), 0.01)
     validator.use_leaf({})
     M = validator._motion_matrix()
-    bounds = validator._sphere_bounds()
+    bounds = validator.context.sphere_bounds
     model, data = world.model, world.model.createData()
     cm = world.collision_model
     gdata = pin.GeometryData(cm)
@@ -84,7 +85,7 @@ def test_motion_bounds_hold(world):
 
 
 def test_path_certification_agrees_with_dense_checks(world):
-    validator = PathValidator(world, 0.01)
+    validator = PathValidator(PlanningContext(world), 0.01)
     validator.use_leaf({})
     rng = np.random.default_rng(2)
     q0 = world.initial_configuration()

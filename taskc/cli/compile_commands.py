@@ -19,25 +19,23 @@ def bundle_summary(bundle) -> dict:
     """What ``taskc inspect BUNDLE --json`` prints: per segment, transition, kind, duration, VS, tasks."""
     manifest = bundle.manifest
     segments = []
-    for segment in manifest["segments"]:
+    for segment in manifest.segments:
         segments.append({
-            "index": segment["index"],
-            "transition": segment["transition"],
-            "kind": segment["kind"],
-            "duration_s": segment["duration_s"],
-            "visual_servoing": {"used": segment["visual_servoing"]["used"],
-                                "reason": segment["visual_servoing"]["reason"]},
-            "tasks": [{"name": t["name"], "type": t["type"], "level": t["level"], "priority": t["priority"],
-                       "weight": t["weight"], "gain": t.get("gain"),
-                       "measured_inputs": t.get("measured_inputs", []),
-                       **({"measurement": t["measurement"]} if "measurement" in t else {})}
-                      for t in segment["tasks"]],
-            "omitted_tasks": segment.get("omitted_tasks", []),
-            "gripper_actions": segment["gripper_actions"],
+            "index": segment.index,
+            "transition": segment.transition,
+            "kind": segment.kind,
+            "duration_s": segment.duration_s,
+            "visual_servoing": {"used": segment.visual_servoing.used, "reason": segment.visual_servoing.reason},
+            "tasks": [{"name": t.name, "type": t.type, "level": t.level, "priority": t.priority,
+                       "weight": t.weight, "gain": t.gain, "measured_inputs": t.measured_inputs,
+                       **({"measurement": t.measurement} if hasattr(t, "measurement") else {})}
+                      for t in segment.tasks],
+            "omitted_tasks": [o.model_dump() for o in segment.omitted_tasks],
+            "gripper_actions": segment.gripper_actions.model_dump(),
         })
-    return {"ok": True, "bundle": str(bundle.path), "format": manifest["format"], "version": manifest["version"],
-            "spec": manifest["spec"], "rate_hz": manifest["control"]["rate_hz"],
-            "duration_s": manifest["duration_s"], "segments": segments}
+    return {"ok": True, "bundle": str(bundle.path), "format": manifest.format, "version": manifest.version,
+            "spec": manifest.spec.model_dump(), "rate_hz": manifest.control.rate_hz,
+            "duration_s": manifest.duration_s, "segments": segments}
 
 
 def inspect_bundle(path: Path, json_output: bool = False) -> None:
@@ -84,20 +82,20 @@ def compile_command(
     """Compile a plan into a controller bundle: one PlaCo task stack per segment (paper IV-B)."""
     with guarded(json_output):
         from taskc.control import compile_bundle, load_bundle, write_bundle
-        from taskc.control.compiler import read_plan
         from taskc.graph import build_graph
+        from taskc.plan.artifact import read_plan, resolve_spec
         from taskc.world import build_world
 
         data = read_plan(plan)
-        world = build_world(data.spec_path)
+        world = build_world(resolve_spec(data, plan))
         graph = build_graph(world)  # as the planner builds it: the plan's graph hash must match
-        bundle = compile_bundle(data.raw, graph, templates, world=world)
+        bundle = compile_bundle(data, graph, templates, world=world)
         directory = write_bundle(bundle, output)
         result = {"ok": True, "bundle": str(directory), "segments": len(bundle.segments),
                   "compile_time_s": round(bundle.compile_time_s, 4),
-                  "visual_servoing_segments": [s["index"] for s in bundle.segments if s["visual_servoing"]["used"]]}
+                  "visual_servoing_segments": [s.index for s in bundle.segments if s.visual_servoing.used]}
         if replay:
-            from taskc.control.replay import replay_bundle
+            from taskc.run.replay import replay_bundle
 
             report = replay_bundle(load_bundle(directory), world)
             result["replay"] = {"max_position_error_m": report.max_position_error,

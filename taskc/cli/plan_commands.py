@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 
 from taskc.cli.app import app, console, err_console, guarded, print_json
@@ -124,14 +123,7 @@ def view_plan(path: Path, html: Path | None, geometry: str = "visual", open_view
 
     plan = read_plan(path)
     world = build_world(resolve_spec(plan, path))
-    times, qs = [], []
-    for segment in plan["segments"]:
-        for t, q in zip(segment["times"], segment["q"]):
-            if times and t <= times[-1]:
-                continue
-            times.append(t)
-            qs.append(q)
-    times, qs = np.asarray(times), np.asarray(qs)
+    times, qs = plan.samples()
     if html is not None:
         from taskc.world.viewer import animation_html
 

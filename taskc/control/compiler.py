@@ -20,7 +20,6 @@ segment, written to disk by :func:`taskc.control.bundle.write_bundle`.
 from __future__ import annotations
 
 import hashlib
-import json
 import math
 import time
 from dataclasses import dataclass, field
@@ -29,8 +28,41 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from taskc.control.bundle import (
+    BundleManifest,
+    BundlePlanRef,
+    BundleSegment,
+    BundleSpecRef,
+    CameraDescription,
+    CameraIntrinsics,
+    CompiledBundle,
+    ControlSettings,
+    EndCondition,
+    EntryCondition,
+    FingerJoint,
+    FrameRef,
+    FrozenPose,
+    GripperAction,
+    GripperActions,
+    GripperDescription,
+    ObjectDescription,
+    OmittedTask,
+    PostureReference,
+    PostureTask,
+    RelativePoseTask,
+    RobotDescription,
+    SampledPose,
+    SegmentRoles,
+    SegmentVision,
+    SurfaceDescription,
+    SystemTask,
+    TagDescription,
+    Task,
+    TemplateRef,
+    VisibilityReport,
+    VisionDecision,
+)
 from taskc.control.templates import (
-    KINDS,
     LEGGED_TASKS,
     TaskTemplate,
     Template,
@@ -38,13 +70,9 @@ from taskc.control.templates import (
     load_templates,
 )
 from taskc.control.visibility import VisibilityChecker, cameras, tags
-from taskc.errors import ArtifactError, CompileError
+from taskc.errors import CompileError
+from taskc.plan.artifact import Plan, PlanSegment, read_plan, resolve_spec
 from taskc.world import World
-
-BUNDLE_FORMAT = "taskc-bundle"
-BUNDLE_VERSION = 1
-PLAN_FORMAT = "taskc-plan"
-PLAN_VERSION = 1
 
 #: Residual (m, rad) under which a gripper is taken to coincide with a handle (geometric roles).
 GRASP_TOLERANCE = 2e-3
@@ -55,8 +83,10 @@ CONTACT_TOLERANCE = 5e-3
 # --------------------------------------------------------------------------- plan input
 
 
-@dataclass
-class PlanSegment:
+@dataclass(frozen=True)
+class SegmentPath:
+    """A plan segment as the compiler samples it: times relative to its start, world configurations."""
+
     index: int
     transition: str
     kind: str
@@ -67,79 +97,11 @@ class PlanSegment:
     times: np.ndarray  # relative to the segment start, seconds
     q: np.ndarray  # (N, nq) world configurations
 
-
-@dataclass
-class PlanData:
-    raw: dict
-    sha256: str
-    q_names: list[str]
-    segments: list[PlanSegment]
-    spec_path: str | None
-    spec_sha256: str | None
-
-
-def _jsonable(value):
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(f"{type(value).__name__} is not JSON serializable")
-
-
-def read_plan(plan) -> PlanData:
-    """A plan artifact from a dict, a JSON path, or an object with ``to_dict()`` / ``to_json()``."""
-    spec_path = None
-    if isinstance(plan, (str, Path)):
-        from taskc.plan import artifact
-
-        path = Path(plan)
-        if path.is_dir():
-            what = "a bundle" if (path / "manifest.json").is_file() else "a directory"
-            raise ArtifactError(f"{path} is {what}, not a plan file: give the .json that `taskc plan` wrote")
-        if not path.is_file():
-            raise ArtifactError(f"plan file {path} not found")
-        raw = artifact.read_plan(path)
-        spec_path = str(artifact.resolve_spec(raw, path))
-    elif isinstance(plan, dict):
-        raw = plan
-    elif hasattr(plan, "to_dict"):
-        raw = plan.to_dict()
-    elif hasattr(plan, "to_json"):
-        raw = plan.to_json()
-        raw = json.loads(raw) if isinstance(raw, str) else raw
-    else:
-        raise CompileError(f"cannot read a plan from a {type(plan).__name__}")
-    if not isinstance(raw, dict) or raw.get("format") != PLAN_FORMAT:
-        raise ArtifactError(f"not a taskc plan (format {raw.get('format') if isinstance(raw, dict) else None!r}, "
-                            f"expected {PLAN_FORMAT!r})")
-    if raw.get("version") != PLAN_VERSION:
-        raise ArtifactError(f"plan version {raw.get('version')!r} is not supported (expected {PLAN_VERSION})")
-    segments = []
-    for index, seg in enumerate(raw.get("segments", [])):
-        try:
-            times = np.asarray(seg["times"], dtype=float)
-            q = np.asarray(seg["q"], dtype=float)
-            t_start = float(seg.get("t_start", times[0]))
-            kind = seg.get("kind", "other")
-        except (KeyError, ValueError, TypeError, IndexError) as error:
-            raise ArtifactError(f"plan segment {index}: malformed ({error})") from None
-        if not (np.all(np.isfinite(times)) and np.all(np.isfinite(q))):
-            raise ArtifactError(f"plan segment {index}: non-finite times or configurations (NaN or infinity); "
-                                "the plan is corrupted: re-run `taskc plan`")
-        if kind not in KINDS:
-            raise ArtifactError(f"plan segment {index} ({seg.get('transition')}): unknown kind {kind!r}")
-        if q.ndim != 2 or len(q) != len(times) or len(times) < 2:
-            raise ArtifactError(f"plan segment {index}: {len(times)} times for {len(q)} configurations")
-        relative = times - times[0]
-        segments.append(PlanSegment(index, seg.get("transition", f"segment {index}"), kind,
-                                    seg.get("source_state", ""), seg.get("target_state", ""),
-                                    t_start, float(relative[-1]), relative, q))
-    if not segments:
-        raise CompileError("the plan has no segment")
-    text = json.dumps(raw, sort_keys=True, separators=(",", ":"), default=_jsonable)
-    spec = raw.get("spec") or {}
-    return PlanData(raw, hashlib.sha256(text.encode()).hexdigest(), list(raw.get("q_names", [])), segments,
-                    spec_path or spec.get("path"), spec.get("sha256"))
+    @classmethod
+    def of(cls, segment: PlanSegment) -> SegmentPath:
+        relative = segment.times - segment.times[0]
+        return cls(segment.index, segment.transition, segment.kind, segment.source_state, segment.target_state,
+                   float(segment.t_start), float(relative[-1]), relative, segment.q)
 
 
 # --------------------------------------------------------------------------- roles
@@ -180,7 +142,7 @@ def geometric_grasps(world: World, q: np.ndarray) -> set:
     return found
 
 
-def segment_roles(world: World, seg: PlanSegment, graph=None) -> Roles:
+def segment_roles(world: World, seg: SegmentPath, graph=None) -> Roles:
     start = end = None
     source = "geometry"
     if graph is not None:
@@ -211,7 +173,7 @@ def segment_roles(world: World, seg: PlanSegment, graph=None) -> Roles:
         for g, h in sorted(held):
             obj = world.handles[h].object
             found = placement_of(world, placed_q, obj)
-            if found is not None and (best is None or found[2] < best[3]):
+            if found is not None and (best is None or found[2] < best[4]):
                 best = (g, h, found[0], found[1], found[2])
         if best is None:
             raise CompileError(f"{what}: no held object lies on a contact surface at the segment's "
@@ -295,24 +257,7 @@ def xyzquat_to_se3(row) -> pin.SE3:
     return pin.XYZQUATToSE3(np.asarray(row, dtype=float))
 
 
-# --------------------------------------------------------------------------- compiled result
-
-
-@dataclass
-class CompiledBundle:
-    """The manifest (JSON-ready) and, per data file, its arrays."""
-
-    manifest: dict
-    arrays: dict[str, dict[str, np.ndarray]]
-    compile_time_s: float = 0.0
-
-    @property
-    def segments(self) -> list[dict]:
-        return self.manifest["segments"]
-
-
-def _frame_of(world: World, name: str) -> int:
-    return world.model.getFrameId(name)
+# --------------------------------------------------------------------------- the compiler
 
 
 class _Compiler:
@@ -337,129 +282,124 @@ class _Compiler:
 
     # ---------------------------------------------------------------- one segment
 
-    def segment(self, seg: PlanSegment) -> tuple[dict, dict[str, np.ndarray]]:
+    def segment(self, seg: SegmentPath, data_file: str) -> tuple[BundleSegment, dict[str, np.ndarray]]:
         world = self.world
         template = self.templates[seg.kind]
         roles = segment_roles(world, seg, self.graph)
         times = control_times(seg.duration, self.rate)
         qs = resample(world, seg.times, seg.q, times)
         arrays: dict[str, np.ndarray] = {"t": times, "q": qs}
-        robots = self.robots_involved(roles)
+        robots = self.robots_involved()
         for robot in robots:
             arrays[f"posture__{robot}"] = qs[:, world.robot_q[robot]]
-        tasks, decisions = [], []
+        tasks, omitted, omitted_relative = [], [], []
         for index, task in enumerate(template.tasks):
-            entry = self.task(seg, roles, task, index, times, qs, arrays, robots)
-            if entry is None:
-                continue
-            tasks.append(entry)
-            if "visual_servoing" in entry:
-                decisions.append(entry["visual_servoing"])
-        used = any(d["used"] for d in decisions)
+            built = self.task(seg, roles, task, index, times, qs, arrays, robots)
+            if isinstance(built, OmittedTask):
+                omitted.append(built)
+                if task.type == "relative_pose":
+                    omitted_relative.append(built.reason)
+            else:
+                tasks.append(built)
+        decisions = [t.visual_servoing for t in tasks if isinstance(t, RelativePoseTask)]
         if decisions:
-            reason = "; ".join(d["reason"] for d in decisions)
+            reason = "; ".join(d.reason for d in decisions)
         elif any(t.type == "relative_pose" for t in template.tasks):
-            reason = "; ".join(t["omitted_reason"] for t in tasks
-                               if t["type"] == "relative_pose" and t.get("omitted_reason")) or \
-                "the transition task was omitted"
+            reason = "; ".join(omitted_relative) or "the transition task was omitted"
         else:
-            reason = f"an `{seg.kind}` transition has no transition-specific task" if seg.kind[0] in "aeiou" else f"a `{seg.kind}` transition has no transition-specific task"
-        omitted = [t for t in tasks if t.get("omitted")]
-        tasks = [t for t in tasks if not t.get("omitted")]
-        fingers = self.gripper_actions(template, roles, robots)
-        entry = {
-            "index": seg.index,
-            "transition": seg.transition,
-            "kind": seg.kind,
-            "source_state": seg.source_state,
-            "target_state": seg.target_state,
-            "t_start": seg.t_start,
-            "duration_s": seg.duration,
-            "ticks": len(times),
-            "robots": robots,
-            "roles": {"from": roles.source, "gripper": roles.gripper, "handle": roles.handle,
-                      "object": roles.object, "surface": roles.surface, "object_surface": roles.object_surface,
-                      "second_gripper": roles.second_gripper,
-                      "held_at_start": sorted([list(g) for g in roles.held_start]),
-                      "held_at_end": sorted([list(g) for g in roles.held_end])},
-            "template": {"kind": template.kind, "file": str(self.templates.sources[seg.kind])},
-            "visual_servoing": {"used": used, "reason": reason, "tasks": decisions},
-            "tasks": tasks,
-            "omitted_tasks": [{"name": t["name"], "reason": t["omitted_reason"]} for t in omitted],
-            "gripper_actions": fingers,
-            "entry_condition": {"state": seg.source_state, "q_tolerance": 1e-2,
-                                "description": "the estimated configuration is in the source state, "
-                                               "within q_tolerance (rad or m) of the reference at t = 0"},
-            "end_condition": {"state": seg.target_state, "after_s": seg.duration, "position_tolerance": 1e-3,
-                              "orientation_tolerance": 1e-2,
-                              "description": "t >= after_s and every hard/scaled task error below tolerance"},
-        }
-        return entry, arrays
+            article = "an" if seg.kind[0] in "aeiou" else "a"
+            reason = f"{article} `{seg.kind}` transition has no transition-specific task"
+        segment = BundleSegment(
+            index=seg.index,
+            transition=seg.transition,
+            kind=seg.kind,
+            source_state=seg.source_state,
+            target_state=seg.target_state,
+            t_start=seg.t_start,
+            duration_s=seg.duration,
+            ticks=len(times),
+            robots=robots,
+            roles=SegmentRoles(source=roles.source, gripper=roles.gripper, handle=roles.handle,
+                               object=roles.object, surface=roles.surface, object_surface=roles.object_surface,
+                               second_gripper=roles.second_gripper,
+                               held_at_start=sorted(roles.held_start), held_at_end=sorted(roles.held_end)),
+            template=TemplateRef(kind=template.kind, file=str(self.templates.sources[seg.kind])),
+            visual_servoing=SegmentVision(used=any(d.used for d in decisions), reason=reason, tasks=decisions),
+            tasks=tasks,
+            omitted_tasks=omitted,
+            gripper_actions=self.gripper_actions(template, roles),
+            entry_condition=EntryCondition(
+                state=seg.source_state, q_tolerance=1e-2,
+                description="the estimated configuration is in the source state, within q_tolerance (rad or m) "
+                            "of the reference at t = 0"),
+            end_condition=EndCondition(
+                state=seg.target_state, after_s=seg.duration, position_tolerance=1e-3, orientation_tolerance=1e-2,
+                description="t >= after_s and every hard/scaled task error below tolerance"),
+            data=data_file,
+        )
+        return segment, arrays
 
-    def robots_involved(self, roles: Roles) -> list[str]:
+    def robots_involved(self) -> list[str]:
+        """Every robot of the spec: each gets a stack on every segment (those not involved hold their posture)."""
         return [r.name for r in self.world.spec.robots]
 
-    def gripper_actions(self, template: Template, roles: Roles, robots: list[str]) -> dict:
-        actions = {"at_start": [], "at_end": []}
-        if roles.gripper is None:
-            return actions
-        robot_name, gripper_name = roles.gripper.split("/", 1)
-        spec_robot = next(r for r in self.world.spec.robots if r.name == robot_name)
-        gripper = next(g for g in spec_robot.grippers if g.name == gripper_name)
-        for when in ("at_start", "at_end"):
-            command = getattr(template.gripper, when)
-            if command == "keep":
-                continue
-            actions[when].append({"gripper": roles.gripper, "command": command, "joints": {
-                j.joint: (j.open if command == "open" else j.closed) for j in gripper.joints}})
-        return actions
+    def gripper_actions(self, template: Template, roles: Roles) -> GripperActions:
+        actions: dict[str, list[GripperAction]] = {"at_start": [], "at_end": []}
+        if roles.gripper is not None:
+            robot_name, gripper_name = roles.gripper.split("/", 1)
+            spec_robot = next(r for r in self.world.spec.robots if r.name == robot_name)
+            gripper = next(g for g in spec_robot.grippers if g.name == gripper_name)
+            for when in ("at_start", "at_end"):
+                command = getattr(template.gripper, when)
+                if command == "keep":
+                    continue
+                actions[when].append(GripperAction(gripper=roles.gripper, command=command, joints={
+                    j.joint: (j.open if command == "open" else j.closed) for j in gripper.joints}))
+        return GripperActions(**actions)
 
     # ---------------------------------------------------------------- one task
 
-    def base_entry(self, task: TaskTemplate, index: int) -> dict:
-        gain = self.gains.get(task.type, task.gain)
+    def common_fields(self, task: TaskTemplate, index: int) -> dict:
+        """The fields every task of the bundle has, from its template (gain: the spec's override first)."""
         return {"name": task.display_name, "type": task.type, "level": task.level, "priority": task.priority,
-                "weight": task.weight, "gain": gain, "template_index": index}
+                "weight": task.weight, "gain": self.gains.get(task.type, task.gain), "template_index": index}
 
-    def task(self, seg, roles, task: TaskTemplate, index, times, qs, arrays, robots) -> dict | None:
-        entry = self.base_entry(task, index)
+    def task(self, seg, roles, task: TaskTemplate, index, times, qs, arrays, robots) -> Task | OmittedTask:
+        common = self.common_fields(task, index)
         if task.type in LEGGED_TASKS:
-            return self.legged(task, entry, robots)
+            return self.legged(task, robots)
         if task.type in ("fixed_base", "joint_limits", "velocity_limits"):
-            entry.update({"robots": robots, "measured_inputs": ["joint encoders"] if task.type != "fixed_base" else []})
-            if task.type == "velocity_limits":
-                entry["velocity_scale"] = {r.name: r.velocity_scale for r in self.world.spec.robots}
-            return entry
+            scale = ({r.name: r.velocity_scale for r in self.world.spec.robots}
+                     if task.type == "velocity_limits" else None)
+            return SystemTask(**common, robots=robots, velocity_scale=scale,
+                              measured_inputs=["joint encoders"] if task.type != "fixed_base" else [])
         if task.type == "posture":
-            entry.update({"robots": robots, "measured_inputs": ["joint encoders"],
-                          "reference": {"kind": "sampled", "keys": {r: f"posture__{r}" for r in robots},
-                                        "joints": {r: self.world.robot_joint_names[r] for r in robots}},
-                          "masked_joints": {r.name: [j.joint for g in r.grippers for j in g.joints]
-                                            for r in self.world.spec.robots}})
-            return entry
-        return self.relative_pose(seg, roles, task, entry, times, qs, arrays)
+            return PostureTask(
+                **common, robots=robots, measured_inputs=["joint encoders"],
+                reference=PostureReference(kind="sampled", keys={r: f"posture__{r}" for r in robots},
+                                           joints={r: self.world.robot_joint_names[r] for r in robots}),
+                masked_joints={r.name: [j.joint for g in r.grippers for j in g.joints]
+                               for r in self.world.spec.robots})
+        return self.relative_pose(seg, roles, task, common, times, qs, arrays)
 
-    def legged(self, task: TaskTemplate, entry: dict, robots: list[str]) -> dict:
+    def legged(self, task: TaskTemplate, robots: list[str]) -> OmittedTask:
         """``feet_contact`` / ``com_in_support``: omitted for fixed-base robots; floating ones are refused."""
         floating = [r.name for r in self.world.spec.robots if r.name in robots and r.base != "fixed"]
         if floating:
             raise CompileError(f"template task `{task.display_name}`: robot(s) {', '.join(floating)} have a "
                                "floating base; this compiler and its PlaCo runtime handle fixed-base robots only "
                                "(no feet contact or centre-of-mass task is generated)")
-        entry.update(omitted=True, omitted_reason="applies to legged (floating-base) robots; every robot here "
-                                                  "has a fixed base")
-        return entry
+        return OmittedTask(name=task.display_name,
+                           reason="applies to legged (floating-base) robots; every robot here has a fixed base")
 
-    def relative_pose(self, seg, roles, task: TaskTemplate, entry, times, qs, arrays) -> dict:
+    def relative_pose(self, seg, roles, task: TaskTemplate, common, times, qs,
+                      arrays) -> RelativePoseTask | OmittedTask:
         world = self.world
-        entry["orientation_weight"] = task.orientation_weight
-        entry["relation"] = task.relation
         if task.requires == "double_grasp" and roles.second_gripper is None:
-            entry.update(omitted=True, omitted_reason="no object is held by two grippers along this segment")
-            return entry
+            return OmittedTask(name=task.display_name,
+                               reason="no object is held by two grippers along this segment")
         if roles.gripper is None:
-            entry.update(omitted=True, omitted_reason="the transition involves no grasp")
-            return entry
+            return OmittedTask(name=task.display_name, reason="the transition involves no grasp")
         if task.relation == "object_in_gripper":
             frame_a, frame_b = roles.gripper, roles.object
             a_kind, b_kind = "robot", "measured"
@@ -480,15 +420,13 @@ class _Compiler:
             a_kind = "robot" if self.robot_of_gripper(roles.second_gripper) == robot else "measured"
             b_kind = "robot"
             needed = self.gripper_features(robot, [roles.second_gripper, roles.gripper])
-        decision = self.decide_vision(seg, task, robot, needed, times, qs)
-        key = f"task{entry['template_index']}__T_a_b"
-        frozen = not decision["used"] and task.fallback.reference == "frozen_at_start"
-        if not decision["used"] and task.fallback.measure == "omit":
-            entry.update(omitted=True, omitted_reason=f"vision not used ({decision['reason']}) and the "
-                                                      "template's fallback is `omit`")
-            return entry
-        ids_a = self.world_frame(frame_a)
-        ids_b = self.world_frame(frame_b)
+        decision = self.decide_vision(task, robot, needed, times, qs)
+        if not decision.used and task.fallback.measure == "omit":
+            return OmittedTask(name=task.display_name, reason=f"vision not used ({decision.reason}) and the "
+                                                              "template's fallback is `omit`")
+        prefix = f"task{common['template_index']}"
+        key = f"{prefix}__T_a_b"
+        ids_a, ids_b = self.world_frame(frame_a), self.world_frame(frame_b)
         series = np.empty((len(times), 7))
         planned = {side: np.empty((len(times), 7)) for side, k in (("a", a_kind), ("b", b_kind)) if k == "measured"}
         for k, q in enumerate(qs):
@@ -498,43 +436,46 @@ class _Compiler:
             for side, rows in planned.items():
                 rows[k] = se3_to_xyzquat(T_a if side == "a" else T_b)
         arrays[key] = series
-        prefix = f"task{entry['template_index']}"
         for side, rows in planned.items():
             arrays[f"{prefix}__planned_{side}"] = rows
         measured = ["joint encoders"]
-        if decision["used"]:
-            measured += [f"{t} pose in {decision['camera']} (vision)" for t in decision["tags"]]
-            measurement = "vision"
-        else:
-            measurement = "kinematics"
-            if task.relation == "object_in_gripper":
-                measured.append(f"{roles.object} pose (state estimate)")
-            elif task.relation == "object_in_surface":
-                measured += [f"grasp of {roles.object} in {roles.gripper} (measured at segment start)",
-                             f"{roles.surface} pose ({'world model' if world.surfaces[roles.surface].owner is None else 'state estimate'})"]
+        if decision.used:
+            measured += [f"{t} pose in {decision.camera} (vision)" for t in decision.tags]
+        elif task.relation == "object_in_gripper":
+            measured.append(f"{roles.object} pose (state estimate)")
+        elif task.relation == "object_in_surface":
+            owner = "world model" if world.surfaces[roles.surface].owner is None else "state estimate"
+            measured += [f"grasp of {roles.object} in {roles.gripper} (measured at segment start)",
+                         f"{roles.surface} pose ({owner})"]
         grasp = None
         if b_kind == "held":
             world.forward(qs[0])
             T_g = world.data.oMf[world.grippers[roles.gripper].frame_id]
-            grasp = se3_to_xyzquat(T_g.actInv(world.data.oMf[ids_b])).tolist()
-        def planned_key(side, kind):
-            return {"planned_key": f"{prefix}__planned_{side}"} if kind == "measured" else {}
+            grasp = se3_to_xyzquat(T_g.actInv(world.data.oMf[ids_b]))
 
-        entry.update({
-            "robot": robot,
-            "frame_a": {"name": frame_a, "kind": a_kind, **planned_key("a", a_kind)},
-            "frame_b": {"name": frame_b, "kind": b_kind, **planned_key("b", b_kind),
-                        **({"gripper": roles.gripper, "T_gripper_b": grasp} if grasp is not None else {})},
-            "measurement": measurement,
-            "measured_inputs": measured,
-            "reference": ({"kind": "frozen_at_start", "key": key,
-                           "description": "T_a_b measured by the encoders when the segment starts"}
-                          if frozen else {"kind": "sampled", "key": key, "format": "xyzquat"}),
-            "error": ("log((measured T_a_b)^-1 T*_a_b(t)) (eq. 7)" if decision["used"]
-                      else "log((T_a_b(q))^-1 T*_a_b(t)) (eq. 6)"),
-            "visual_servoing": decision,
-        })
-        return entry
+        def planned_key(side: str, kind: str) -> str | None:
+            return f"{prefix}__planned_{side}" if kind == "measured" else None
+
+        if not decision.used and task.fallback.reference == "frozen_at_start":
+            reference = FrozenPose(kind="frozen_at_start", key=key,
+                                   description="T_a_b measured by the encoders when the segment starts")
+        else:
+            reference = SampledPose(kind="sampled", key=key)
+        return RelativePoseTask(
+            **common,
+            orientation_weight=task.orientation_weight,
+            relation=task.relation,
+            robot=robot,
+            frame_a=FrameRef(name=frame_a, kind=a_kind, planned_key=planned_key("a", a_kind)),
+            frame_b=FrameRef(name=frame_b, kind=b_kind, planned_key=planned_key("b", b_kind),
+                             gripper=roles.gripper if grasp is not None else None, T_gripper_b=grasp),
+            measurement="vision" if decision.used else "kinematics",
+            measured_inputs=measured,
+            reference=reference,
+            error=("log((measured T_a_b)^-1 T*_a_b(t)) (eq. 7)" if decision.used
+                   else "log((T_a_b(q))^-1 T*_a_b(t)) (eq. 6)"),
+            visual_servoing=decision,
+        )
 
     def world_frame(self, name: str) -> int:
         world = self.world
@@ -558,46 +499,48 @@ class _Compiler:
         return [(f"gripper `{g}`", self.tags[g]) for g in grippers
                 if frames[self.world.grippers[g].frame_id].parentJoint != camera_joint]
 
-    def decide_vision(self, seg, task: TaskTemplate, robot: str, needed: list[tuple[str, list]],
-                      times, qs) -> dict:
+    def decide_vision(self, task: TaskTemplate, robot: str, needed: list[tuple[str, list]],
+                      times, qs) -> VisionDecision:
         """Whether ``task`` runs on vision: every (owner, tags) of ``needed`` must show one visible tag.
 
         The decision and its reason are recorded in the bundle.
         """
         base = {"task": task.display_name, "used": False, "camera": None, "tags": []}
         if not self.visual_servoing:
-            return {**base, "reason": "visual servoing is disabled (controller.visual_servoing: false)"}
+            return VisionDecision(**base, reason="visual servoing is disabled (controller.visual_servoing: false)")
         if not task.vision.use:
-            return {**base, "reason": "the template does not use vision for this task"}
+            return VisionDecision(**base, reason="the template does not use vision for this task")
         camera = self.cameras.get(robot)
         if camera is None:
-            return {**base, "reason": f"robot `{robot}` has no camera"}
+            return VisionDecision(**base, reason=f"robot `{robot}` has no camera")
         if not needed:
-            return {**base, "reason": "nothing the camera would measure: every frame is rigid with it"}
+            return VisionDecision(**base, reason="nothing the camera would measure: every frame is rigid with it")
         missing = [owner for owner, owner_tags in needed if not owner_tags]
         if missing:
-            return {**base, "reason": f"no visual feature (tag) on {' nor '.join(missing)}"}
+            return VisionDecision(**base, reason=f"no visual feature (tag) on {' nor '.join(missing)}")
         features = [owner_tags for _, owner_tags in needed]
         report = self.checker(task.vision.min_tag_pixels).along(times, qs, camera, features)
         names = [t.name for f in features for t in f]
-        base.update(camera=camera.name, tags=names, visibility=report.to_dict())
+        base.update(camera=camera.name, tags=names, visibility=VisibilityReport(**report.to_dict()))
         if report.visible_fraction + 1e-9 >= task.vision.min_visible_fraction:
-            return {**base, "used": True,
-                    "reason": f"{', '.join(report.seen)} predicted visible from {camera.name} on "
-                              f"{report.visible_fraction:.0%} of the segment"}
-        return {**base, "reason": f"{', '.join(names)} predicted visible on only {report.visible_fraction:.0%} "
-                                  f"of the segment (needs {task.vision.min_visible_fraction:.0%}); first at "
-                                  f"t = {report.first_failure_t - times[0]:.2f} s: {report.first_failure}"}
+            return VisionDecision(**{**base, "used": True},
+                                  reason=f"{', '.join(report.seen)} predicted visible from {camera.name} on "
+                                         f"{report.visible_fraction:.0%} of the segment")
+        return VisionDecision(**base, reason=f"{', '.join(names)} predicted visible on only "
+                                             f"{report.visible_fraction:.0%} of the segment (needs "
+                                             f"{task.vision.min_visible_fraction:.0%}); first at t = "
+                                             f"{report.first_failure_t - times[0]:.2f} s: {report.first_failure}")
 
 
-def _spec_sha(path: Path) -> str:
+def file_sha256_or_empty(path: Path) -> str:
+    """sha256 of the file at ``path`` (a spec, a URDF); ``""`` when it cannot be read."""
     try:
         return hashlib.sha256(path.read_bytes()).hexdigest()
     except OSError:
         return ""
 
 
-def robot_descriptions(world: World) -> list[dict]:
+def robot_descriptions(world: World) -> list[RobotDescription]:
     """What a runtime needs to rebuild each robot in PlaCo (URDF, base, grippers, camera, limits)."""
     from taskc.spec.resolve import resolve_path
     from taskc.world.build import se3_from_pose
@@ -609,107 +552,114 @@ def robot_descriptions(world: World) -> list[dict]:
         camera = None
         if robot.camera is not None:
             c = robot.camera
-            camera = {"name": f"{robot.name}/{c.name}", "link": c.link,
-                      "placement": se3_to_xyzquat(se3_from_pose(c.pose)).tolist(),
-                      "intrinsics": c.intrinsics.model_dump(), "near": c.near, "far": c.far, "rate_hz": c.rate_hz}
-        out.append({
-            "name": robot.name,
-            "urdf": str(urdf),
-            "urdf_sha256": _spec_sha(urdf),
-            "spec_urdf": robot.urdf,
-            "base_pose": se3_to_xyzquat(se3_from_pose(robot.base_pose)).tolist(),
-            "fixed_base": robot.base == "fixed",
-            "joints": world.robot_joint_names[robot.name],
-            "q_indices": [int(i) for i in world.robot_q[robot.name]],
-            "velocity_scale": robot.velocity_scale,
-            "grippers": [{"name": f"{robot.name}/{g.name}", "link": g.link,
-                          "placement": se3_to_xyzquat(se3_from_pose(g.pose)).tolist(),
-                          "joints": [j.model_dump() for j in g.joints]} for g in robot.grippers],
-            "camera": camera,
-        })
+            camera = CameraDescription(name=f"{robot.name}/{c.name}", link=c.link,
+                                       placement=se3_to_xyzquat(se3_from_pose(c.pose)),
+                                       intrinsics=CameraIntrinsics(**c.intrinsics.model_dump()),
+                                       near=c.near, far=c.far, rate_hz=c.rate_hz)
+        out.append(RobotDescription(
+            name=robot.name,
+            urdf=str(urdf),
+            urdf_sha256=file_sha256_or_empty(urdf),
+            spec_urdf=robot.urdf,
+            base_pose=se3_to_xyzquat(se3_from_pose(robot.base_pose)),
+            fixed_base=robot.base == "fixed",
+            joints=world.robot_joint_names[robot.name],
+            q_indices=[int(i) for i in world.robot_q[robot.name]],
+            velocity_scale=robot.velocity_scale,
+            grippers=[GripperDescription(name=f"{robot.name}/{g.name}", link=g.link,
+                                         placement=se3_to_xyzquat(se3_from_pose(g.pose)),
+                                         joints=[FingerJoint(**j.model_dump()) for j in g.joints])
+                      for g in robot.grippers],
+            camera=camera,
+        ))
     return out
 
 
-def _check_provenance(data: PlanData, world: World, graph, spec_sha256: str) -> None:
+def _check_provenance(plan: Plan, world: World, graph, spec_sha256: str) -> None:
     """Refuse a plan made on another version of the spec (now ``spec_sha256``), or on another graph than ``graph``."""
-    if data.spec_sha256 and data.spec_sha256 != spec_sha256:
-        raise CompileError(f"{world.spec_path} changed since the plan was made (sha256 {data.spec_sha256[:12]} in "
+    if plan.spec.sha256 != spec_sha256:
+        raise CompileError(f"{world.spec_path} changed since the plan was made (sha256 {plan.spec.sha256[:12]} in "
                            f"the plan, {spec_sha256[:12]} now): plan again with `taskc plan`")
-    planned_on = data.raw.get("graph_hash")
-    if graph is not None and planned_on and planned_on != graph.hash:
-        raise CompileError(f"the plan was made on graph {planned_on[:12]}, the graph given is {graph.hash[:12]}: "
-                           f"build it as the planner does (`build_graph(world)`, pruned, default seed)")
+    if graph is not None and plan.graph_hash != graph.hash:
+        raise CompileError(f"the plan was made on graph {plan.graph_hash[:12]}, the graph given is "
+                           f"{graph.hash[:12]}: build it as the planner does (`build_graph(world)`, pruned, "
+                           "default seed)")
+    if list(plan.q_names) != list(world.q_names):
+        raise CompileError(f"the plan's configuration layout ({len(plan.q_names)} names) does not match the "
+                           f"world of {world.spec_path} ({len(world.q_names)}): was it planned on another spec?")
 
 
-def compile_bundle(plan, graph=None, templates: TemplateSet | str | Path | None = None, *,
+def _templates_for(world: World, templates: TemplateSet | str | Path | None) -> TemplateSet:
+    if isinstance(templates, TemplateSet):
+        return templates
+    if templates is None:
+        directory = world.spec.controller.templates
+        if directory is not None and not Path(directory).is_absolute():
+            directory = world.spec_path.parent / directory
+        return load_templates(directory)
+    return load_templates(templates)
+
+
+def compile_bundle(plan: Plan | str | Path, graph=None, templates: TemplateSet | str | Path | None = None, *,
                    world: World | None = None) -> CompiledBundle:
-    """Compile ``plan`` (a taskc-plan v1 dict, path or object) into a :class:`CompiledBundle`.
+    """Compile ``plan`` (a :class:`~taskc.plan.artifact.Plan` or the path of a plan file) into a bundle.
 
     ``graph`` is the :class:`~taskc.graph.ConstraintGraph` the plan was made on (roles
     come from its states; without it they are read from the plan's geometry);
     ``templates`` a :class:`TemplateSet`, a template directory, or ``None`` for the
     spec's ``controller.templates`` (else the built-in ones). ``world`` defaults to
-    ``graph.world``, else to the world of the plan's spec.
+    ``graph.world``, else to the world of the plan's spec (found from the plan file).
     """
     started = time.perf_counter()
-    data = read_plan(plan)
+    spec_path = None
+    if not isinstance(plan, Plan):
+        plan_path = Path(plan)
+        plan = read_plan(plan_path)
+        spec_path = resolve_spec(plan, plan_path)
     if world is None:
         world = getattr(graph, "world", None)
     if world is None:
-        if not data.spec_path:
-            raise CompileError("the plan names no spec file; pass world=")
+        if spec_path is None:
+            raise CompileError("an in-memory plan does not say where its spec is: pass world= or graph=")
         from taskc.world import build_world
 
-        world = build_world(data.spec_path)
-    spec_sha256 = _spec_sha(Path(world.spec_path))
-    _check_provenance(data, world, graph, spec_sha256)
-    if data.q_names and list(data.q_names) != list(world.q_names):
-        raise CompileError(f"the plan's configuration layout ({len(data.q_names)} names) does not match the "
-                           f"world of {world.spec_path} ({len(world.q_names)}): was it planned on another spec?")
-    for seg in data.segments:
-        if seg.q.shape[1] != world.nq:
-            raise CompileError(f"segment {seg.index}: configurations of size {seg.q.shape[1]}, world nq {world.nq}")
-    if templates is None:
-        directory = world.spec.controller.templates
-        if directory is not None and not Path(directory).is_absolute():
-            directory = world.spec_path.parent / directory
-        templates = load_templates(directory)
-    elif not isinstance(templates, TemplateSet):
-        templates = load_templates(templates)
+        world = build_world(spec_path)
+    spec_sha256 = file_sha256_or_empty(Path(world.spec_path))
+    _check_provenance(plan, world, graph, spec_sha256)
+    if not plan.segments:
+        raise CompileError("the plan has no segment")
+    templates = _templates_for(world, templates)
     compiler = _Compiler(world, templates, graph, world.spec.controller.visual_servoing)
     segments, arrays = [], {}
-    for seg in data.segments:
-        entry, seg_arrays = compiler.segment(seg)
-        file = f"segments/{seg.index:03d}.npz"
-        entry["data"] = file
-        segments.append(entry)
-        arrays[file] = seg_arrays
-    manifest = {
-        "format": BUNDLE_FORMAT,
-        "version": BUNDLE_VERSION,
-        "$schema": "taskc-bundle.schema.json",
-        "generator": "taskc.control.compile_bundle",
-        "spec": {"path": str(world.spec_path), "sha256": spec_sha256, "name": world.spec.name},
-        "plan": {"sha256": data.sha256, "seed": data.raw.get("seed"), "graph_hash": data.raw.get("graph_hash"),
-                 "spec_sha256": data.spec_sha256},
-        "control": {"rate_hz": compiler.rate, "dt": 1.0 / compiler.rate,
-                    "visual_servoing": world.spec.controller.visual_servoing,
-                    "priorities": {"1": "hard", "2": "scaled (or hard)", "3": "soft (weighted)"}},
-        "q_names": list(world.q_names),
-        "robots": robot_descriptions(world),
-        "objects": [{"name": o.name, "q_slice": [o.q_slice.start, o.q_slice.stop],
-                     "tags": [{"id": t.id, "size": t.size} for t in world.spec.objects[i].tags]}
-                    for i, o in enumerate(world.objects.values())],
-        "surfaces": {name: {"owner": s.owner,
-                            "placement": se3_to_xyzquat(world.model.frames[s.frame_id].placement).tolist(),
-                            "parent": world.model.frames[world.model.frames[s.frame_id].parentFrame].name}
-                     for name, s in world.surfaces.items()},
-        "templates": {kind: str(path) for kind, path in templates.sources.items()},
-        "duration_s": float(sum(s["duration_s"] for s in segments)),
-        "segments": segments,
-        "files": {},
-    }
-    bundle = CompiledBundle(manifest, arrays)
-    bundle.compile_time_s = time.perf_counter() - started
-    manifest["compile_time_s"] = round(bundle.compile_time_s, 4)
-    return bundle
+    for plan_segment in plan.segments:
+        if len(plan_segment.times) < 2:
+            raise CompileError(f"plan segment {plan_segment.index} ({plan_segment.transition}) has a single "
+                               "sample: nothing to track")
+        data_file = f"segments/{plan_segment.index:03d}.npz"
+        segment, segment_arrays = compiler.segment(SegmentPath.of(plan_segment), data_file)
+        segments.append(segment)
+        arrays[data_file] = segment_arrays
+    manifest = BundleManifest(
+        generator="taskc.control.compile_bundle",
+        spec=BundleSpecRef(path=str(world.spec_path), sha256=spec_sha256, name=world.spec.name),
+        plan=BundlePlanRef(sha256=plan.content_sha256(), seed=plan.seed, graph_hash=plan.graph_hash,
+                           spec_sha256=plan.spec.sha256),
+        control=ControlSettings(rate_hz=compiler.rate, dt=1.0 / compiler.rate,
+                                visual_servoing=world.spec.controller.visual_servoing,
+                                priorities={"1": "hard", "2": "scaled (or hard)", "3": "soft (weighted)"}),
+        q_names=list(world.q_names),
+        robots=robot_descriptions(world),
+        objects=[ObjectDescription(name=o.name, q_slice=(o.q_slice.start, o.q_slice.stop),
+                                   tags=[TagDescription(id=t.id, size=t.size) for t in world.spec.objects[i].tags])
+                 for i, o in enumerate(world.objects.values())],
+        surfaces={name: SurfaceDescription(
+            owner=s.owner, placement=se3_to_xyzquat(world.model.frames[s.frame_id].placement),
+            parent=world.model.frames[world.model.frames[s.frame_id].parentFrame].name)
+            for name, s in world.surfaces.items()},
+        templates={kind: str(path) for kind, path in templates.sources.items()},
+        duration_s=float(sum(s.duration_s for s in segments)),
+        segments=segments,
+        files={},
+    )
+    manifest = manifest.model_copy(update={"compile_time_s": round(time.perf_counter() - started, 4)})
+    return CompiledBundle(manifest, arrays)

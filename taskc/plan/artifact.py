@@ -1,20 +1,24 @@
-"""The plan file (``taskc-plan`` version 1): write atomically, read with refusal of anything else.
+"""The plan file (``taskc-plan`` version 1): its types, its one writer and its one reader.
 
-Layout (schema: ``schemas/taskc-plan.schema.json``; prose: ``docs/planning.md``)::
+Layout (schema ``schemas/taskc-plan.schema.json``, generated from :class:`Plan`;
+prose: ``docs/planning.md``)::
 
     {"format": "taskc-plan", "version": 1,
      "spec": {"path": <relative to the plan file>, "sha256": <of the spec file>},
      "graph_hash": ..., "seed": ..., "q_names": [...], "v_names": [...],
-     "settings": {...planner settings used...},
+     "settings": {...planner settings used...}, "limits": {"velocity", "acceleration"},
      "segments": [{"index", "transition", "kind", "source_state", "target_state",
-                   "t_start", "t_end", "duration_s", "pieces": [[i0, i1], ...],
-                   "times": [...], "q": [[nq]...], "v": [[nv]...]}],
+                   "containing_state", "t_start", "t_end", "duration_s",
+                   "pieces": [[i0, i1], ...], "times": [...], "q": [[nq]...], "v": [[nv]...]}],
      "junctions": [{"t", "state", "q"}],
      "stats": {...}, "metrics": {...}}
 
 Every float is rounded to 12 significant decimals and the file holds no time
 stamp or wall-clock duration, so one spec and one seed give the same bytes;
 wall-clock times go to the sidecar ``<plan>.timing.json`` (``timing`` key).
+Configurations ``q`` are in the world's layout (``q_names``: robot joints, then a
+free-flyer ``x y z qx qy qz qw`` per object, in the world frame), velocities ``v``
+in its tangent layout (``v_names``); times in seconds from the plan's start.
 """
 
 from __future__ import annotations
@@ -24,16 +28,156 @@ import json
 import os
 import re
 from pathlib import Path
+from typing import Any, Literal
 
 import numpy as np
+from pydantic import Field, model_validator
 
+from taskc.artifact_model import ArtifactModel, Matrix, Vector, parse_artifact, schema_text_of
 from taskc.artifacts import check_format, write_atomically
 from taskc.errors import ArtifactError
+from taskc.graph.graph import TRANSITION_KINDS
 
 FORMAT = "taskc-plan"
 VERSION = 1
 DIGITS = 12
-REQUIRED = ("format", "version", "spec", "graph_hash", "seed", "q_names", "segments", "junctions", "stats")
+SCHEMA_FILENAME = "taskc-plan.schema.json"
+REMEDY = "re-run `taskc plan`"
+
+TransitionKind = Literal[TRANSITION_KINDS]  # type: ignore[valid-type]
+
+
+class SpecReference(ArtifactModel):
+    """The spec a plan was made from: its path relative to the plan file, and its sha256."""
+
+    path: str
+    sha256: str
+
+
+class JointLimits(ArtifactModel):
+    """Velocity and acceleration bounds per tangent coordinate (``v_names``) used for timing; null: none."""
+
+    velocity: list[float | None]
+    acceleration: list[float | None]
+
+
+class TransitionCounts(ArtifactModel):
+    tried: int
+    succeeded: int
+    failures: dict[str, int]
+    colliding_pairs: dict[str, int]
+
+
+class PlanStats(ArtifactModel):
+    """The search's deterministic counters (wall-clock times are in the sidecar)."""
+
+    iterations: int
+    nodes: int
+    connections_tried: int
+    connections_made: int
+    projections: int
+    collision_checks: int
+    reached_states: list[str]
+    transitions: dict[str, TransitionCounts]
+
+
+class PlanMetrics(ArtifactModel):
+    """Lengths of the final path (after shortcut) and its duration."""
+
+    arm_path_length_rad: float
+    tcp_path_length_m: float
+    object_path_length_m: dict[str, float]
+    raw_arm_path_length_rad: float
+    shortcut_merges: int
+    duration_s: float
+
+
+class PlanSegment(ArtifactModel):
+    """The timed path along one transition of the graph.
+
+    ``times`` are absolute (plan start = 0), ``q[k]`` / ``v[k]`` the configuration and
+    velocity at ``times[k]``; ``pieces`` the sample index ranges of the straight pieces
+    the planner joined (each timed rest to rest).
+    """
+
+    index: int
+    transition: str
+    kind: TransitionKind
+    source_state: str
+    target_state: str
+    containing_state: str
+    t_start: float
+    t_end: float
+    duration_s: float
+    pieces: list[tuple[int, int]]
+    times: Vector
+    q: Matrix
+    v: Matrix
+
+    @model_validator(mode="after")
+    def _rows_match_times(self) -> PlanSegment:
+        n = len(self.times)
+        if n == 0 or len(self.q) != n or len(self.v) != n:
+            raise ValueError(f"{n} times, {len(self.q)} q rows and {len(self.v)} v rows (must be equal, >= 1)")
+        return self
+
+
+class Junction(ArtifactModel):
+    """Where two segments meet (and the start): time, the graph state the configuration lies in."""
+
+    t: float
+    state: str
+    q: Vector
+
+
+class Plan(ArtifactModel):
+    """A plan file. Build one with the planner; read one with :func:`read_plan`."""
+
+    format: Literal["taskc-plan"] = FORMAT
+    version: Literal[1] = VERSION
+    spec: SpecReference
+    graph_hash: str
+    seed: int
+    q_names: list[str]
+    v_names: list[str]
+    settings: dict[str, Any] = Field(description="the spec's planner settings used")
+    limits: JointLimits | None = None
+    segments: list[PlanSegment]
+    junctions: list[Junction]
+    stats: PlanStats
+    metrics: PlanMetrics | None = None
+
+    @model_validator(mode="after")
+    def _rows_have_the_layout_width(self) -> Plan:
+        nq, nv = len(self.q_names), len(self.v_names)
+        for segment in self.segments:
+            if segment.q.shape[1] != nq or segment.v.shape[1] != nv:
+                raise ValueError(f"segment {segment.index} has rows of width {segment.q.shape[1]} (q) and "
+                                 f"{segment.v.shape[1]} (v); q_names has {nq}, v_names {nv}")
+        for k, junction in enumerate(self.junctions):
+            if len(junction.q) != nq:
+                raise ValueError(f"junction {k} has a configuration of {len(junction.q)} values, nq is {nq}")
+        return self
+
+    @property
+    def duration_s(self) -> float:
+        return self.segments[-1].t_end if self.segments else 0.0
+
+    def samples(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every sample of the plan in time order, junction samples once: ``(times, qs)``."""
+        times: list[float] = []
+        qs: list[np.ndarray] = []
+        for segment in self.segments:
+            for t, q in zip(segment.times, segment.q):
+                if times and t <= times[-1]:
+                    continue
+                times.append(float(t))
+                qs.append(q)
+        return np.asarray(times), np.asarray(qs)
+
+    def content_sha256(self) -> str:
+        """sha256 of the plan's canonical bytes (what :func:`write_plan` writes)."""
+        return hashlib.sha256(dumps(self).encode()).hexdigest()
 
 
 def rounded(value):
@@ -58,8 +202,10 @@ def file_sha256(path: str | Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def dumps(plan: dict) -> str:
-    return json.dumps(rounded(plan), indent=None, separators=(",", ":"), sort_keys=False) + "\n"
+def dumps(plan: Plan) -> str:
+    """The canonical text of ``plan``: compact JSON, floats rounded, fields in declaration order."""
+    document = plan.model_dump(mode="python", exclude={"metrics"} if plan.metrics is None else None)
+    return json.dumps(rounded(document), indent=None, separators=(",", ":"), sort_keys=False) + "\n"
 
 
 def timing_path(plan_path: str | Path) -> Path:
@@ -68,8 +214,8 @@ def timing_path(plan_path: str | Path) -> Path:
     return plan_path.with_name(stem + ".timing.json")
 
 
-def write_plan(path: str | Path, plan: dict, timing: dict | None = None) -> Path:
-    """Write ``plan`` (byte-deterministic) and, if given, ``timing`` to the sidecar file."""
+def write_plan(path: str | Path, plan: Plan, timing: dict | None = None) -> Path:
+    """Write ``plan`` (byte-deterministic) and, if given, ``timing`` to the sidecar file, both atomically."""
     out = write_atomically(path, dumps(plan))
     if timing is not None:
         write_atomically(timing_path(path), json.dumps({"format": "taskc-plan-timing", "version": VERSION,
@@ -77,71 +223,75 @@ def write_plan(path: str | Path, plan: dict, timing: dict | None = None) -> Path
     return out
 
 
-def _refuse_non_finite(path: Path, text: str):
-    """A ``json.loads`` hook refusing ``NaN`` / ``Infinity``: taskc never writes them, so the file is corrupted."""
+def refuse_non_finite(path: Path, text: str, what: str, remedy: str):
+    """A ``json.loads`` ``parse_constant`` hook refusing ``NaN`` / ``Infinity`` with its line and column.
+
+    taskc never writes them, so one means the file is corrupted.
+    """
 
     def refuse(constant: str):
         match = re.search(rf"(?<![\w\"]){re.escape(constant)}(?![\w\"])", text)
         offset = match.start() if match else 0
         line = text.count("\n", 0, offset) + 1
         column = offset - (text.rfind("\n", 0, offset) + 1) + 1
-        raise ArtifactError(f"{path}:{line}:{column}: non-finite number `{constant}` in the plan file (taskc "
-                            f"never writes one: the file is corrupted); re-run `taskc plan`")
+        raise ArtifactError(f"{path}:{line}:{column}: non-finite number `{constant}` in the {what} (taskc "
+                            f"never writes one: the file is corrupted); {remedy}")
 
     return refuse
 
 
-def read_plan(path: str | Path) -> dict:
-    """Load and structurally validate a plan file; :class:`ArtifactError` says what is wrong."""
-    path = Path(path)
+def read_json_artifact(path: Path, what: str, remedy: str) -> Any:
+    """The JSON document in ``path``; :class:`ArtifactError` if missing, unreadable, not JSON or non-finite."""
+    if path.is_dir():
+        raise ArtifactError(f"{path} is a directory, not a {what}")
     try:
         text = path.read_text()
     except FileNotFoundError:
-        raise ArtifactError(f"{path}: no such plan file") from None
+        raise ArtifactError(f"{path}: no such {what}") from None
     except (OSError, UnicodeDecodeError) as error:
         raise ArtifactError(f"{path}: unreadable ({error})") from None
     try:
-        plan = json.loads(text, parse_constant=_refuse_non_finite(path, text))
+        return json.loads(text, parse_constant=refuse_non_finite(path, text, what, remedy))
     except json.JSONDecodeError as error:
         raise ArtifactError(f"{path}: not JSON, truncated or corrupted ({error.msg} at line {error.lineno} "
-                            f"column {error.colno}); re-run `taskc plan`") from None
-    check_format(plan, path, FORMAT, VERSION, "plan file", "re-run `taskc plan` with this version")
-    missing = [key for key in REQUIRED if key not in plan]
-    if missing:
-        raise ArtifactError(f"{path}: plan file lacks {', '.join(missing)} (corrupted?)")
-    nq, nv = len(plan["q_names"]), len(plan.get("v_names", [])) or None
-    for i, segment in enumerate(plan["segments"]):
-        for key in ("transition", "kind", "times", "q", "v", "t_start", "t_end"):
-            if key not in segment:
-                raise ArtifactError(f"{path}: segment {i} lacks `{key}` (corrupted?)")
-        n = len(segment["times"])
-        if len(segment["q"]) != n or len(segment["v"]) != n or n == 0:
-            raise ArtifactError(f"{path}: segment {i} has {n} times, {len(segment['q'])} q rows, "
-                                f"{len(segment['v'])} v rows (corrupted?)")
-        if any(len(row) != nq for row in segment["q"]) or (nv and any(len(row) != nv for row in segment["v"])):
-            raise ArtifactError(f"{path}: segment {i} has rows of the wrong width (nq {nq}, nv {nv})")
-    return plan
+                            f"column {error.colno}); {remedy}") from None
 
 
-def spec_reference(spec_path: str | Path, plan_path: str | Path) -> dict:
+def read_plan(path: str | Path) -> Plan:
+    """Load and validate a plan file; :class:`ArtifactError` names the file and what is wrong."""
+    path = Path(path)
+    if path.is_dir():
+        what = "a bundle" if (path / "manifest.json").is_file() else "a directory"
+        raise ArtifactError(f"{path} is {what}, not a plan file: give the .json that `taskc plan` wrote")
+    document = read_json_artifact(path, "plan file", REMEDY)
+    check_format(document, path, FORMAT, VERSION, "plan file", "re-run `taskc plan` with this version")
+    return parse_artifact(Plan, document, path, "plan file", f"{REMEDY} (the file is corrupted?)")
+
+
+def plan_schema_text() -> str:
+    """The JSON Schema of plan files, as ``taskc schema`` writes it."""
+    return schema_text_of(Plan, "taskc plan file")
+
+
+def spec_reference(spec_path: str | Path, plan_path: str | Path) -> SpecReference:
     spec_path = Path(spec_path).resolve()
     base = Path(plan_path).resolve().parent
     try:
         relative = os.path.relpath(spec_path, base)
     except ValueError:
         relative = str(spec_path)
-    return {"path": relative, "sha256": file_sha256(spec_path)}
+    return SpecReference(path=relative, sha256=file_sha256(spec_path))
 
 
-def resolve_spec(plan: dict, plan_path: str | Path) -> Path:
+def resolve_spec(plan: Plan, plan_path: str | Path) -> Path:
     """The spec file a plan was made from (relative to the plan file); checks its hash."""
-    reference = plan["spec"]
-    path = Path(reference["path"])
+    reference = plan.spec
+    path = Path(reference.path)
     if not path.is_absolute():
         path = (Path(plan_path).resolve().parent / path).resolve()
     if not path.is_file():
-        raise ArtifactError(f"{plan_path}: its spec {reference['path']} is not found (looked at {path})")
-    if file_sha256(path) != reference.get("sha256"):
+        raise ArtifactError(f"{plan_path}: its spec {reference.path} is not found (looked at {path})")
+    if file_sha256(path) != reference.sha256:
         raise ArtifactError(f"{plan_path}: the spec {path} changed since the plan was made (sha256 differs); "
                             "re-run `taskc plan`")
     return path

@@ -12,12 +12,14 @@ def quantile(values, q: float) -> float | None:
 
 
 def bench_world(world, graph, seeds: list[int], timeout_s: float | None = None, progress=None) -> dict:
+    from taskc.plan.context import PlanningContext
     from taskc.plan.mrrt import ManipulationRRT
     from taskc.plan.planner import path_metrics, piece_follower
 
     runs = []
+    context = PlanningContext(world)  # one after the other: the sphere model is built once
     for seed in seeds:
-        planner = ManipulationRRT(world, graph, seed=seed, timeout_s=timeout_s)
+        planner = ManipulationRRT(world, graph, seed=seed, timeout_s=timeout_s, context=context)
         result = planner.solve()
         run = {"seed": seed, "success": result.success, "plan_time_s": result.plan_time_s,
                "iterations": result.stats.iterations, "nodes": result.stats.nodes,

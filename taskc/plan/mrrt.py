@@ -38,6 +38,7 @@ import numpy as np
 import pinocchio as pin
 
 from taskc.errors import PlanningError
+from taskc.plan.context import PlanningContext
 from taskc.plan.path import Leaf, PathResult, grasped_objects, interpolate
 from taskc.plan.stats import PlannerStats
 from taskc.plan.validation import PathValidator
@@ -82,10 +83,21 @@ class PlanResult:
 
 
 class ManipulationRRT:
+    """One planning run on ``graph`` of ``world`` (the module docstring).
+
+    ``context`` (:class:`~taskc.plan.context.PlanningContext` of ``world``) brings the
+    run's scratch data and the per-world constants and caches; without one the planner
+    builds its own. Successive runs on one world may share a context (they then build
+    the sphere model once); runs in parallel threads must not.
+    """
+
     def __init__(self, world, graph, seed: int | None = None, timeout_s: float | None = None,
-                 max_iterations: int | None = None, progress=None):
+                 max_iterations: int | None = None, progress=None, context: PlanningContext | None = None):
+        if context is not None and context.world is not world:
+            raise ValueError("the planning context was built for another world")
         settings = world.spec.planner
         self.world = world
+        self.context = PlanningContext(world) if context is None else context
         self.graph = graph
         self.settings = settings
         self.seed = settings.seed if seed is None else int(seed)
@@ -93,7 +105,7 @@ class ManipulationRRT:
         self.max_iterations = settings.max_iterations if max_iterations is None else int(max_iterations)
         self.threshold = settings.error_threshold
         self.rng = np.random.default_rng(self.seed)
-        self.validator = PathValidator(world, settings.validation_step)
+        self.validator = PathValidator(self.context, settings.validation_step)
         self.metric = self.validator.metric
         self.stats = PlannerStats()
         self.progress = progress
@@ -101,13 +113,14 @@ class ManipulationRRT:
         self.edges: list[Edge] = []
         self.adjacency: dict[int, list[int]] = {}
         self.parent: list[int] = []  # union-find over trees
-        self.robot_v = np.zeros(world.nq, dtype=bool)  # over q: the robots' joints that move
+        self.robot_q_mask = np.zeros(world.nq, dtype=bool)  # over q: the robots' joints that move
         for indices in world.robot_q.values():
-            self.robot_v[indices] = True
+            self.robot_q_mask[indices] = True
         for index in world.locked_q:
-            self.robot_v[index] = False
+            self.robot_q_mask[index] = False
         self._grasped = {name: grasped_objects(world, s) for name, s in graph.states.items()}
-        self._robot_q = np.zeros((0, int(self.robot_v.sum())))  # robot joints of every node, for nearest queries
+        # robot joints of every node, for nearest queries
+        self._robot_q = np.zeros((0, int(self.robot_q_mask.sum())))
         self.validator.prepare([self._grasped[t.containing_state] for t in graph.transitions.values()])
         self._moves = self._explorable_moves()
         self._reverse = self._reverse_transitions()
@@ -154,7 +167,7 @@ class ManipulationRRT:
             grown = np.zeros((2 * len(self._robot_q) + 16, self._robot_q.shape[1]))
             grown[:len(self.nodes) - 1] = self._robot_q[:len(self.nodes) - 1]
             self._robot_q = grown
-        self._robot_q[node.id] = q[self.robot_v]
+        self._robot_q[node.id] = q[self.robot_q_mask]
         self.adjacency[node.id] = []
         self.stats.nodes += 1
         self.stats.reached_states.add(state)
@@ -164,10 +177,6 @@ class ManipulationRRT:
         self.edges.append(Edge(a.id, b.id, transition, path))
         self.adjacency[a.id].append(len(self.edges) - 1)
         self.adjacency[b.id].append(len(self.edges) - 1)
-
-    def _robot_distance(self, qa: np.ndarray, qb: np.ndarray) -> float:
-        d = (qa - qb)[self.robot_v]
-        return float(d @ d)
 
     def _residual(self, state: str, q: np.ndarray) -> float:
         return self.graph.states[state].residual(q)
@@ -182,8 +191,8 @@ class ManipulationRRT:
         if not result.success:
             raise PlanningError(f"the {what} configuration cannot be projected on state `{state}` "
                                 f"(residual {result.residual:.3g})")
-        if not self.world.is_collision_free(result.q):
-            pairs = ", ".join(f"{a} / {b}" for a, b in self.world.colliding_pairs(result.q))
+        if not self.context.is_collision_free(result.q):
+            pairs = ", ".join(f"{a} / {b}" for a, b in self.context.colliding_pairs(result.q))
             raise PlanningError(f"the {what} configuration is in collision: {pairs}")
         return result.q
 
@@ -220,11 +229,11 @@ class ManipulationRRT:
             return False
         if not any(s in self.graph.goal_states for s in node.states):
             return False
+        goal = self.world.spec.task.goal
         for name, pose in self._goal_objects.items():
             error = pin.log6(pose.actInv(self.world.object_pose(node.q, name))).vector
-            tolerance = self.world.spec.task.goal
-            if np.linalg.norm(error[:3]) > tolerance.position_tolerance or \
-                    np.linalg.norm(error[3:]) > tolerance.orientation_tolerance:
+            if np.linalg.norm(error[:3]) > goal.position_tolerance or \
+                    np.linalg.norm(error[3:]) > goal.orientation_tolerance:
                 return False
         return True
 
@@ -232,8 +241,8 @@ class ManipulationRRT:
 
     def _leaf(self, transition, q0, constraints=None) -> Leaf:
         grasped = self._grasped[transition.containing_state]
-        return Leaf(self.world, transition, q0, grasped, self.threshold, self.settings.max_projection_iterations,
-                    constraints)
+        return Leaf(self.context, transition, q0, grasped, self.threshold,
+                    self.settings.max_projection_iterations, constraints)
 
     def _step(self, transition, q0: np.ndarray, guesses: list[np.ndarray]):
         """One elementary transition from ``q0``: (target q, path) or (None, reason)."""
@@ -290,7 +299,7 @@ class ManipulationRRT:
                 break
             if i == 0:
                 near = q.copy()
-                near[self.robot_v] += self.rng.normal(scale=0.05, size=int(self.robot_v.sum()))
+                near[self.robot_q_mask] += self.rng.normal(scale=0.05, size=int(self.robot_q_mask.sum()))
                 guesses = [near, q_rand] if self.rng.random() < 0.7 else [q_rand, near]
             else:
                 guesses = [q, q_rand]
@@ -353,7 +362,7 @@ class ManipulationRRT:
 
     def _distances(self, q: np.ndarray) -> np.ndarray:
         """Squared robot-joint distance from ``q`` to every node (node id order)."""
-        d = self._robot_q[:len(self.nodes)] - q[self.robot_v]
+        d = self._robot_q[:len(self.nodes)] - q[self.robot_q_mask]
         return np.einsum("ij,ij->i", d, d)
 
     def _roots(self) -> np.ndarray:
@@ -445,8 +454,10 @@ class ManipulationRRT:
         self.stats.collision_checks = self.validator.checks
         return PlanResult(False, [], self.stats, None, time.perf_counter() - start_time, why)
 
-    def _solution(self, root: Node, goal_roots: list[Node]) -> list[int] | None:
-        """Node ids of a path from ``root`` to a goal (breadth-first over the roadmap), or None."""
+    def _solution(self, root: Node, goal_roots: list[Node]) -> list[tuple[int, int]] | None:
+        """The roadmap path from ``root`` to the nearest goal node (fewest edges, breadth first), as
+        :meth:`_edge_path` gives it: ``[(edge index, node id it is walked from)]``; None while the
+        initial tree reaches no goal (a goal tree's root, or a node :meth:`_is_goal` accepts)."""
         init_tree = self._find(root.tree)
         targets = {g.id for g in goal_roots if self._find(g.tree) == init_tree}
         targets |= {n.id for n in self.nodes if self._find(n.tree) == init_tree and self._is_goal(n)}
@@ -491,6 +502,3 @@ class ManipulationRRT:
             pieces.append(piece)
         return pieces
 
-
-def plan_path(world, graph, **kwargs) -> PlanResult:
-    return ManipulationRRT(world, graph, **kwargs).solve()

@@ -23,13 +23,14 @@ interval is bisected ``max_refine`` times (the projection jumped to another bran
 from __future__ import annotations
 
 import math
-import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 
 from taskc.graph.constraints import update_kinematics
+from taskc.plan.context import PlanningContext
+from taskc.plan.validation import grasp_key
 from taskc.world import World
 
 
@@ -52,30 +53,6 @@ def grasped_objects(world: World, state) -> dict[str, str]:
 #: Projected paths (lift, put, closed chains) keep a point every this many validation steps.
 PROJECTED_SPACING = 4.0
 
-_SHARED: dict = {}  # id(world) -> (weakref, per-world constants and scratch data of the leaves)
-
-
-def _shared(world: World) -> dict:
-    entry = _SHARED.get(id(world))
-    if entry is not None and entry[0]() is world:
-        return entry[1]
-    model = world.model
-    robot_v = world.active_v.copy()
-    for info in world.objects.values():
-        robot_v[info.v_slice] = False
-    lower, upper = model.lowerPositionLimit, model.upperPositionLimit
-    limited = np.zeros(model.nq, dtype=bool)
-    for name in world.robot_q:
-        limited[world.robot_q[name]] = True
-    limited &= np.isfinite(lower) & np.isfinite(upper)
-    limited_index = np.flatnonzero(limited)
-    shared = {"data": model.createData(), "robot_v": np.flatnonzero(robot_v), "limited": limited_index,
-              "lower": lower[limited_index], "upper": upper[limited_index], "preserved": {}}
-    _SHARED[id(world)] = (weakref.ref(world), shared)
-    weakref.finalize(world, _SHARED.pop, id(world), None)
-    return shared
-
-
 @dataclass
 class PathResult:
     ok: bool
@@ -88,15 +65,15 @@ class PathResult:
 class Leaf:
     """One leaf of one transition (see the module docstring)."""
 
-    def __init__(self, world: World, transition, q0: np.ndarray, grasped: dict[str, str],
+    def __init__(self, context: PlanningContext, transition, q0: np.ndarray, grasped: dict[str, str],
                  threshold: float = 1e-4, max_iterations: int = 40, constraints=None):
+        world = context.world
         self.world = world
         self.transition = transition
         self.q0 = np.array(q0, dtype=float)
         self.grasped = grasped
         self.model = world.model
-        shared = _shared(world)
-        self.data = shared["data"]  # scratch only: no state is kept in it between calls
+        self.data = context.data  # the run's scratch: no state is kept in it between calls
         if constraints is None:
             constraints = transition.constraints_with_rhs(transition.leaf_of(self.q0))
         self.items = list(constraints)
@@ -113,23 +90,17 @@ class Leaf:
                 self._relative[name] = (frame, self.data.oMf[frame].actInv(pose), info.q_slice)
             else:
                 self._fixed[name] = (info.q_slice, self.q0[info.q_slice].copy())
-        key = tuple(sorted(grasped.items()))
-        preserved = shared["preserved"]
-        newton = []
-        for c, rhs in self.items:
-            flag = preserved.get((id(c), key))
-            if flag is None:
-                flag = preserved[(id(c), key)] = self._preserved(c)
-            if not flag:
-                newton.append((c, rhs))
-        self._newton_items = newton
+        key = grasp_key(grasped)
+        self._newton_items = [(c, rhs) for c, rhs in self.items
+                              if not context.preserved(c, key, lambda c=c: self._preserved(c))]
         self.needs_projection = bool(self._newton_items)
         self._attached = [(frame, relative, qs, world.objects[name].v_slice)
                           for name, (frame, relative, qs) in self._relative.items()]
         self._attached_action = [(frame, relative.inverse().toActionMatrix(), v_slice)
                                  for frame, relative, _, v_slice in self._attached]
-        self._robot_v = shared["robot_v"]
-        self._limited, self._lower, self._upper = shared["limited"], shared["lower"], shared["upper"]
+        self._robot_v_index = context.robot_v_index
+        self._limited_q_index = context.limited_q_index
+        self._lower, self._upper = context.lower, context.upper
         self.max_iterations = max_iterations
 
     # ---------------------------------------------------------------- structure
@@ -147,9 +118,6 @@ class Leaf:
 
     def _preserved(self, constraint) -> bool:
         """True when :meth:`follow` keeps the constraint's value constant along any robot motion."""
-        kind = getattr(constraint, "kind", "")
-        if kind in ("locked-joint", "locked_joint"):
-            return True
         if hasattr(constraint, "frame_a") and hasattr(constraint, "frame_b"):
             a, b = self._frame_owner(constraint.frame_a), self._frame_owner(constraint.frame_b)
             for first, second in ((a, b), (b, a)):
@@ -204,16 +172,17 @@ class Leaf:
         for _ in range(iterations):
             if norm < self.threshold:
                 return q, True
-            Jr = J.take(self._robot_v, axis=1)
+            Jr = J.take(self._robot_v_index, axis=1)
             A = Jr @ Jr.T
             A.flat[::A.shape[0] + 1] += 1e-3
             dv_r = -Jr.T @ np.linalg.solve(A, e)
             step = 1.0
             for _ in range(5):
                 dv = np.zeros(model.nv)
-                dv[self._robot_v] = step * dv_r
+                dv[self._robot_v_index] = step * dv_r
                 candidate = pin.integrate(model, q, dv)
-                candidate[self._limited] = np.clip(candidate[self._limited], self._lower, self._upper)
+                limited = self._limited_q_index
+                candidate[limited] = np.clip(candidate[limited], self._lower, self._upper)
                 candidate = self.follow(candidate)
                 new_norm, new_e, new_J = self._stack(candidate)
                 if new_norm < norm:

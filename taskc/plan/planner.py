@@ -10,6 +10,7 @@ import numpy as np
 import pinocchio as pin
 
 from taskc.plan.artifact import FORMAT, VERSION, spec_reference
+from taskc.plan.context import PlanningContext
 from taskc.plan.mrrt import ManipulationRRT, PlanResult
 from taskc.plan.shortcut import shortcut
 from taskc.plan.timing import joint_limits, time_piece
@@ -75,7 +76,8 @@ def piece_follower(planner):
 
 def plan_world(world, graph, spec_path: str | Path, out_path: str | Path, seed: int | None = None,
                timeout_s: float | None = None, progress=None, graph_time_s: float = 0.0) -> PlanOutcome:
-    planner = ManipulationRRT(world, graph, seed=seed, timeout_s=timeout_s, progress=progress)
+    planner = ManipulationRRT(world, graph, seed=seed, timeout_s=timeout_s, progress=progress,
+                              context=PlanningContext(world))
     result = planner.solve()
     timing = {"plan_time_s": result.plan_time_s, "graph_time_s": graph_time_s,
               "time_projection_s": result.stats.time_projection_s,

@@ -18,12 +18,24 @@ at the path's start configuration instead of at every step (:meth:`PathValidator
 from __future__ import annotations
 
 import re
-import weakref
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
 from taskc.world import World
+
+if TYPE_CHECKING:
+    from taskc.plan.context import PlanningContext
+
+
+#: The grasps of a leaf as a hashable key: sorted ``(object, gripper)`` pairs; None: every pair active.
+GraspKey = tuple[tuple[str, str], ...] | None
+
+
+def grasp_key(grasped: dict[str, str] | None) -> GraspKey:
+    """The hashable key of a leaf's grasps ``{object: gripper}`` (None stays None)."""
+    return None if grasped is None else tuple(sorted(grasped.items()))
 
 
 def _geometry_radius(geometry_object) -> tuple[float, float]:
@@ -90,22 +102,25 @@ class MotionMetric:
     def distance(self, qa: np.ndarray, qb: np.ndarray) -> float:
         return float(self.weights @ np.abs(pin.difference(self.world.model, qa, qb)))
 
-    def rate(self, direction_v: np.ndarray) -> float:
-        """Displacement bound per unit of a velocity-space direction."""
-        return float(self.weights @ np.abs(direction_v))
-
 
 class PathValidator:
-    """Collision checks for the planner: counts checks and time, knows which pairs a leaf makes constant."""
+    """Collision checks for the planner: counts checks and time, knows which pairs a leaf makes constant.
 
-    def __init__(self, world: World, step: float):
+    Its geometry data is its own (which pairs are active is part of it); the metric, the
+    sphere model and the motion bounds come from the run's ``context``.
+    """
+
+    def __init__(self, context: PlanningContext, step: float):
+        world = context.world
+        self.context = context
         self.world = world
         self.step = float(step)
-        self.metric = MotionMetric(world)
+        self.metric = context.metric
         self.model = world.model
         self.cm = world.collision_model
-        self.data = world.model.createData()
-        self.gdata = pin.GeometryData(self.cm)
+        scratch = world.new_data()
+        self.data = scratch.data
+        self.gdata = scratch.collision_data
         self.checks = 0
         self._active_key = None
         cm = self.cm
@@ -126,8 +141,6 @@ class PathValidator:
         for j in range(1, model.njoints):
             self._rigid_root[j] = self._rigid_root[model.parents[j]] if j in locked_joints else j
         self._active = np.ones(len(self._pair_joints), dtype=bool)
-        self._bounds = None  # SphereBounds, built on first continuous use (the plan checker never needs it)
-        self._motion = {}
         self.pair_evaluations = 0
         self._end_cache: dict = {}
         # pairs of two primitive convex shapes: coal's exact distance costs about a collision test there
@@ -145,7 +158,7 @@ class PathValidator:
         ``grasped`` maps object name -> gripper name for the objects held on the leaf;
         other objects do not move. ``None`` activates every pair (a plain check).
         """
-        key = None if grasped is None else tuple(sorted(grasped.items()))
+        key = grasp_key(grasped)
         if key == self._active_key:
             return
         self._active_key = key
@@ -185,57 +198,11 @@ class PathValidator:
                 for k, (p, r) in enumerate(zip(self.cm.collisionPairs, self.gdata.collisionResults))
                 if self.gdata.activeCollisionPairs[k] and r.isCollision()]
 
-    def first_collision(self, qs: list[np.ndarray], skip_first: bool = True) -> int | None:
-        """Index of a colliding configuration of ``qs`` (coarse-to-fine order), or None.
-
-        The order visits the sequence by bisection (middle first), so that a path that
-        collides is usually rejected after a few checks; a path that is free costs
-        one check per configuration either way. Returns the *smallest* colliding index
-        found among those checked once one collision is known, so that the valid
-        prefix ``qs[:index]`` is free.
-        """
-        n = len(qs)
-        start = 1 if skip_first else 0
-        if n <= start:
-            return None
-        free = set()
-        for index in _bisection_order(start, n):
-            if not self.is_free(qs[index]):
-                # a collision: find the first one before it (sequentially, the prefix is wanted)
-                for earlier in range(start, index):
-                    if earlier not in free and not self.is_free(qs[earlier]):
-                        return earlier
-                return index
-            free.add(index)
-        return None
-
-
     # ---------------------------------------------------------------- continuous validation (planner)
 
-    def _sphere_bounds(self):
-        if self._bounds is None:
-            from taskc.plan.bounds import SphereBounds
-
-            entry = _WORLD_CACHE.get(id(self.world))
-            if entry is None or entry[0]() is not self.world:
-                entry = (weakref.ref(self.world), {})
-                _WORLD_CACHE[id(self.world)] = entry
-                weakref.finalize(self.world, _WORLD_CACHE.pop, id(self.world), None)
-            cache = entry[1]
-            if "bounds" not in cache:
-                cache["bounds"] = SphereBounds(self.world)
-                cache["motion"] = {}
-            self._bounds = cache["bounds"]
-            self._motion = cache["motion"]  # per leaf key: shared by every planner on this world
-        return self._bounds
-
     def _motion_matrix(self) -> np.ndarray:
-        bounds = self._sphere_bounds()
-        key = self._active_key
-        if key not in self._motion:
-            grasped = None if key is None else dict(key)
-            self._motion[key] = bounds.motion_matrix(grasped, self._active)
-        return self._motion[key]
+        """Motion bounds of the active leaf's pairs (:meth:`PlanningContext.motion_matrix`)."""
+        return self.context.motion_matrix(self._active_key, self._active)
 
     def prepare(self, leaf_keys) -> None:
         """Build the sphere model and the motion bounds of the given leaves now (setup, not search)."""
@@ -253,7 +220,7 @@ class PathValidator:
         """
         self.checks += 1
         if len(idx) > _SPHERES_FROM:
-            lb = self._sphere_bounds().lower_bounds(q).take(idx)
+            lb = self.context.sphere_bounds.lower_bounds(q).take(idx)
             # coal where the spheres prove nothing, and for primitive pairs whose exact distance may cover
             # what the spheres do not (elsewhere coal's collision bound is rarely better than the spheres')
             weak = lb <= 0.0 if need is None else (lb <= 0.0) | ((lb < need) & self._exact_array.take(idx))
@@ -430,9 +397,6 @@ class PathValidator:
         return results[k].distance_lower_bound
 
 
-#: Sphere model and motion bounds per world (they depend on the model only).
-_WORLD_CACHE: dict = {}  # id(world) -> (weakref to it, {"bounds", "motion"})
-
 #: Geometry types whose pairs get coal's exact distance as their bound (GJK on two primitives).
 _PRIMITIVES = ("Box", "Cylinder", "Sphere", "Capsule", "Cone", "Ellipsoid")
 
@@ -442,18 +406,3 @@ _EXACT_MARGIN = 1e-5
 #: Above this many pairs to bound at one configuration, the vectorized sphere bounds go first.
 _SPHERES_FROM = 30
 
-
-def _bisection_order(start: int, stop: int):
-    """Indices start..stop-1: the last one, then midpoints of ever finer intervals."""
-    yield stop - 1
-    intervals = [(start - 1, stop - 1)]
-    while intervals:
-        next_intervals = []
-        for low, high in intervals:
-            if high - low < 2:
-                continue
-            middle = (low + high) // 2
-            yield middle
-            next_intervals.append((low, middle))
-            next_intervals.append((middle, high))
-        intervals = next_intervals

@@ -34,7 +34,16 @@ import numpy as np
 import pinocchio as pin
 import placo
 
-from taskc.control.compiler import se3_to_xyzquat, xyzquat_to_se3
+from taskc.control.bundle import (
+    BundleManifest,
+    BundleSegment,
+    FrameRef,
+    PostureTask,
+    RelativePoseTask,
+    SystemTask,
+    Task,
+)
+from taskc.control.compiler import xyzquat_to_se3
 from taskc.errors import ArtifactError
 
 #: Joint limits are widened by this much (rad or m) in PlaCo. Plans run along joint limits
@@ -93,15 +102,13 @@ class PlacoRobot:
         self.wrapper.model.frames[self.frame_ids[frame]].placement = T_link_frame
 
 
-def build_placo_robot(manifest: dict, robot_name: str) -> PlacoRobot:
+def build_placo_robot(manifest: BundleManifest, robot_name: str) -> PlacoRobot:
     """A :class:`PlacoRobot` from the bundle manifest's description of ``robot_name``."""
-    desc = next((r for r in manifest["robots"] if r["name"] == robot_name), None)
-    if desc is None:
-        raise ArtifactError(f"the bundle describes no robot `{robot_name}`")
+    desc = manifest.robot(robot_name)
     try:
-        root = ET.parse(desc["urdf"]).getroot()
+        root = ET.parse(desc.urdf).getroot()
     except (OSError, ET.ParseError) as error:
-        raise ArtifactError(f"robot `{robot_name}`: cannot read its URDF {desc['urdf']} ({error})") from None
+        raise ArtifactError(f"robot `{robot_name}`: cannot read its URDF {desc.urdf} ({error})") from None
     for link in root.findall("link"):
         for tag in ("visual", "collision"):
             for element in link.findall(tag):
@@ -111,33 +118,32 @@ def build_placo_robot(manifest: dict, robot_name: str) -> PlacoRobot:
     root_link = roots[0]
     virtual: list[tuple[str, str, pin.SE3]] = []
     gripper_links = {}
-    for gripper in desc["grippers"]:
-        virtual.append((gripper["name"], gripper["link"], xyzquat_to_se3(gripper["placement"])))
-        gripper_links[gripper["name"]] = gripper["link"]
-    if desc.get("camera"):
-        camera = desc["camera"]
-        virtual.append((camera["name"], camera["link"], xyzquat_to_se3(camera["placement"])))
-    measured = [o["name"] for o in manifest["objects"]] + list(manifest["surfaces"])
-    measured += [g["name"] for r in manifest["robots"] if r["name"] != robot_name for g in r["grippers"]]
+    for gripper in desc.grippers:
+        virtual.append((gripper.name, gripper.link, xyzquat_to_se3(gripper.placement)))
+        gripper_links[gripper.name] = gripper.link
+    if desc.camera is not None:
+        virtual.append((desc.camera.name, desc.camera.link, xyzquat_to_se3(desc.camera.placement)))
+    measured = [o.name for o in manifest.objects] + list(manifest.surfaces)
+    measured += [g.name for r in manifest.robots if r.name != robot_name for g in r.grippers]
     for name in measured:
         virtual.append((f"measured/{name}", root_link, pin.SE3.Identity()))
-    for gripper in desc["grippers"]:
-        for obj in manifest["objects"]:
-            virtual.append((f"held/{gripper['name']}/{obj['name']}", gripper["link"], pin.SE3.Identity()))
+    for gripper in desc.grippers:
+        for obj in manifest.objects:
+            virtual.append((f"held/{gripper.name}/{obj.name}", gripper.link, pin.SE3.Identity()))
     for name, parent, T in virtual:
         _add_link(root, name, parent, T)
     text = ET.tostring(root, encoding="unicode")
-    wrapper = placo.RobotWrapper(desc["urdf"], 0, text)
-    base = xyzquat_to_se3(desc["base_pose"])
+    wrapper = placo.RobotWrapper(desc.urdf, 0, text)
+    base = xyzquat_to_se3(desc.base_pose)
     wrapper.set_T_world_fbase(base.homogeneous)
-    fingers = [j["joint"] for g in desc["grippers"] for j in g["joints"]]
-    robot = PlacoRobot(robot_name, wrapper, root_link, base, list(desc["joints"]), fingers, gripper_links)
+    fingers = [j.joint for g in desc.grippers for j in g.joints]
+    robot = PlacoRobot(robot_name, wrapper, root_link, base, list(desc.joints), fingers, gripper_links)
     for name, _, _ in virtual:
         robot.frame_ids[name] = wrapper.model.getFrameId(name)
     for joint in robot.joints:
         lower, upper = wrapper.get_joint_limits(joint)
         wrapper.set_joint_limits(joint, float(lower) - LIMIT_SLACK, float(upper) + LIMIT_SLACK)
-    scale = float(desc.get("velocity_scale", 1.0))
+    scale = float(desc.velocity_scale)
     if scale != 1.0:
         for joint in robot.joints:
             joint_id = wrapper.model.getJointId(joint)
@@ -156,7 +162,7 @@ def _decay(gain: float | None, dt: float) -> float:
 
 @dataclass
 class _RelativeTask:
-    entry: dict
+    entry: RelativePoseTask
     task: object  # placo.RelativeFrameTask
     frame_a: str
     frame_b: str
@@ -174,14 +180,12 @@ class SegmentStack:
     ``encoders`` when given (closed loop on the joints).
     """
 
-    def __init__(self, robot: PlacoRobot, segment: dict, arrays: dict[str, np.ndarray], manifest: dict):
+    def __init__(self, robot: PlacoRobot, segment: BundleSegment, arrays: dict[str, np.ndarray],
+                 manifest: BundleManifest):
         self.robot = robot
         self.segment = segment
         self.arrays = arrays
         self.times = arrays["t"]
-        self.q_indices = {r["name"]: r["q_indices"] for r in manifest["robots"]}
-        self.objects = {o["name"]: slice(*o["q_slice"]) for o in manifest["objects"]}
-        self.surfaces = manifest["surfaces"]
         self.solver = placo.KinematicsSolver(robot.wrapper)
         self.solver.mask_fbase(False)
         self.solver.enable_joint_limits(False)
@@ -192,64 +196,56 @@ class SegmentStack:
         self.posture_ref = None
         #: measured frame -> its planned world poses (N x 7), to predict it one tick ahead
         self.measured_frames: dict[str, np.ndarray | None] = {}
-        self.tasks_summary: list[dict] = []
+        #: the bundle tasks instantiated for this robot, in stack order
+        self.tasks: list[Task] = []
         for joint in robot.finger_joints:
             self.solver.mask_dof(joint)
-        for entry in segment["tasks"]:
+        for entry in segment.tasks:
             self._add(entry)
-        self.has_scaled = any(t["priority"] == "scaled" for t in self.tasks_summary)
+        self.has_scaled = any(t.priority == "scaled" for t in self.tasks)
 
     # ---------------------------------------------------------------- building
 
-    def _add(self, entry: dict) -> None:
-        kind = entry["type"]
+    def _add(self, entry: Task) -> None:
         name = self.robot.name
-        if kind == "fixed_base":
-            self.solver.mask_fbase(True)
-        elif kind == "joint_limits":
-            self.solver.enable_joint_limits(True)
-        elif kind == "velocity_limits":
-            self.solver.enable_velocity_limits(True)
-        elif kind in ("feet_contact", "com_in_support"):
-            raise ArtifactError(f"segment {self.segment['index']}: `{kind}` (legged robots) is not supported by "
-                                "this runtime: robots are fixed-base")
-        elif kind == "posture":
-            if name not in entry["robots"]:
+        if isinstance(entry, SystemTask):
+            if entry.type == "fixed_base":
+                self.solver.mask_fbase(True)
+            elif entry.type == "joint_limits":
+                self.solver.enable_joint_limits(True)
+            else:
+                self.solver.enable_velocity_limits(True)
+        elif isinstance(entry, PostureTask):
+            if name not in entry.robots:
                 return
             task = self.solver.add_joints_task()
-            joints = entry["reference"]["joints"][name]
-            self.posture_ref = self.arrays[entry["reference"]["keys"][name]]
-            masked = set(entry.get("masked_joints", {}).get(name, []))
+            joints = entry.reference.joints[name]
+            self.posture_ref = self.arrays[entry.reference.keys[name]]
+            masked = set(entry.masked_joints.get(name, []))
             self.posture_columns = [(i, j) for i, j in enumerate(joints) if j not in masked]
             task.set_joints({j: float(self.posture_ref[0, i]) for i, j in self.posture_columns})
-            task.configure(entry["name"], entry["priority"], float(entry["weight"]))
-            self.posture, self.posture_gain = task, entry.get("gain")
-        elif kind == "relative_pose":
-            if entry["robot"] != name:
-                return
-            frame_a = self._frame(entry["frame_a"])
-            frame_b = self._frame(entry["frame_b"])
-            reference = self.arrays[entry["reference"]["key"]]
-            task = self.solver.add_relative_frame_task(frame_a, frame_b, xyzquat_to_se3(reference[0]).homogeneous)
-            task.configure(entry["name"], entry["priority"], float(entry["weight"]),
-                           float(entry.get("orientation_weight", 1.0)))
-            self.relative.append(_RelativeTask(entry, task, frame_a, frame_b, reference,
-                                               entry["reference"]["kind"] == "frozen_at_start"))
+            task.configure(entry.name, entry.priority, float(entry.weight))
+            self.posture, self.posture_gain = task, entry.gain
         else:
-            raise ArtifactError(f"segment {self.segment['index']}: unknown task type `{kind}` in the bundle")
-        self.tasks_summary.append({"name": entry["name"], "type": kind, "priority": entry["priority"]})
+            if entry.robot != name:
+                return
+            frame_a = self._frame(entry.frame_a)
+            frame_b = self._frame(entry.frame_b)
+            reference = self.arrays[entry.reference.key]
+            task = self.solver.add_relative_frame_task(frame_a, frame_b, xyzquat_to_se3(reference[0]).homogeneous)
+            task.configure(entry.name, entry.priority, float(entry.weight), float(entry.orientation_weight))
+            self.relative.append(_RelativeTask(entry, task, frame_a, frame_b, reference,
+                                               entry.reference.kind == "frozen_at_start"))
+        self.tasks.append(entry)
 
-    def _frame(self, spec: dict) -> str:
-        if spec["kind"] == "robot":
-            return spec["name"]
-        if spec["kind"] == "measured":
-            planned = self.arrays.get(spec.get("planned_key", ""))
-            self.measured_frames[spec["name"]] = planned
-            return f"measured/{spec['name']}"
-        if spec["kind"] == "held":
-            frame = f"held/{spec['gripper']}/{spec['name']}"
-            return frame
-        raise ArtifactError(f"unknown frame kind {spec['kind']!r}")
+    def _frame(self, ref: FrameRef) -> str:
+        """The PlaCo frame standing for ``ref``: the robot's own, a measured or a held virtual frame."""
+        if ref.kind == "robot":
+            return ref.name
+        if ref.kind == "measured":
+            self.measured_frames[ref.name] = self.arrays.get(ref.planned_key) if ref.planned_key else None
+            return f"measured/{ref.name}"
+        return f"held/{ref.gripper}/{ref.name}"
 
     # ---------------------------------------------------------------- running
 
@@ -271,12 +267,12 @@ class SegmentStack:
         """Segment entry: place held frames at the measured grasp, freeze frozen references."""
         self._measure(measured_q, world_pose_of)
         for rel in self.relative:
-            spec = rel.entry["frame_b"]
-            if spec["kind"] == "held":
-                T_world_gripper = world_pose_of(spec["gripper"], measured_q)
-                T_world_object = world_pose_of(spec["name"], measured_q)
+            held = rel.entry.frame_b
+            if held.kind == "held":
+                T_world_gripper = world_pose_of(held.gripper, measured_q)
+                T_world_object = world_pose_of(held.name, measured_q)
                 T_gripper_object = T_world_gripper.actInv(T_world_object)
-                T_link_gripper = self._link_to_frame(spec["gripper"])
+                T_link_gripper = self._link_to_frame(held.gripper)
                 self.robot.place_held(rel.frame_b, T_link_gripper * T_gripper_object)
         self.robot.wrapper.update_kinematics()
         for rel in self.relative:
@@ -306,7 +302,7 @@ class SegmentStack:
                 target = rel.frozen_value
             else:
                 now, nxt = xyzquat_to_se3(rel.reference[k]), xyzquat_to_se3(rel.reference[k + 1])
-                left = _decay(rel.entry.get("gain"), dt)
+                left = _decay(rel.entry.gain, dt)
                 target = nxt * pin.exp6(left * pin.log6(now.actInv(current)).vector) if left > 0 else nxt
             rel.task.T_a_b = target.homogeneous
         if self.posture is not None:
@@ -321,11 +317,7 @@ class SegmentStack:
 
     def errors(self) -> dict[str, float]:
         """Current norm of each relative task's position error (m)."""
-        return {rel.entry["name"]: float(np.linalg.norm(rel.task.position().error())) for rel in self.relative}
+        return {rel.entry.name: float(np.linalg.norm(rel.task.position().error())) for rel in self.relative}
 
 
-def describe_stack(stack: SegmentStack) -> list[dict]:
-    return stack.tasks_summary
-
-
-__all__ = ["PlacoRobot", "SegmentStack", "build_placo_robot", "se3_to_xyzquat"]
+__all__ = ["PlacoRobot", "SegmentStack", "build_placo_robot"]

@@ -1,6 +1,6 @@
 """Open-loop replay of a bundle in PlaCo alone: does the stack reproduce the plan?
 
-Each robot is rebuilt in PlaCo from the bundle (:mod:`taskc.control.placo_stack`) and
+Each robot is rebuilt in PlaCo from the bundle (:mod:`taskc.run.placo_stack`) and
 put at the plan's first configuration. Then, segment after segment and tick after
 tick at the control rate, the segment's stack is stepped with the plan's own
 configuration as the measurement of everything outside the robot (object poses,
@@ -19,7 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from taskc.control.bundle import Bundle
-from taskc.control.placo_stack import SegmentStack, build_placo_robot
+from taskc.run.placo_stack import SegmentStack, build_placo_robot
 from taskc.world import World
 
 
@@ -72,7 +72,7 @@ def replay_bundle(bundle: Bundle, world: World) -> ReplayReport:
     """Replay ``bundle`` open loop in PlaCo; ``world`` (from the spec) provides the plan's frame poses."""
     started = time.perf_counter()
     manifest = bundle.manifest
-    robots = {r["name"]: build_placo_robot(manifest, r["name"]) for r in manifest["robots"]}
+    robots = {r.name: build_placo_robot(manifest, r.name) for r in manifest.robots}
     pose = world_pose_function(world)
     report = ReplayReport()
     first = bundle.segment_arrays(0)["q"][0]
@@ -84,7 +84,7 @@ def replay_bundle(bundle: Bundle, world: World) -> ReplayReport:
         errors_r[frame] = max(errors_r.get(frame, 0.0), _rotation_error(a, b))
 
     for segment in bundle.segments:
-        arrays = bundle.arrays[segment["data"]]
+        arrays = bundle.arrays[segment.data]
         qs = arrays["q"]
         stacks = {}
         for name, robot in robots.items():
@@ -92,7 +92,7 @@ def replay_bundle(bundle: Bundle, world: World) -> ReplayReport:
             robot.set_joints({j: qs[0][world.joint_q_index(name, j)] for j in robot.finger_joints})
             stacks[name] = SegmentStack(robot, segment, arrays, manifest)
             stacks[name].start(qs[0], pose)
-        held = {tuple(g) for g in segment["roles"]["held_at_start"]} & {tuple(g) for g in segment["roles"]["held_at_end"]}
+        held = set(segment.roles.held_at_start) & set(segment.roles.held_at_end)
         grasps = {}
         for gripper, handle in held:
             obj = world.handles[handle].object
@@ -116,8 +116,8 @@ def replay_bundle(bundle: Bundle, world: World) -> ReplayReport:
         for frame, value in seg_p.items():
             report.position_error[frame] = max(report.position_error.get(frame, 0.0), value)
             report.orientation_error[frame] = max(report.orientation_error.get(frame, 0.0), seg_r[frame])
-        report.per_segment.append({"index": segment["index"], "transition": segment["transition"],
-                                   "kind": segment["kind"], "position_error_m": seg_p,
+        report.per_segment.append({"index": segment.index, "transition": segment.transition,
+                                   "kind": segment.kind, "position_error_m": seg_p,
                                    "orientation_error_rad": seg_r})
     report.time_s = time.perf_counter() - started
     return report

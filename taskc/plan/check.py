@@ -52,6 +52,7 @@ class Violation:
 
 class PlanChecker:
     def __init__(self, world, graph, plan: dict, fine_step: float | None = None, max_violations: int = 50):
+        from taskc.plan.context import PlanningContext
         from taskc.plan.path import Leaf, grasped_objects
         from taskc.plan.timing import joint_limits
         from taskc.plan.validation import PathValidator
@@ -60,7 +61,8 @@ class PlanChecker:
         settings = world.spec.planner
         self.threshold = settings.error_threshold
         self.fine_step = fine_step or settings.validation_step / 2
-        self.validator = PathValidator(world, self.fine_step)
+        self.context = PlanningContext(world)
+        self.validator = PathValidator(self.context, self.fine_step)
         self.vmax, self.amax = joint_limits(world)
         self.violations: list[Violation] = []
         self.max_violations = max_violations
@@ -117,7 +119,7 @@ class PlanChecker:
         grasped = self._grasped(world, self.graph.states[transition.containing_state])
         rhs = transition.leaf_of(qs[0])
         constraints = transition.constraints_with_rhs(rhs)
-        leaf = self._Leaf(world, transition, qs[0], grasped, self.threshold, constraints=constraints)
+        leaf = self._Leaf(self.context, transition, qs[0], grasped, self.threshold, constraints=constraints)
         data = model.createData()
         pin.framesForwardKinematics(model, data, qs[0])
         reference = {}

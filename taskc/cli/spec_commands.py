@@ -72,16 +72,18 @@ def validate(
 
 def generated_schemas() -> dict[str, str]:
     """File name -> text of every JSON Schema generated from the models (spec files, controller
-    templates, plan files, bundle manifests, faults files)."""
+    templates, plan files, bundle manifests, faults files, run reports)."""
     from taskc.control import bundle
     from taskc.control.templates import TEMPLATE_SCHEMA_FILENAME, template_schema_text
     from taskc.plan import artifact
+    from taskc.run import report
     from taskc.run.faults import FAULTS_SCHEMA_FILENAME, faults_schema_text
 
     return {SCHEMA_FILENAME: schema_text(), TEMPLATE_SCHEMA_FILENAME: template_schema_text(),
             artifact.SCHEMA_FILENAME: artifact.plan_schema_text(),
             bundle.SCHEMA_FILENAME: bundle.bundle_schema_text(),
-            FAULTS_SCHEMA_FILENAME: faults_schema_text()}
+            FAULTS_SCHEMA_FILENAME: faults_schema_text(),
+            report.SCHEMA_FILENAME: report.report_schema_text()}
 
 
 def _default_schema_dir(check: bool) -> Path:

@@ -1,0 +1,371 @@
+"""The run report (``taskc-run-report`` version 1): its types, its one writer and its one reader.
+
+``taskc run`` writes two files into the run directory, both with
+:func:`~taskc.artifacts.write_atomically` (a reader sees the old file or the whole new one):
+
+* ``report.json``, the artifact (schema ``schemas/taskc-run-report.schema.json``, generated
+  from :class:`RunReport`)::
+
+      {"format": "taskc-run-report", "version": 1,
+       "success": true, "failure": null | {"segment", "cause", "message"},
+       "settings": {"bundle", "seed", "vision", "grasp", "no_vs", "control_rate_hz",
+                    "physics_rate_hz", "camera_rates_hz", "goal_position_tolerance_m",
+                    "goal_angle_tolerance_rad", "faults_file", "faults": [...]},
+       "segments": [{"index", "transition", "kind", "ok", "state_reached", "t_start_s",
+                     "duration_s", "planned_duration_s", "visual_servoing",
+                     "task_error": null | {"position_m", "angle_rad"}}],
+       "objects": [{"name", "position_error_m", "angle_error_rad"}],
+       "timing": {"ticks", "simulated_s", "wall_s", "tick_p50_s", "tick_p95_s",
+                  "real_time_factor"}}
+
+* ``report.md``, the same content for a person (:func:`report_markdown`).
+
+Errors are final errors: ``position_error_m`` is the distance between an object's frame
+origin and its goal placement's (world frame), ``angle_error_rad`` the angle of the
+relative rotation ``R_goal^T R`` (in [0, pi]); a segment's ``task_error`` is the same pair
+for the relative pose its own task regulates, at the segment's end. ``null`` errors mean
+no finite value exists (the simulation blew up). Times are in seconds, ``t_start_s`` from
+the start of the run; ``timing`` holds wall-clock figures, every other field is a pure
+function of the run's inputs. Floats are rounded to 12 decimals and keys keep their
+declaration order, so one report always gives the same bytes.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from enum import Enum
+from pathlib import Path
+from typing import Annotated, Literal
+
+from pydantic import ConfigDict, Field, model_validator
+
+from taskc.artifact_model import ArtifactModel, parse_artifact, schema_text_of
+from taskc.artifacts import check_format, write_atomically
+from taskc.errors import ArtifactError
+from taskc.graph.graph import TRANSITION_KINDS
+from taskc.plan.artifact import read_json_artifact, rounded
+from taskc.run.faults import Fault
+
+FORMAT = "taskc-run-report"
+VERSION = 1
+SCHEMA_FILENAME = "taskc-run-report.schema.json"
+REPORT_JSON = "report.json"
+REPORT_MD = "report.md"
+WHAT = "run report"
+REMEDY = "re-run `taskc run`"
+
+NonNegative = Annotated[float, Field(ge=0)]
+
+
+class FailureCause(str, Enum):
+    """Why a run stopped before the end of its last segment."""
+
+    #: A grasped object left its gripper.
+    OBJECT_DROPPED = "object_dropped"
+    #: A grasp closed without the object in it, or a release left it in the gripper.
+    OBJECT_LEFT_BEHIND = "object_left_behind"
+    #: A task error or the joint tracking error exceeded its bound.
+    ERROR_BEYOND_BOUND = "error_beyond_bound"
+    #: A segment's end condition was not met within its time budget.
+    TIMEOUT = "timeout"
+    #: The simulated state became non-finite or exploded.
+    SIMULATION_BLOWUP = "simulation_blowup"
+    #: A command would have left the joint position or velocity limits.
+    LIMIT_VIOLATION = "limit_violation"
+    #: The estimated state was not the segment's source state when it was to start.
+    ENTRY_CHECK_FAILED = "entry_check_failed"
+    #: A visual-servoing task had no measurement for longer than allowed.
+    VISION_LOST = "vision_lost"
+    #: Replanning (recovery) found no path.
+    PLANNING_FAILED = "planning_failed"
+
+
+class _ReportModel(ArtifactModel):
+    """Report types: artifact models whose floats are finite (a NaN is refused when built)."""
+
+    model_config = ConfigDict(allow_inf_nan=False)
+
+
+class Failure(_ReportModel):
+    """Where (plan segment index; null before the first segment), why and, in words, what."""
+
+    segment: int | None = Field(ge=0)
+    cause: FailureCause
+    message: str = Field(min_length=1)
+
+
+class PoseError(_ReportModel):
+    """A relative-pose error: translation norm (m) and rotation angle (rad, in [0, pi])."""
+
+    position_m: NonNegative
+    angle_rad: Annotated[float, Field(ge=0, le=math.pi + 1e-9)]
+
+
+class SegmentReport(_ReportModel):
+    """One executed plan segment: what ran, whether it ended well, how long, with vision or not."""
+
+    index: int = Field(ge=0)
+    transition: str
+    kind: Literal[TRANSITION_KINDS]  # type: ignore[valid-type]
+    ok: bool
+    state_reached: str | None = Field(description="The estimated state at the segment's end.")
+    t_start_s: NonNegative
+    duration_s: NonNegative
+    planned_duration_s: NonNegative
+    visual_servoing: bool = Field(description="A visual-servoing task ran on measurements.")
+    task_error: PoseError | None = Field(description="The segment's own task error at its end.")
+
+
+class ObjectReport(_ReportModel):
+    """An object's final error against its goal placement (null: no finite final pose)."""
+
+    name: str
+    position_error_m: NonNegative | None
+    angle_error_rad: Annotated[float, Field(ge=0, le=math.pi + 1e-9)] | None
+
+
+class Timing(_ReportModel):
+    """Wall-clock figures: control tick (estimation + control) percentiles, speed vs real time."""
+
+    ticks: int = Field(ge=0)
+    simulated_s: NonNegative
+    wall_s: NonNegative
+    tick_p50_s: NonNegative
+    tick_p95_s: NonNegative
+    real_time_factor: NonNegative = Field(description="Simulated seconds per wall-clock second.")
+
+
+class RunSettings(_ReportModel):
+    """What the run was asked to do: the inputs that, with the bundle, determine it."""
+
+    bundle: str = Field(description="The bundle directory, as given.")
+    seed: int = Field(ge=0)
+    vision: Literal["render", "oracle"] = Field(
+        description="`render`: PyBullet images + AprilTag detection; `oracle`: true poses + noise."
+    )
+    grasp: Literal["friction", "fixed"] = Field(
+        description="`friction`: the fingers hold the object; `fixed`: a fixed constraint holds it."
+    )
+    no_vs: bool = Field(description="Every visual-servoing task ran in its kinematic form.")
+    control_rate_hz: Annotated[float, Field(gt=0)]
+    physics_rate_hz: Annotated[float, Field(gt=0)]
+    camera_rates_hz: dict[str, Annotated[float, Field(gt=0)]] = Field(default_factory=dict)
+    goal_position_tolerance_m: Annotated[float, Field(gt=0)]
+    goal_angle_tolerance_rad: Annotated[float, Field(gt=0)]
+    faults_file: str | None = None
+    faults: list[Fault] = Field(default_factory=list, description="The faults injected.")
+
+
+class RunReport(_ReportModel):
+    """A run report: built by the runtime, written by :func:`write_report`, read by
+    :func:`read_report`."""
+
+    format: Literal["taskc-run-report"] = FORMAT
+    version: Literal[1] = VERSION
+    success: bool
+    failure: Failure | None
+    settings: RunSettings
+    segments: list[SegmentReport]
+    objects: list[ObjectReport]
+    timing: Timing
+
+    @model_validator(mode="after")
+    def _consistent(self) -> RunReport:
+        if self.success == (self.failure is not None):
+            raise ValueError("`success` must be true exactly when `failure` is null")
+        indices = [segment.index for segment in self.segments]
+        if indices != list(range(len(indices))):
+            raise ValueError(f"segments must be indexed 0, 1, 2, ... in order, got {indices}")
+        if self.success and not all(segment.ok for segment in self.segments):
+            raise ValueError("a successful run has every segment `ok`")
+        names = [o.name for o in self.objects]
+        if len(set(names)) != len(names):
+            raise ValueError(f"objects are listed twice: {names}")
+        return self
+
+
+# --------------------------------------------------------------------------- writing and reading
+
+
+def dumps(report: RunReport) -> str:
+    """The canonical text of ``report.json``: indented JSON, floats rounded, declaration order."""
+    return json.dumps(rounded(report.model_dump(mode="json")), indent=2, ensure_ascii=False) + "\n"
+
+
+def write_report(directory: str | Path, report: RunReport) -> tuple[Path, Path]:
+    """Write ``report.md`` then ``report.json`` into ``directory`` (created), each atomically."""
+    directory = Path(directory)
+    markdown = write_atomically(directory / REPORT_MD, report_markdown(report))
+    return write_atomically(directory / REPORT_JSON, dumps(report)), markdown
+
+
+def read_report(path: str | Path) -> RunReport:
+    """The report in ``path`` (a ``report.json``, or the run directory holding one).
+
+    Anything else (missing, not JSON, another format or version, a malformed field) is an
+    :class:`ArtifactError` naming the file and the field.
+    """
+    path = Path(path)
+    if path.is_dir():
+        if not (path / REPORT_JSON).is_file():
+            raise ArtifactError(f"{path} is not a run directory: {REPORT_JSON} is missing")
+        path = path / REPORT_JSON
+    document = read_json_artifact(path, WHAT, REMEDY)
+    check_format(document, path, FORMAT, VERSION, WHAT, f"{REMEDY} with this version")
+    return parse_artifact(RunReport, document, path, WHAT, f"{REMEDY} (the file is corrupted?)")
+
+
+def report_schema_text() -> str:
+    """The JSON Schema of run reports, as ``taskc schema`` writes it."""
+    return schema_text_of(RunReport, "taskc run report")
+
+
+# --------------------------------------------------------------------------- report.md
+
+VISION_MODES = {
+    "render": "render (PyBullet camera images, AprilTag detection)",
+    "oracle": "oracle (true tag poses through the noise, latency and dropout model; no rendering)",
+}
+GRASP_MODES = {
+    "friction": "friction (the fingers hold the object)",
+    "fixed": "fixed (a fixed constraint attaches the object)",
+}
+
+
+def _mm(metres: float | None) -> str:
+    return "—" if metres is None else f"{metres * 1000:.2f} mm"
+
+
+def _deg(radians: float | None) -> str:
+    return "—" if radians is None else f"{math.degrees(radians):.2f}°"
+
+
+def _cell(text: str) -> str:
+    """``text`` safe in a Markdown table cell (transition names hold ``|``)."""
+    return text.replace("|", "\\|")
+
+
+def _fault_text(fault) -> str:
+    """``object_pose_error (object cube, offset_m [...], ...)``: its target first, its seed last."""
+    values = fault.model_dump(mode="json", exclude={"type"}, exclude_none=True)
+    order = sorted(
+        values, key=lambda key: (key not in ("object", "joint", "camera", "surface"), key == "seed")
+    )
+    return f"`{fault.type}` (" + ", ".join(f"{key} {values[key]}" for key in order) + ")"
+
+
+def _yes(flag: bool) -> str:
+    return "yes" if flag else "**no**"
+
+
+def _table(header: tuple[str, ...], rows: list[tuple]) -> list[str]:
+    """A Markdown table: the header row, the rule, one line per row."""
+    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + [
+        "| " + " | ".join(str(cell) for cell in row) + " |" for row in rows
+    ]
+
+
+def _settings_rows(settings: RunSettings) -> list[tuple]:
+    rates = f"{settings.control_rate_hz:g} Hz / {settings.physics_rate_hz:g} Hz"
+    tolerance = (
+        f"{_mm(settings.goal_position_tolerance_m)}, {_deg(settings.goal_angle_tolerance_rad)}"
+    )
+    source = f" (`{_cell(settings.faults_file)}`)" if settings.faults_file else ""
+    faults = "; ".join(_cell(_fault_text(fault)) for fault in settings.faults) or "none"
+    return [
+        ("bundle", f"`{_cell(settings.bundle)}`"),
+        ("seed", settings.seed),
+        ("vision", VISION_MODES[settings.vision]),
+        ("grasp", GRASP_MODES[settings.grasp]),
+        ("visual servoing", "off (`--no-vs`: kinematic forms)" if settings.no_vs else "on"),
+        ("control / physics rate", rates),
+        *(
+            (f"camera `{camera}`", f"{rate:g} Hz")
+            for camera, rate in settings.camera_rates_hz.items()
+        ),
+        ("goal tolerance", tolerance),
+        (f"faults{source}", faults),
+    ]
+
+
+def _segment_row(s: SegmentReport) -> tuple:
+    error = (
+        "—"
+        if s.task_error is None
+        else f"{_mm(s.task_error.position_m)}, {_deg(s.task_error.angle_rad)}"
+    )
+    state = "—" if s.state_reached is None else f"`{_cell(s.state_reached)}`"
+    return (
+        s.index,
+        f"`{_cell(s.transition)}`",
+        s.kind,
+        _yes(s.ok),
+        state,
+        f"{s.duration_s:.3f} s",
+        f"{s.planned_duration_s:.3f} s",
+        "yes" if s.visual_servoing else "no",
+        error,
+    )
+
+
+def _object_row(o: ObjectReport, settings: RunSettings) -> tuple:
+    known = o.position_error_m is not None and o.angle_error_rad is not None
+    within = known and (
+        o.position_error_m <= settings.goal_position_tolerance_m
+        and o.angle_error_rad <= settings.goal_angle_tolerance_rad
+    )
+    return f"`{o.name}`", _mm(o.position_error_m), _deg(o.angle_error_rad), _yes(within)
+
+
+def _timing_rows(t: Timing) -> list[tuple]:
+    return [
+        ("control ticks", t.ticks),
+        ("simulated / wall time", f"{t.simulated_s:.3f} s / {t.wall_s:.3f} s"),
+        ("tick p50 / p95", f"{t.tick_p50_s * 1000:.3f} ms / {t.tick_p95_s * 1000:.3f} ms"),
+        ("real-time factor", f"{t.real_time_factor:.2f}×"),
+    ]
+
+
+def report_markdown(report: RunReport) -> str:
+    """``report.md``: the result, then settings, segments, objects and timing as tables."""
+    lines = [f"# Run report: {'succeeded' if report.success else 'FAILED'}", ""]
+    failure = report.failure
+    if failure is not None:
+        where = (
+            "before the first segment"
+            if failure.segment is None
+            else f"in segment {failure.segment}"
+        )
+        lines += [f"**Failure** {where}: `{failure.cause.value}`: {failure.message}", ""]
+    segment_header = (
+        "#",
+        "transition",
+        "kind",
+        "ok",
+        "state reached",
+        "duration",
+        "planned",
+        "VS",
+        "final task error",
+    )
+    object_header = ("object", "position error", "angle error", "within tolerance")
+    lines += [
+        "## Settings",
+        "",
+        *_table(("setting", "value"), _settings_rows(report.settings)),
+        "",
+        "## Segments",
+        "",
+        *_table(segment_header, [_segment_row(s) for s in report.segments]),
+        "",
+        "## Objects: final error against the goal",
+        "",
+        *_table(object_header, [_object_row(o, report.settings) for o in report.objects]),
+        "",
+        "## Timing (wall clock)",
+        "",
+        *_table(("figure", "value"), _timing_rows(report.timing)),
+        "",
+    ]
+    return "\n".join(lines)

@@ -2,12 +2,31 @@
 
 from __future__ import annotations
 
+import os
+import shutil
+import tempfile
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 SPECS = ROOT / "specs"
+
+_CACHE_ROOT: str | None = None
+
+
+def pytest_configure(config):
+    """Run the session (and the CLIs it starts) with an empty cache directory of its own, so that
+    no test reads what an earlier run or the user's ``~/.cache/taskc`` holds (set before
+    collection: some modules build worlds when imported)."""
+    global _CACHE_ROOT
+    _CACHE_ROOT = tempfile.mkdtemp(prefix="taskc-test-cache-")
+    os.environ["TASKC_CACHE_DIR"] = _CACHE_ROOT
+
+
+def pytest_unconfigure(config):
+    if _CACHE_ROOT is not None:
+        shutil.rmtree(_CACHE_ROOT, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")

@@ -9,7 +9,8 @@ Pair selection, from all geometry pairs:
    adjacency test would drop table-vs-link1);
 3. drop the pairs an SRDF disables, when the robot has one; otherwise drop the
    robot's self pairs found never (or always) in collision over random samples of
-   its joint space (MoveIt setup-assistant style), cached by URDF content hash.
+   its joint space (MoveIt setup-assistant style), cached on disk under a key of
+   everything that decides the result (:func:`self_pair_cache_key`).
 
 Objects rest on surfaces, so touching must not count as colliding: the collision
 geometry of a primitive object is shrunk by :data:`CONTACT_TOLERANCE` on every
@@ -33,8 +34,19 @@ from taskc.world.build import AssembledModel, Ownership
 #: Random samples used to find never-colliding self pairs when no SRDF is given.
 SELF_PAIR_SAMPLES = 2000
 
+#: Seed of the joint samples (the same pairs are dropped on every machine).
+SELF_PAIR_SEED = 0
 
-def _cache_dir() -> Path:
+#: A self pair colliding in at least this fraction of the samples counts as always colliding.
+ALWAYS_COLLIDING_FRACTION = 0.95
+
+#: Bumped when the sampler's algorithm changes, so that older cache files are not read.
+_CACHE_FORMAT = 2
+
+
+def cache_dir() -> Path:
+    """Where computed self pairs are cached: ``$TASKC_CACHE_DIR/collision-pairs``, by default
+    under ``~/.cache/taskc`` (the test suite points ``TASKC_CACHE_DIR`` to a temporary directory)."""
     root = os.environ.get("TASKC_CACHE_DIR") or os.path.join(os.path.expanduser("~"), ".cache", "taskc")
     return Path(root) / "collision-pairs"
 
@@ -74,7 +86,9 @@ class _SelfPairSampler:
         self.robot = robot
         self.pairs = pairs
 
-    def disabled(self, samples: int, seed: int = 0) -> set[tuple[str, str]]:
+    def disabled(self, samples: int, seed: int, always: float) -> set[tuple[str, str]]:
+        """Pairs colliding in none of ``samples`` uniform joint samples (``seed``), or in at
+        least the fraction ``always`` of them."""
         model = self.assembled.model
         geometry = pin.GeometryModel()
         for obj in self.assembled.collision.geometryObjects:
@@ -98,7 +112,7 @@ class _SelfPairSampler:
         return {
             (names[a].name, names[b].name)
             for (a, b), count in zip(self.pairs, counts)
-            if count == 0 or count >= 0.95 * samples
+            if count == 0 or count >= always * samples
         }
 
 
@@ -132,9 +146,38 @@ def select_pairs(assembled: AssembledModel, srdf_paths: dict[str, Path | None], 
     return pairs, report
 
 
+def self_pair_cache_key(assembled: AssembledModel, robot: str, own: list[tuple[int, int]], urdf_text: str,
+                        samples: int = SELF_PAIR_SAMPLES, seed: int = SELF_PAIR_SEED,
+                        always: float = ALWAYS_COLLIDING_FRACTION) -> str:
+    """Key of the cached self pairs of ``robot``: a hash of everything that decides them.
+
+    The robot's kinematics, joint limits and collision shapes (its URDF text and the bytes
+    of every collision mesh it loads, with their scale), the pairs sampled (by geometry
+    name), the sampler's settings (sample count, seed, always-colliding fraction) and the
+    cache format. Any change gives another key, hence a fresh computation.
+    """
+    geoms = assembled.collision.geometryObjects
+    owner = Ownership("robot", robot)
+    meshes = []
+    for g in geoms:
+        if assembled.ownership[g.name] != owner:
+            continue
+        path = Path(g.meshPath) if g.meshPath else None
+        content = hashlib.sha256(path.read_bytes()).hexdigest() if path is not None and path.is_file() else ""
+        meshes.append([g.name, content, [float(x) for x in g.meshScale]])
+    description = {
+        "format": _CACHE_FORMAT,
+        "urdf": hashlib.sha256(urdf_text.encode()).hexdigest(),
+        "meshes": meshes,
+        "pairs": [[geoms[a].name, geoms[b].name] for a, b in own],
+        "samples": int(samples), "seed": int(seed), "always_colliding_fraction": float(always),
+    }
+    return hashlib.sha256(json.dumps(description, sort_keys=True).encode()).hexdigest()[:24]
+
+
 def _cached_self_pairs(assembled, robot, own, urdf_text) -> set[tuple[str, str]]:
-    key = hashlib.sha256(f"{urdf_text}|{SELF_PAIR_SAMPLES}|v1".encode()).hexdigest()[:20]
-    path = _cache_dir() / f"{key}.json"
+    key = self_pair_cache_key(assembled, robot, own, urdf_text)
+    path = cache_dir() / f"{key}.json"
     prefix = f"{robot}/"
     if path.is_file():
         try:
@@ -142,7 +185,8 @@ def _cached_self_pairs(assembled, robot, own, urdf_text) -> set[tuple[str, str]]
             return {(prefix + a, prefix + b) for a, b in names}
         except (ValueError, TypeError):
             pass  # a corrupted cache is recomputed
-    disabled = _SelfPairSampler(assembled, robot, own).disabled(SELF_PAIR_SAMPLES)
+    disabled = _SelfPairSampler(assembled, robot, own).disabled(SELF_PAIR_SAMPLES, SELF_PAIR_SEED,
+                                                                ALWAYS_COLLIDING_FRACTION)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(f".tmp{os.getpid()}")
     tmp.write_text(json.dumps(sorted([a[len(prefix):], b[len(prefix):]] for a, b in disabled)))

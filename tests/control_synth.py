@@ -2,7 +2,9 @@
 
 Used only where the tests need a plan-shaped artifact independent of the planner
 (visibility cases, bundle corruption); the evidence tests use real plans.
-It follows the plan artifact contract of ``taskc.plan`` (format taskc-plan v1).
+It returns a :class:`taskc.plan.artifact.Plan` (format taskc-plan v1) stamped with the
+world's spec file and hash, made without a graph (``graph_hash`` empty: compile it with
+``world=``, never with a graph).
 """
 
 from __future__ import annotations
@@ -10,7 +12,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from taskc.plan.artifact import Junction, Plan, PlanSegment, PlanStats, SpecReference, file_sha256
 from taskc.world import World
+from taskc.world.world import v_names
 
 
 def ik(world: World, q0: np.ndarray, frame: str, target: pin.SE3, iterations: int = 200) -> np.ndarray:
@@ -39,8 +43,8 @@ def _smooth(alpha):
 
 
 def synthetic_plan(world: World, handle: str = "cube/top_x", gripper: str = "panda/gripper",
-                   goal_shift=(0.0, 0.30, 0.0), dt: float = 0.01, lift: float = 0.05) -> dict:
-    """Transit, grasp, lift, transfer, put, release, as a taskc-plan v1 dict."""
+                   goal_shift=(0.0, 0.30, 0.0), dt: float = 0.01, lift: float = 0.05) -> Plan:
+    """Transit, grasp, lift, transfer, put, release, as a taskc-plan v1 :class:`Plan`."""
     q_init = world.initial_configuration()
     obj = world.handles[handle].object
     T_obj_A = world.object_pose(q_init, obj)
@@ -64,24 +68,25 @@ def synthetic_plan(world: World, handle: str = "cube/top_x", gripper: str = "pan
     g, h = gripper, handle
     grasped = f"{g} grasps {h}"
     pre, inter, place = (f"{g} > {h} | f_pregrasp", f"{g} > {h} | f_intersec", f"{g} > {h} | f_preplace")
+    # (transition, kind, source, target, containing state, start, end, object held?, duration s)
     legs = [
-        (f"{g} > {h} | f_01", "other", "free", pre, q_init, q_pre_A, None, 1.5),
-        (f"{g} > {h} | f_12", "grasp", pre, inter, q_pre_A, q_grasp_A, None, 1.0),
-        (f"{g} > {h} | f_23", "lift", inter, place, q_grasp_A, q_lift_A, "held", 0.8),
-        ("Loop | 0-0", "loop", grasped, grasped, q_lift_A, q_lift_B, "held", 1.5),
-        (f"{g} < {h} | 0-0_32", "put", place, inter, q_lift_B, q_grasp_B, "held", 0.8),
-        (f"{g} < {h} | 0-0_21", "release", inter, pre, q_grasp_B, q_pre_B, None, 1.0),
+        (f"{g} > {h} | f_01", "other", "free", pre, "free", q_init, q_pre_A, None, 1.5),
+        (f"{g} > {h} | f_12", "grasp", pre, inter, "free", q_pre_A, q_grasp_A, None, 1.0),
+        (f"{g} > {h} | f_23", "lift", inter, place, grasped, q_grasp_A, q_lift_A, "held", 0.8),
+        ("Loop | 0-0", "loop", grasped, grasped, grasped, q_lift_A, q_lift_B, "held", 1.5),
+        (f"{g} < {h} | 0-0_32", "put", place, inter, grasped, q_lift_B, q_grasp_B, "held", 0.8),
+        (f"{g} < {h} | 0-0_21", "release", inter, pre, "free", q_grasp_B, q_pre_B, None, 1.0),
     ]
     segments, junctions = [], []
     t = 0.0
     T_grasp = None
-    for name, kind, source, target, qa, qb, held, duration in legs:
+    for name, kind, source, target, containing, qa, qb, held, duration in legs:
         count = round(duration / dt)
         times = t + np.arange(count + 1) * dt
         rows, vels = [], []
         qa = qa.copy()
         if segments:  # objects where the previous segment left them
-            world.set_object_pose(qa, obj, world.object_pose(np.array(segments[-1]["q"][-1]), obj))
+            world.set_object_pose(qa, obj, world.object_pose(segments[-1].q[-1], obj))
         if held == "held":
             T_grasp = world.frame_pose(qa, gripper).actInv(world.object_pose(qa, obj))
         placed = world.object_pose(qa, obj)
@@ -99,12 +104,22 @@ def synthetic_plan(world: World, handle: str = "cube/top_x", gripper: str = "pan
             a, b = max(k - 1, 0), min(k + 1, count)
             vels.append(pin.difference(world.model, rows[a], rows[b]) / ((b - a) * dt))
         if not junctions:
-            junctions.append({"t": t, "state": source, "q": rows[0].tolist()})
-        segments.append({"transition": name, "kind": kind, "source_state": source, "target_state": target,
-                         "t_start": float(times[0]), "t_end": float(times[-1]), "duration_s": float(duration),
-                         "times": times.tolist(), "q": rows.tolist(), "v": np.array(vels).tolist()})
-        junctions.append({"t": float(times[-1]), "state": target, "q": rows[-1].tolist()})
+            junctions.append(Junction(t=t, state=source, q=rows[0]))
+        segments.append(PlanSegment(
+            index=len(segments), transition=name, kind=kind, source_state=source, target_state=target,
+            containing_state=containing, t_start=float(times[0]), t_end=float(times[-1]),
+            duration_s=float(duration), pieces=[(0, count)], times=times, q=rows, v=np.array(vels)))
+        junctions.append(Junction(t=float(times[-1]), state=target, q=rows[-1]))
         t = float(times[-1])
-    return {"format": "taskc-plan", "version": 1,
-            "spec": {"path": str(world.spec_path), "sha256": ""}, "graph_hash": None, "seed": 0,  # made without a graph
-            "q_names": list(world.q_names), "segments": segments, "junctions": junctions}
+    stats = PlanStats(iterations=0, nodes=0, connections_tried=0, connections_made=0, projections=0,
+                      collision_checks=0, reached_states=[], transitions={})
+    return Plan(spec=SpecReference(path=str(world.spec_path), sha256=file_sha256(world.spec_path)),
+                graph_hash="", seed=0, q_names=list(world.q_names), v_names=v_names(world.model),
+                settings=world.spec.planner.model_dump(), segments=segments, junctions=junctions,
+                stats=stats)
+
+
+def for_world(plan: Plan, world: World) -> Plan:
+    """``plan`` stamped as made on ``world``'s spec (one trajectory compiled on variants of a spec)."""
+    reference = SpecReference(path=str(world.spec_path), sha256=file_sha256(world.spec_path))
+    return plan.model_copy(update={"spec": reference})

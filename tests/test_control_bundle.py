@@ -22,9 +22,9 @@ from control_synth import synthetic_plan
 from taskc.cli import app
 from taskc.cli.compile_commands import bundle_summary
 from taskc.control import compile_bundle, load_bundle, write_bundle
-from taskc.run.placo_stack import SegmentStack, build_placo_robot
 from taskc.errors import ArtifactError
-from taskc.plan.artifact import spec_reference
+from taskc.plan.artifact import spec_reference, write_plan
+from taskc.run.placo_stack import SegmentStack, build_placo_robot
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -46,16 +46,18 @@ def bundle_dir(compiled, tmp_path):
 
 def test_round_trip(compiled, bundle_dir):
     loaded = load_bundle(bundle_dir)
-    assert loaded.manifest["segments"] == json.loads(json.dumps(compiled.manifest["segments"]))
+    segments = [s.model_dump(mode="json", by_alias=True) for s in loaded.manifest.segments]
+    assert segments == [s.model_dump(mode="json", by_alias=True) for s in compiled.manifest.segments]
     for name, arrays in compiled.arrays.items():
         assert set(loaded.arrays[name]) == set(arrays)
         for key, value in arrays.items():
             np.testing.assert_array_equal(loaded.arrays[name][key], value)
-    assert loaded.manifest["format"] == "taskc-bundle" and loaded.manifest["version"] == 1
-    assert all(len(info["sha256"]) == 64 for info in loaded.manifest["files"].values())
+    assert loaded.manifest.format == "taskc-bundle" and loaded.manifest.version == 1
+    assert set(loaded.manifest.files) == set(compiled.arrays)
+    assert all(len(info.sha256) == 64 for info in loaded.manifest.files.values())
     # Rewriting in place replaces the bundle atomically.
     write_bundle(compiled, bundle_dir)
-    assert load_bundle(bundle_dir).manifest["plan"] == compiled.manifest["plan"]
+    assert load_bundle(bundle_dir).manifest.plan == compiled.manifest.plan
     assert not [p for p in bundle_dir.parent.iterdir() if p.name.startswith(".")]
 
 
@@ -65,13 +67,14 @@ def test_manifest_matches_schema(bundle_dir):
 
 
 def test_references_sampled_at_control_rate(compiled, synth_plan):
-    rate = compiled.manifest["control"]["rate_hz"]
-    for segment, plan_segment in zip(compiled.segments, synth_plan["segments"]):
-        arrays = compiled.arrays[segment["data"]]
+    rate = compiled.manifest.control.rate_hz
+    assert len(compiled.segments) == len(synth_plan.segments)
+    for segment, plan_segment in zip(compiled.segments, synth_plan.segments):
+        arrays = compiled.arrays[segment.data]
         t = arrays["t"]
-        assert t[-1] == pytest.approx(plan_segment["duration_s"])
+        assert t[-1] == pytest.approx(plan_segment.duration_s)
         assert np.diff(t).max() <= 1 / rate + 1e-12
-        np.testing.assert_allclose(arrays["q"][-1], plan_segment["q"][-1], atol=1e-12)
+        np.testing.assert_allclose(arrays["q"][-1], plan_segment.q[-1], atol=1e-12)
 
 
 def test_missing_npz_refused(bundle_dir):
@@ -122,7 +125,7 @@ def test_foreign_json_refused(bundle_dir, tmp_path):
     with pytest.raises(ArtifactError, match=r"not a taskc bundle manifest \(format 'taskc-plan'"):
         load_bundle(bundle_dir)
     (bundle_dir / "manifest.json").write_text('{"format": "taskc-bun')
-    with pytest.raises(ArtifactError, match=r"not valid JSON"):
+    with pytest.raises(ArtifactError, match=r"manifest.json: not JSON, truncated or corrupted"):
         load_bundle(bundle_dir)
     other = tmp_path / "empty"
     other.mkdir()
@@ -145,10 +148,10 @@ def test_every_stack_instantiates_in_placo(bundle_dir):
     bundle = load_bundle(bundle_dir)
     robot = build_placo_robot(bundle.manifest, "panda")
     for segment in bundle.segments:
-        stack = SegmentStack(robot, segment, bundle.arrays[segment["data"]], bundle.manifest)
-        types = [t["type"] for t in stack.tasks_summary]
+        stack = SegmentStack(robot, segment, bundle.arrays[segment.data], bundle.manifest)
+        types = [t.type for t in stack.tasks]
         assert types[:3] == ["fixed_base", "joint_limits", "velocity_limits"] and types[-1] == "posture"
-        assert ("relative_pose" in types) == (segment["kind"] in ("grasp", "release", "lift", "put"))
+        assert ("relative_pose" in types) == (segment.kind in ("grasp", "release", "lift", "put"))
 
 
 def test_inspect_json_keys(bundle_dir):
@@ -172,15 +175,19 @@ def test_inspect_refuses_a_corrupted_bundle(bundle_dir):
     assert "003.npz is missing" in json.loads(result.output)["message"]
 
 
-def test_cli_compile(synth_plan, tmp_path):
+def test_cli_compile(synth_plan, pick_place_world, tmp_path):
+    from taskc.graph import build_graph
+
     plan_path = tmp_path / "plan.json"
-    plan = dict(synth_plan, spec=spec_reference(ROOT / "specs" / "panda_pick_place.yaml", plan_path), stats={})
-    plan_path.write_text(json.dumps(plan))
+    spec = spec_reference(ROOT / "specs" / "panda_pick_place.yaml", plan_path)
+    # `taskc compile` builds the spec's graph and refuses a plan made on another one.
+    graph_hash = build_graph(pick_place_world).hash
+    write_plan(plan_path, synth_plan.model_copy(update={"spec": spec, "graph_hash": graph_hash}))
     result = CliRunner().invoke(app, ["compile", str(plan_path), "-o", str(tmp_path / "out"), "--json"])
     assert result.exit_code == 0, result.output
     report = json.loads(result.output)
     assert report["segments"] == 6 and report["compile_time_s"] < 1.0
     assert bundle_summary(load_bundle(tmp_path / "out"))["segments"][1]["kind"] == "grasp"
     bad = CliRunner().invoke(app, ["compile", str(tmp_path / "none.json"), "-o", str(tmp_path / "x")])
-    assert bad.exit_code != 0 and "none.json not found" in bad.output
+    assert bad.exit_code != 0 and "none.json: no such plan file" in bad.output
     shutil.rmtree(tmp_path / "out")

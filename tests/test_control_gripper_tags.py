@@ -44,8 +44,8 @@ def _grasp_decision(world):
     """The vision decision of the grasp segment's relative-pose task."""
     plan = synthetic_plan(world)
     bundle = compile_bundle(plan, world=world)
-    grasp = next(s for s in bundle.segments if s["kind"] == "grasp")
-    return next(t for t in grasp["tasks"] if t["type"] == "relative_pose")["visual_servoing"]
+    grasp = next(s for s in bundle.segments if s.kind == "grasp")
+    return next(t for t in grasp.tasks if t.type == "relative_pose").visual_servoing
 
 
 def test_gripper_tag_frame_is_on_the_gripper(tmp_path_factory):
@@ -62,22 +62,22 @@ def test_gripper_tag_frame_is_on_the_gripper(tmp_path_factory):
 def test_eye_in_hand_needs_no_gripper_tag(tmp_path_factory):
     world = build_world(_variant(tmp_path_factory, "eye_in_hand", gripper_tag=True, forearm_camera=False))
     decision = _grasp_decision(world)
-    assert decision["used"] is True, decision["reason"]
-    assert decision["tags"] == ["cube/tag0"]  # the hand's own tag is not needed: the camera is on the hand
+    assert decision.used is True, decision.reason
+    assert decision.tags == ["cube/tag0"]  # the hand's own tag is not needed: the camera is on the hand
 
 
 def test_camera_off_the_gripper_needs_a_gripper_tag(tmp_path_factory):
     world = build_world(_variant(tmp_path_factory, "forearm", gripper_tag=False, forearm_camera=True))
     decision = _grasp_decision(world)
-    assert decision["used"] is False
-    assert "no visual feature (tag) on gripper `panda/gripper`" in decision["reason"]
+    assert decision.used is False
+    assert "no visual feature (tag) on gripper `panda/gripper`" in decision.reason
 
 
 def test_camera_off_the_gripper_looks_for_the_gripper_tag(tmp_path_factory):
     world = build_world(_variant(tmp_path_factory, "forearm_tagged", gripper_tag=True, forearm_camera=True))
     decision = _grasp_decision(world)
-    assert set(decision["tags"]) == {"cube/tag0", "panda/gripper/tag7"}
-    assert decision["visibility"]["samples"] > 0
+    assert set(decision.tags) == {"cube/tag0", "panda/gripper/tag7"}
+    assert decision.visibility.samples > 0
 
 
 def test_tag_ids_are_unique_across_objects_and_grippers(tmp_path_factory):

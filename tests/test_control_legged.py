@@ -97,13 +97,13 @@ def test_compiler_omits_legged_tasks_on_fixed_bases_and_refuses_floating_ones(tm
     (tmp_path / "other.yaml").write_text(LEGGED_TEMPLATE)
     plan = synthetic_plan(pick_place_world)
     bundle = compile_bundle(plan, templates=tmp_path, world=pick_place_world)
-    others = [s for s in bundle.segments if s["kind"] == "other"]
+    others = [s for s in bundle.segments if s.kind == "other"]
     assert others
     for segment in others:
-        assert [t["type"] for t in segment["tasks"]] == ["fixed_base", "joint_limits", "posture"]
-        assert {o["name"] for o in segment["omitted_tasks"]} == {"feet_contact", "com_in_support"}
-        assert all("fixed base" in o["reason"] for o in segment["omitted_tasks"])
-        assert "no transition-specific task" in segment["visual_servoing"]["reason"]
+        assert [t.type for t in segment.tasks] == ["fixed_base", "joint_limits", "posture"]
+        assert {o.name for o in segment.omitted_tasks} == {"feet_contact", "com_in_support"}
+        assert all("fixed base" in o.reason for o in segment.omitted_tasks)
+        assert "no transition-specific task" in segment.visual_servoing.reason
     robot = pick_place_world.spec.robots[0]
     robot.base = "floating"  # as a world that supported legged robots would have it
     try:

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from control_synth import synthetic_plan
+from control_synth import for_world, synthetic_plan
 
 from taskc.control.compiler import compile_bundle
 from taskc.control.visibility import VisibilityChecker, cameras, tags
@@ -53,39 +53,45 @@ def cases(tmp_path_factory, pick_place_world):
 
 
 def _grasp(bundle):
-    return next(s for s in bundle.segments if s["kind"] == "grasp")
+    return next(s for s in bundle.segments if s.kind == "grasp")
+
+
+def _compile(plan, world):
+    """The one trajectory compiled on ``world`` (a variant of the spec it was made on)."""
+    return compile_bundle(for_world(plan, world), world=world)
 
 
 def test_out_of_frustum_falls_back(cases):
     worlds, plan = cases
-    grasp = _grasp(compile_bundle(plan, world=worlds["straight"]))
-    assert grasp["visual_servoing"]["used"] is False
-    assert "out of the frustum of panda/wrist_camera" in grasp["visual_servoing"]["reason"]
-    task = next(t for t in grasp["tasks"] if t["type"] == "relative_pose")
-    assert task["measurement"] == "kinematics" and "cube pose (state estimate)" in task["measured_inputs"]
+    grasp = _grasp(_compile(plan, worlds["straight"]))
+    assert grasp.visual_servoing.used is False
+    assert "out of the frustum of panda/wrist_camera" in grasp.visual_servoing.reason
+    task = next(t for t in grasp.tasks if t.type == "relative_pose")
+    assert task.measurement == "kinematics" and "cube pose (state estimate)" in task.measured_inputs
 
 
 def test_visible_tag_gives_visual_servoing(cases):
     worlds, plan = cases
-    bundle = compile_bundle(plan, world=worlds["tilted"])
+    bundle = _compile(plan, worlds["tilted"])
     grasp = _grasp(bundle)
-    assert grasp["visual_servoing"]["used"] is True, grasp["visual_servoing"]["reason"]
-    task = next(t for t in grasp["tasks"] if t["type"] == "relative_pose")
-    assert task["measurement"] == "vision"
-    assert "cube/tag0 pose in panda/wrist_camera (vision)" in task["measured_inputs"]
-    assert task["visual_servoing"]["visibility"]["visible_fraction"] == 1.0
-    release = next(s for s in bundle.segments if s["kind"] == "release")
-    assert release["visual_servoing"]["used"] is True
+    assert grasp.visual_servoing.used is True, grasp.visual_servoing.reason
+    task = next(t for t in grasp.tasks if t.type == "relative_pose")
+    assert task.measurement == "vision"
+    assert "cube/tag0 pose in panda/wrist_camera (vision)" in task.measured_inputs
+    assert task.visual_servoing.visibility.visible_fraction == 1.0
+    release = next(s for s in bundle.segments if s.kind == "release")
+    assert release.visual_servoing.used is True
     # Lift and put need a feature on the support too: the table has none.
-    lift = next(s for s in bundle.segments if s["kind"] == "lift")
-    assert lift["visual_servoing"]["used"] is False and "no visual feature (tag) on the environment" in lift["visual_servoing"]["reason"]
+    lift = next(s for s in bundle.segments if s.kind == "lift")
+    assert lift.visual_servoing.used is False
+    assert "no visual feature (tag) on the environment" in lift.visual_servoing.reason
 
 
 def test_occluder_flips_the_decision(cases):
     worlds, plan = cases
-    grasp = _grasp(compile_bundle(plan, world=worlds["occluded"]))
-    assert grasp["visual_servoing"]["used"] is False
-    assert "occluded from panda/wrist_camera by env/blocker" in grasp["visual_servoing"]["reason"]
+    grasp = _grasp(_compile(plan, worlds["occluded"]))
+    assert grasp.visual_servoing.used is False
+    assert "occluded from panda/wrist_camera by env/blocker" in grasp.visual_servoing.reason
 
 
 def test_disabled_visual_servoing(cases):
@@ -93,10 +99,10 @@ def test_disabled_visual_servoing(cases):
     world = worlds["tilted"]
     world.spec.controller.visual_servoing = False
     try:
-        grasp = _grasp(compile_bundle(plan, world=world))
+        grasp = _grasp(_compile(plan, world))
     finally:
         world.spec.controller.visual_servoing = True
-    assert grasp["visual_servoing"]["used"] is False and "disabled" in grasp["visual_servoing"]["reason"]
+    assert grasp.visual_servoing.used is False and "disabled" in grasp.visual_servoing.reason
 
 
 def test_single_view_reasons(cases):
@@ -104,8 +110,8 @@ def test_single_view_reasons(cases):
     world = worlds["tilted"]
     checker = VisibilityChecker(world)
     camera, tag = cameras(world)["panda"], tags(world)["cube"][0]
-    grasp = next(s for s in plan["segments"] if s["kind"] == "grasp")
-    q = np.array(grasp["q"][0])
+    grasp = next(s for s in plan.segments if s.kind == "grasp")
+    q = grasp.q[0].copy()
     assert checker.view(q, camera, tag).visible
     # Turn the cube upside down: the tag faces the table, away from the camera.
     flipped = q.copy()

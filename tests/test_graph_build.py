@@ -114,10 +114,15 @@ def test_rules_filter_pairs(tmp_path):
 
 
 def test_bad_input_handle_nobody_may_take(tmp_path):
-    rules = [{"grippers": [".*"], "handles": ["cube0/h1"], "allow": False}]
-    path = make_spec(tmp_path, 1, (2,), rules=rules)
+    """`taskc validate` refuses such rules; the graph still refuses them in a document edited in code."""
+    from taskc.spec.loader import load_spec
+    from taskc.spec.models import GraspRule
+
+    path = make_spec(tmp_path, 1, (2,))
+    document = load_spec(path)
+    document.spec.grasp_rules = [GraspRule(grippers=[".*"], handles=["cube0/h1"], allow=False)]
     with pytest.raises(GraphError) as info:
-        build_graph(world_of(path), prune=False)
+        build_graph(world_of(document), prune=False)
     message = str(info.value)
     assert "cube0/h1" in message and "objects[0].handles[1]" in message and "grasp_rules[0]" in message
     line = int(re.search(re.escape(str(path)) + r":(\d+)", message).group(1))
@@ -125,7 +130,7 @@ def test_bad_input_handle_nobody_may_take(tmp_path):
 
 
 def test_bad_input_goal_off_every_surface(tmp_path):
-    path = make_spec(tmp_path, 1, (1,), goal_shift=2.0)  # 2 m away: beyond the table's edge
+    path = make_spec(tmp_path, 1, (1,), goal_shift=0.5)  # 0.15 m beyond the table's edge
     with pytest.raises(GraphError) as info:
         build_graph(world_of(path), prune=False)
     message = str(info.value)
@@ -148,8 +153,12 @@ def test_prune_gripper_always_in_collision(tmp_path):
 
 
 def test_prune_unreachable_then_goal_error(tmp_path):
-    """The table 3 m away: no configuration grasps the cube on it; moving the cube is then impossible."""
-    path = make_spec(tmp_path, 1, (1,), table_x=3.0)
+    """The table 1.3 m away: no configuration grasps the cube on it; moving the cube is then impossible.
+
+    (Within the 1.42 m bound `taskc validate` checks: the Panda's shoulder is 0.33 m up and it
+    reaches about 1 m from there.)
+    """
+    path = make_spec(tmp_path, 1, (1,), table_x=1.3, goal_shift=0.1)
     world = world_of(path)
     unpruned = build_graph(world, prune=False)
     assert len(unpruned.states) == 5

@@ -29,6 +29,7 @@ import pinocchio as pin
 from taskc.errors import GraphError
 from taskc.graph.constraints import Constraint, Placement, RelativePose, _SurfacePair
 from taskc.graph.graph import ConstraintGraph, State, Transition
+from taskc.spec.rules import allowed_grasps
 
 # --------------------------------------------------------------------------- spec locations
 
@@ -43,17 +44,7 @@ def spec_location(world, path: tuple) -> str:
 
 def allowed_pairs(world) -> dict[tuple[str, str], int | None]:
     """Every allowed (gripper, handle) pair -> index of the rule that decided (None: no rule matched)."""
-    rules = world.spec.grasp_rules
-    out = {}
-    for g in world.grippers:
-        for h in world.handles:
-            decision, index = True, None
-            for i, rule in enumerate(rules):
-                if any(re.fullmatch(p, g) for p in rule.grippers) and any(re.fullmatch(p, h) for p in rule.handles):
-                    decision, index = rule.allow, i
-            if decision:
-                out[(g, h)] = index
-    return out
+    return allowed_grasps(world.spec)
 
 
 def forbidding_rule(world, handle: str) -> int | None:

@@ -19,7 +19,9 @@ from pydantic import BaseModel
 from taskc.errors import ResolveError, SpecIssue
 from taskc.spec.models import Pose, Spec
 from taskc.spec.polygons import polygon_problem
+from taskc.spec.reach import chain_reach
 from taskc.spec.resolve import mesh_package_dirs, resolve_path, resolve_urdf_mesh
+from taskc.spec.rules import grasp_decisions, gripper_names, handle_names
 from taskc.spec.suggest import did_you_mean
 from taskc.spec.urdf_info import UrdfInfo, UrdfParseError, read_urdf
 from taskc.spec.yamlsource import DocPath, SourceMap, dotted
@@ -60,7 +62,10 @@ def crosscheck(spec: Spec, base_dir: Path, source_map: SourceMap, file: str) -> 
     check_polygons(spec, report)
     normalize_quaternions(spec, report)
     check_task(spec, urdfs, report)
-    check_grasp_rules(spec, report)
+    if check_grasp_rules(spec, report):
+        decisions = grasp_decisions(spec)
+        check_handles_graspable(spec, decisions, report)
+        check_reach(spec, urdfs, decisions, report)
     check_tags(spec, report)
     return sorted(report.issues, key=lambda i: (i.line or 0, i.column or 0))
 
@@ -308,10 +313,10 @@ def check_task(spec: Spec, urdfs: dict[str, UrdfInfo], report: Report) -> None:
                                "surfaces: it cannot be placed", "add `contact_surfaces`")
 
 
-def check_grasp_rules(spec: Spec, report: Report) -> None:
-    """Each rule's patterns compile and match at least one scoped gripper / handle."""
-    grippers = [f"{r.name}/{g.name}" for r in spec.robots for g in r.grippers]
-    handles = [f"{o.name}/{h.name}" for o in spec.objects for h in o.handles]
+def check_grasp_rules(spec: Spec, report: Report) -> bool:
+    """Each rule's patterns compile and match at least one scoped gripper / handle; True if all compile."""
+    grippers, handles = gripper_names(spec), handle_names(spec)
+    compiled = True
     for i, rule in enumerate(spec.grasp_rules):
         for key, names, what in (("grippers", grippers, "gripper"), ("handles", handles, "handle")):
             for j, pattern in enumerate(getattr(rule, key)):
@@ -321,12 +326,116 @@ def check_grasp_rules(spec: Spec, report: Report) -> None:
                 except re.error as error:
                     report.error(path, f"invalid regular expression {pattern!r}: {error}",
                                  "patterns are Python regexes matched against whole scoped names")
+                    compiled = False
                     continue
                 if not any(regex.fullmatch(name) for name in names):
                     listed = ", ".join(names) if names else "none"
                     report.error(path, f"pattern {pattern!r} matches no {what}",
                                  f"it must match a whole `{'<robot>/<gripper>' if what == 'gripper' else '<object>/<handle>'}` "
                                  f"name; {what}s: {listed}")
+    return compiled
+
+
+def check_handles_graspable(spec: Spec, decisions: dict, report: Report) -> None:
+    """Every handle is allowed to some gripper (the graph refuses a handle no gripper may take).
+
+    ``decisions`` are :func:`~taskc.spec.rules.grasp_decisions`; without any gripper no rule
+    decides anything and nothing is reported here.
+    """
+    for i, obj in enumerate(spec.objects):
+        for j, handle in enumerate(obj.handles):
+            name = f"{obj.name}/{handle.name}"
+            verdicts = [verdict for (_, h), verdict in decisions.items() if h == name]
+            if not verdicts or any(allowed for allowed, _ in verdicts):
+                continue
+            deciding = sorted({index for _, index in verdicts})
+            rules = ", ".join(f"grasp_rules[{k}] (line {_line(report, ('grasp_rules', k))})"
+                              for k in deciding)
+            verb = "forbids" if len(deciding) == 1 else "forbid"
+            report.error(("objects", i, "handles", j),
+                         f"no gripper may grasp handle `{name}`: {rules} {verb} it to every gripper",
+                         "allow it in a later rule (the last rule that matches decides), "
+                         "or remove the handle")
+
+
+def _line(report: Report, path: DocPath) -> str:
+    where = report.source_map.value(path)
+    return "?" if where is None else str(where.line)
+
+
+def check_reach(spec: Spec, urdfs: dict[str, UrdfInfo], decisions: dict, report: Report) -> None:
+    """An object to move must be held where it starts and where it ends, within some gripper's reach.
+
+    The reach of a grasp is the bound of :mod:`taskc.spec.reach` (URDF chain, gripper
+    and handle offsets): an object whose origin lies farther than it from the base of
+    every robot allowed to grasp it cannot be picked there or put there. It is an
+    error, or a warning when another object has contact surfaces it might ride on.
+    Nothing is decided when a robot's reach is unknown (unread URDF, floating base).
+    """
+    reaches = _gripper_reaches(spec, urdfs)
+    if reaches is None:
+        return
+    for obj in spec.objects:
+        start, goal = spec.task.initial.objects.get(obj.name), spec.task.goal.objects.get(obj.name)
+        if start is None or goal is None or _same_pose(start.pose, goal.pose, spec.task.goal):
+            continue
+        may_ride = any(other.contact_surfaces for other in spec.objects if other is not obj)
+        for section, placement in (("initial", start), ("goal", goal)):
+            position = placement.pose.position
+            beyond = _out_of_reach(obj, position, reaches, decisions)
+            if not beyond:
+                continue
+            where = "; ".join(f"{distance:.2f} m from robot `{robot}`'s base, which reaches at most "
+                              f"{reach:.2f} m" for robot, (distance, reach) in beyond.items())
+            shown = ", ".join(f"{c:g}" for c in position)
+            message = (f"object `{obj.name}` at [{shown}] ({section} pose) is out of reach of every "
+                       f"gripper allowed to grasp it: {where}")
+            hint = ("move it or the robots' `base_pose` closer; the reach is an upper bound: the "
+                    "URDF joint offsets from the base to the gripper, plus the gripper's and the "
+                    "handle's offsets")
+            path = ("task", section, "objects", obj.name, "pose", "position")
+            if may_ride:
+                report.warning(path, message + " (unless it rides on another object)", hint)
+            else:
+                report.error(path, message, hint)
+
+
+def _gripper_reaches(spec: Spec, urdfs: dict[str, UrdfInfo]) -> dict | None:
+    """gripper name -> (robot name, base position, reach bound), or None if one is unknown."""
+    reaches = {}
+    for robot in spec.robots:
+        info = urdfs.get(robot.name)
+        if robot.base != "fixed" or info is None:
+            return None
+        for gripper in robot.grippers:
+            if gripper.link not in info.links:
+                return None
+            reach = chain_reach(info, gripper.link) + math.dist(gripper.pose.position, (0, 0, 0))
+            reaches[f"{robot.name}/{gripper.name}"] = (robot.name, robot.base_pose.position, reach)
+    return reaches
+
+
+def _out_of_reach(obj, position, reaches: dict, decisions: dict) -> dict[str, tuple[float, float]]:
+    """robot -> (distance, longest reach) if no allowed grasp of ``obj`` reaches ``position``, else {}."""
+    beyond: dict[str, tuple[float, float]] = {}
+    for handle in obj.handles:
+        offset = math.dist(handle.pose.position, (0, 0, 0))
+        for gripper, (robot, base, reach) in reaches.items():
+            if not decisions[(gripper, f"{obj.name}/{handle.name}")][0]:
+                continue
+            distance = math.dist(position, base)
+            if distance <= reach + offset:
+                return {}
+            beyond[robot] = (distance, max(reach + offset, beyond.get(robot, (0.0, 0.0))[1]))
+    return beyond
+
+
+def _same_pose(a: Pose, b: Pose, goal) -> bool:
+    """Whether poses ``a`` and ``b`` agree within the goal's position and orientation tolerances."""
+    dot = abs(sum(x * y for x, y in zip(a.quaternion(), b.quaternion())))
+    angle = 2.0 * math.acos(min(1.0, dot))
+    return (math.dist(a.position, b.position) <= goal.position_tolerance
+            and angle <= goal.orientation_tolerance)
 
 
 def check_tags(spec: Spec, report: Report) -> None:

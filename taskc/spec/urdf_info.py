@@ -1,4 +1,4 @@
-"""What the cross-checks need to know of a URDF: its links, its joints with limits, its mesh files.
+"""What the cross-checks need to know of a URDF: its links, its joint tree with limits, its meshes.
 
 Parsed with :mod:`xml.etree` (milliseconds, no Pinocchio) and cached per file
 and modification time, so validating many specs on one robot parses it once.
@@ -18,12 +18,19 @@ MOVABLE_TYPES = ("revolute", "prismatic", "continuous")
 
 @dataclass(frozen=True)
 class UrdfJoint:
-    """A URDF joint: its type and position limits (``-inf``/``inf`` when unbounded)."""
+    """A URDF joint: its type, position limits (``-inf``/``inf`` when unbounded) and place in the tree.
+
+    ``origin`` is the translation (m) of the child link's frame in the parent link's
+    frame at joint value 0 (``<origin xyz>``).
+    """
 
     name: str
     type: str
     lower: float
     upper: float
+    parent: str = ""
+    child: str = ""
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     @property
     def movable(self) -> bool:
@@ -84,7 +91,12 @@ def _joint(element: ET.Element) -> UrdfJoint:
     if kind in ("revolute", "prismatic") and limit is not None:
         lower = _float(limit.get("lower"), 0.0)
         upper = _float(limit.get("upper"), 0.0)
-    return UrdfJoint(name=element.get("name", ""), type=kind, lower=lower, upper=upper)
+    parent, child, origin = element.find("parent"), element.find("child"), element.find("origin")
+    xyz = (origin.get("xyz") if origin is not None else None) or "0 0 0"
+    offset = tuple(_float(c, 0.0) for c in (xyz.split() + ["0", "0", "0"])[:3])
+    return UrdfJoint(name=element.get("name", ""), type=kind, lower=lower, upper=upper,
+                     parent=parent.get("link", "") if parent is not None else "",
+                     child=child.get("link", "") if child is not None else "", origin=offset)
 
 
 def _float(text: str | None, default: float) -> float:

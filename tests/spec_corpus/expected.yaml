@@ -124,3 +124,9 @@ alias_bomb:   # 9 anchors of 9 aliases each: refused at the alias past the budge
   - {line: 53, column: 8, path: "", message: "alias `*d` makes aliases repeat more than 10000 nodes", hint: "write the repeated entries out"}
 alias_cycle:
   - {line: 5, column: 5, path: "", message: "alias `*loop` refers to a node that contains it", hint: "a spec is a tree"}
+
+# --- cross-checks: grasps and reach
+rules_forbid_every_grasp:   # at the handle; the message names the rule and its line
+  - {line: 20, column: 9, path: "objects[0].handles[0]", message: "no gripper may grasp handle `cube/top`: grasp_rules[1] (line 48) forbids it", hint: "allow it in a later rule"}
+goal_out_of_reach:   # the Panda's URDF chain + gripper offset: 1.42 m at most
+  - {line: 44, column: 31, path: "task.goal.objects.cube.pose.position", message: "object `cube` at [2, 0.15, 0.025] (goal pose) is out of reach of every gripper allowed to grasp it: 2.01 m from robot `panda`'s base, which reaches at most 1.42 m", hint: "base_pose"}

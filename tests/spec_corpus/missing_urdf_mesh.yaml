@@ -4,6 +4,7 @@ name: corpus
 robots:
   - name: arm
     urdf: models/two_link_missing_mesh.urdf
+    base_pose: {position: [0.45, 0, 0.1]}   # within the two-link arm's 0.3 m of both cube poses
     grippers:
       - name: gripper
         link: hand

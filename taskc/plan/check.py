@@ -29,8 +29,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from taskc.errors import ArtifactError
-from taskc.plan.artifact import read_plan, resolve_spec
+from taskc.plan.artifact import Plan, PlanSegment, read_plan, resolve_spec
 
 
 @dataclass
@@ -51,7 +50,7 @@ class Violation:
 
 
 class PlanChecker:
-    def __init__(self, world, graph, plan: dict, fine_step: float | None = None, max_violations: int = 50):
+    def __init__(self, world, graph, plan: Plan, fine_step: float | None = None, max_violations: int = 50):
         from taskc.plan.context import PlanningContext
         from taskc.plan.path import Leaf, grasped_objects
         from taskc.plan.timing import joint_limits
@@ -75,33 +74,31 @@ class PlanChecker:
 
     def run(self) -> list[Violation]:
         plan, world, graph = self.plan, self.world, self.graph
-        if plan["graph_hash"] != graph.hash:
-            self.add("graph", None, None, f"the plan was made on graph {plan['graph_hash'][:12]}, the spec now gives "
+        if plan.graph_hash != graph.hash:
+            self.add("graph", None, None, f"the plan was made on graph {plan.graph_hash[:12]}, the spec now gives "
                      f"{graph.hash[:12]}: re-run `taskc plan`")
             return self.violations
-        if list(plan["q_names"]) != list(world.q_names):
+        if list(plan.q_names) != list(world.q_names):
             self.add("layout", None, None, "configuration layout differs from the spec's world")
             return self.violations
         previous_end = None
-        for segment in plan["segments"]:
+        for segment in plan.segments:
             self._segment(segment, previous_end)
-            previous_end = (np.array(segment["q"][-1]), segment["t_end"], segment["target_state"])
+            previous_end = (segment.q[-1], segment.t_end, segment.target_state)
         self._ends()
         return self.violations
 
     # ---------------------------------------------------------------- per segment
 
-    def _segment(self, segment: dict, previous_end) -> None:
+    def _segment(self, segment: PlanSegment, previous_end) -> None:
         world, model = self.world, self.world.model
-        index = segment["index"]
-        name = segment["transition"]
+        index = segment.index
+        name = segment.transition
         if name not in self.graph.transitions:
             self.add("transition", index, None, f"unknown transition `{name}`")
             return
         transition = self.graph.transitions[name]
-        times = np.asarray(segment["times"], dtype=float)
-        qs = np.asarray(segment["q"], dtype=float)
-        vs = np.asarray(segment["v"], dtype=float)
+        times, qs, vs = segment.times, segment.q, segment.v
         if np.any(np.diff(times) <= 0):
             self.add("time", index, None, "sample times are not increasing")
             return
@@ -155,7 +152,7 @@ class PlanChecker:
             over = np.abs(vs[k]) > self.vmax * (1 + 1e-6) + 1e-9
             if over.any():
                 i = int(np.flatnonzero(over)[0])
-                self.add("velocity", index, t, f"{self.plan.get('v_names', ['?'] * model.nv)[i]}: |v| "
+                self.add("velocity", index, t, f"{self.plan.v_names[i]}: |v| "
                          f"{abs(vs[k][i]):.4g} > {self.vmax[i]:.4g}")
         limited = np.isfinite(self.amax)
         for k in range(len(qs) - 1):
@@ -164,7 +161,7 @@ class PlanChecker:
             over = np.abs(acc) > self.amax * (1 + 1e-3) + 1e-6
             if over.any():
                 i = int(np.flatnonzero(over)[0])
-                self.add("acceleration", index, float(times[k]), f"{self.plan.get('v_names', ['?'] * model.nv)[i]}: "
+                self.add("acceleration", index, float(times[k]), f"{self.plan.v_names[i]}: "
                          f"|a| {abs(acc[i]):.4g} > {self.amax[i]:.4g}")
             mean = pin.difference(model, qs[k], qs[k + 1]) / dt
             expected = 0.5 * (vs[k] + vs[k + 1])
@@ -194,12 +191,13 @@ class PlanChecker:
 
     def _ends(self) -> None:
         plan, world = self.plan, self.world
-        if not plan["segments"]:
+        if not plan.segments:
             self.add("empty", None, None, "the plan has no segment")
             return
         goal = world.spec.task.goal
-        first = np.asarray(plan["segments"][0]["q"][0], dtype=float)
-        last = np.asarray(plan["segments"][-1]["q"][-1], dtype=float)
+        first = plan.segments[0].q[0]
+        last = plan.segments[-1].q[-1]
+        end_index, end_t = len(plan.segments) - 1, plan.segments[-1].t_end
         initial = world.initial_configuration()
         for name, info in world.objects.items():
             error = pin.log6(pin.XYZQUATToSE3(initial[info.q_slice]).actInv(pin.XYZQUATToSE3(first[info.q_slice])))
@@ -208,13 +206,13 @@ class PlanChecker:
         for name, pose in world.goal_object_poses().items():
             error = pin.log6(pose.actInv(world.object_pose(last, name))).vector
             if np.linalg.norm(error[:3]) > goal.position_tolerance or np.linalg.norm(error[3:]) > goal.orientation_tolerance:
-                self.add("goal", len(plan["segments"]) - 1, plan["segments"][-1]["t_end"],
+                self.add("goal", end_index, end_t,
                          f"object `{name}` ends {np.linalg.norm(error[:3]):.4g} m / {np.linalg.norm(error[3:]):.4g} rad "
                          "from its goal")
         for robot, joints in goal.robots.items():
             for joint, value in joints.items():
                 if abs(last[world.joint_q_index(robot, joint)] - value) > 1e-6:
-                    self.add("goal", len(plan["segments"]) - 1, plan["segments"][-1]["t_end"],
+                    self.add("goal", end_index, end_t,
                              f"robot `{robot}` joint `{joint}` ends at {last[world.joint_q_index(robot, joint)]:.6g}, "
                              f"goal {value:.6g}")
 
@@ -230,8 +228,6 @@ def check_plan(path: str | Path, fine_step: float | None = None) -> tuple[list[V
     graph = build_graph(world)
     checker = PlanChecker(world, graph, plan, fine_step)
     violations = checker.run()
-    info = {"segments": len(plan["segments"]), "samples": checker.samples,
+    info = {"segments": len(plan.segments), "samples": checker.samples,
             "collision_checks": checker.validator.checks, "fine_step": checker.fine_step}
-    if not isinstance(plan.get("segments"), list):
-        raise ArtifactError(f"{path}: no segments")
     return violations, info

@@ -9,7 +9,15 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from taskc.plan.artifact import FORMAT, VERSION, spec_reference
+from taskc.plan.artifact import (
+    JointLimits,
+    Junction,
+    Plan,
+    PlanMetrics,
+    PlanSegment,
+    PlanStats,
+    spec_reference,
+)
 from taskc.plan.context import PlanningContext
 from taskc.plan.mrrt import ManipulationRRT, PlanResult
 from taskc.plan.shortcut import shortcut
@@ -20,7 +28,7 @@ from taskc.world.world import v_names
 @dataclass
 class PlanOutcome:
     success: bool
-    plan: dict | None
+    plan: Plan | None
     timing: dict
     result: PlanResult
     planner: ManipulationRRT
@@ -93,18 +101,18 @@ def plan_world(world, graph, spec_path: str | Path, out_path: str | Path, seed: 
     metrics = path_metrics(world, pieces, piece_follower(planner))
     metrics["raw_arm_path_length_rad"] = raw_metrics["arm_path_length_rad"]
     metrics["shortcut_merges"] = merges
-    metrics["duration_s"] = plan["segments"][-1]["t_end"] if plan["segments"] else 0.0
-    plan["metrics"] = metrics
+    metrics["duration_s"] = plan.duration_s
+    plan = plan.model_copy(update={"metrics": PlanMetrics(**metrics)})
     return PlanOutcome(True, plan, timing, result, planner, metrics)
 
 
-def _assemble(world, graph, planner, pieces, spec_path, out_path) -> dict:
+def _assemble(world, graph, planner, pieces, spec_path, out_path) -> Plan:
     vmax, amax = joint_limits(world)
     segments = []
     junctions = []
     t = 0.0
     q_start = pieces[0].qs[0] if pieces else planner.nodes[0].q
-    junctions.append({"t": 0.0, "state": graph.initial_state, "q": q_start})
+    junctions.append(Junction(t=0.0, state=graph.initial_state, q=q_start))
     # group consecutive pieces on one transition into a segment
     groups: list[list] = []
     for piece in pieces:
@@ -126,29 +134,27 @@ def _assemble(world, graph, planner, pieces, spec_path, out_path) -> dict:
             vs.extend(timed.vs[skip:])
             piece_bounds.append([max(first - skip, 0), len(times) - 1])
             t += timed.duration
-        segments.append({
-            "index": index, "transition": transition.name, "kind": transition.kind,
-            "source_state": transition.source, "target_state": transition.target,
-            "containing_state": transition.containing_state,
-            "t_start": t_start, "t_end": t, "duration_s": t - t_start,
-            "pieces": piece_bounds, "times": times, "q": [np.asarray(q) for q in qs],
-            "v": [np.asarray(v) for v in vs],
-        })
-        junctions.append({"t": t, "state": transition.target, "q": group[-1].qs[-1]})
-    return {
-        "format": FORMAT, "version": VERSION,
-        "spec": spec_reference(spec_path, out_path),
-        "graph_hash": graph.hash,
-        "seed": planner.seed,
-        "q_names": list(world.q_names),
-        "v_names": v_names(world.model),
-        "settings": world.spec.planner.model_dump(),
-        "limits": {"velocity": [None if not np.isfinite(x) else x for x in vmax],
-                   "acceleration": [None if not np.isfinite(x) else x for x in amax]},
-        "segments": segments,
-        "junctions": junctions,
-        "stats": planner.stats.to_json(),
-    }
+        segments.append(PlanSegment(
+            index=index, transition=transition.name, kind=transition.kind,
+            source_state=transition.source, target_state=transition.target,
+            containing_state=transition.containing_state,
+            t_start=t_start, t_end=t, duration_s=t - t_start,
+            pieces=piece_bounds, times=times, q=np.asarray(qs), v=np.asarray(vs),
+        ))
+        junctions.append(Junction(t=t, state=transition.target, q=group[-1].qs[-1]))
+    return Plan(
+        spec=spec_reference(spec_path, out_path),
+        graph_hash=graph.hash,
+        seed=planner.seed,
+        q_names=list(world.q_names),
+        v_names=v_names(world.model),
+        settings=world.spec.planner.model_dump(),
+        limits=JointLimits(velocity=[None if not np.isfinite(x) else x for x in vmax],
+                           acceleration=[None if not np.isfinite(x) else x for x in amax]),
+        segments=segments,
+        junctions=junctions,
+        stats=PlanStats(**planner.stats.to_json()),
+    )
 
 
 def plan_spec(spec_path: str | Path, out_path: str | Path, seed: int | None = None, timeout_s: float | None = None,
@@ -174,8 +180,8 @@ def summary(outcome: PlanOutcome) -> dict:
     out["nodes"] = stats.nodes
     out["collision_checks"] = stats.collision_checks
     if outcome.plan is not None:
-        out["segments"] = [{"transition": s["transition"], "kind": s["kind"], "duration_s": s["duration_s"]}
-                           for s in outcome.plan["segments"]]
+        out["segments"] = [{"transition": s.transition, "kind": s.kind, "duration_s": s.duration_s}
+                           for s in outcome.plan.segments]
         out["metrics"] = outcome.metrics
     else:
         out["segments"] = []

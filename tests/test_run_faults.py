@@ -16,6 +16,7 @@ from taskc.run.faults import (
     FAULTS_SCHEMA_FILENAME,
     CameraExtrinsicError,
     Drop,
+    FaultNames,
     FrictionChange,
     JointOffset,
     ObjectPoseError,
@@ -108,6 +109,36 @@ def test_camera_extrinsic_error_is_in_the_camera_frame():
     position, rotation = fault.apply(np.zeros(3), model)
     assert np.allclose(position, [0, -0.01, 0])  # 1 cm along the camera's own z (optical axis)
     assert np.allclose(rotation, model @ fault.rotation())
+
+
+def test_vision_noise_adds_its_bias_and_draws_with_the_given_standard_deviations():
+    biased = VisionNoise(
+        type="vision_noise", bias_position_m=[0.0, 0.0, 0.002], bias_rotation_deg=[0.0, 0.0, 1.0]
+    )
+    position, rotation = biased.perturb(
+        np.array([0.1, 0.0, 0.5]), np.eye(3), np.random.default_rng(0)
+    )
+    assert np.allclose(position, [0.1, 0.0, 0.502]) and np.allclose(rotation, biased_rotation())
+    noisy = VisionNoise(type="vision_noise", position_m=0.001, angle_deg=0.5)
+    rng = np.random.default_rng(1)
+    draws = [noisy.perturb(np.zeros(3), np.eye(3), rng) for _ in range(4000)]
+    offsets = np.array([p for p, _ in draws])
+    angles = np.degrees([np.arccos(np.clip((np.trace(r) - 1) / 2, -1, 1)) for _, r in draws])
+    assert np.allclose(offsets.std(axis=0), 0.001, rtol=0.05) and np.allclose(
+        offsets.mean(axis=0), 0, atol=1e-4
+    )
+    assert abs(np.sqrt(np.mean(angles**2)) - 0.5) < 0.025  # |N(0, 0.5 deg)|: RMS 0.5 deg
+    again = VisionNoise(type="vision_noise", position_m=0.001, angle_deg=0.5)
+    assert np.array_equal(
+        again.perturb(np.zeros(3), np.eye(3), np.random.default_rng(1))[0], offsets[0]
+    )
+
+
+def biased_rotation() -> np.ndarray:
+    angle = np.radians(1.0)
+    return np.array(
+        [[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0], [0, 0, 1]]
+    )
 
 
 def test_every_fault_type_loads_with_its_values():
@@ -417,6 +448,15 @@ def test_short_and_scoped_names_both_resolve():
         )
         == []
     )
+
+
+def test_the_runtime_resolves_short_names_to_scoped_ones(pick_place_world):
+    names = FaultNames.of(pick_place_world)
+    assert names.resolve("joint", "panda_joint2") == "panda/panda_joint2"
+    assert names.resolve("camera", "wrist_camera") == "panda/wrist_camera"
+    assert names.resolve("surface", "env/table_top") == "env/table_top"
+    assert names.resolve("object", "cub") is None
+    assert FaultNames.of(load_spec(BOX_FLIP)).resolve("joint", "panda_joint2") is None  # two robots
 
 
 def test_short_names_shared_by_two_robots_are_ambiguous():

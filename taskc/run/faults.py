@@ -199,6 +199,22 @@ class VisionNoise(_VisionFault):
         default_factory=_zero3, description="Constant [roll, pitch, yaw] (deg)."
     )
 
+    def perturb(
+        self, position: np.ndarray, rotation: np.ndarray, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The measured pose ``(p + b + n, R_b R_n R)`` of the true tag pose ``(p, R)`` (camera).
+
+        ``n ~ N(0, position_m^2 I)``; ``R_n`` turns by ``N(0, angle_deg^2)`` degrees about a
+        uniformly random axis; ``(b, R_b)`` is the bias. Draws come from ``rng`` only.
+        """
+        noise = rng.normal(0.0, self.position_m, 3)
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        turn = Rotation.from_rotvec(axis * np.radians(rng.normal(0.0, self.angle_deg))).as_matrix()
+        bias = rotation_from_rpy_deg(self.bias_rotation_deg)
+        measured = np.asarray(position, dtype=float) + self.bias_position_m + noise
+        return measured, bias @ turn @ rotation
+
 
 class VisionLatency(_VisionFault):
     """Each measurement reaches estimation ``latency_s`` after the image it comes from was taken."""
@@ -418,10 +434,7 @@ def check_faults_against(
     ...), from the bundle; without them segment indices are not checked. Joint offsets must
     name a revolute or continuous joint. Returns the issues ordered by position (empty: all known).
     """
-    spec_document = (
-        world_or_spec if isinstance(world_or_spec, SpecDocument) else world_or_spec.document
-    )
-    names = _Names.of(spec_document)
+    names = FaultNames.of(world_or_spec)
     issues: list[SpecIssue] = []
     for index, fault in enumerate(document.faults):
         here = ("faults", index)
@@ -482,14 +495,22 @@ def _segment_issues(
 
 
 @dataclass
-class _Names:
-    """The names a faults file may use, per kind: scoped name -> its short form."""
+class FaultNames:
+    """The names faults may use, per kind (``object``, ``joint``, ``camera``, ``surface``):
+    each scoped name (``panda/panda_joint2``, ``env/table_top``) and its short form.
+
+    The runtime resolves a fault's target with :meth:`resolve` after the cross-check passed.
+    """
 
     scoped: dict[str, dict[str, str]]
     joint_types: dict[str, str]
 
     @classmethod
-    def of(cls, document: SpecDocument) -> _Names:
+    def of(cls, world_or_spec: World | SpecDocument) -> FaultNames:
+        """The names of the spec (loaded, or the one a world was built from)."""
+        document = (
+            world_or_spec if isinstance(world_or_spec, SpecDocument) else world_or_spec.document
+        )
         spec = document.spec
         joints: dict[str, str] = {}
         joint_types: dict[str, str] = {}

@@ -18,11 +18,11 @@ relative pose (the posture task alone would not).
 
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 import pinocchio as pin
 import pytest
+
+from taskc.plan.artifact import Plan
 
 DUAL = "dual_panda_box_flip"
 LOOP_SAMPLES = 41  # per half of the out-and-back motion
@@ -31,8 +31,8 @@ LOOP_DURATION = 2.0  # s
 
 def _double_grasp_junction(world, graph, plan):
     """(index of the segment ending in a state where two grippers hold one object, that state)."""
-    for index, segment in enumerate(plan["segments"]):
-        state = graph.states[segment["target_state"]]
+    for index, segment in enumerate(plan.segments):
+        state = graph.states[segment.target_state]
         objects = [world.handles[h].object for _, h in state.grasps]
         if not state.is_waypoint and len(objects) != len(set(objects)):
             return index, state
@@ -65,18 +65,39 @@ def _loop_path(world, graph, state, q0):
 
 
 def _loop_segment(graph, state, q0, t0):
-    loop, path = _loop_path(graph.world, graph, state, q0)
+    """(path, the plan segment of the loop as a dict) for a loop in ``state`` from ``q0`` at time ``t0``."""
+    world = graph.world
+    loop, path = _loop_path(world, graph, state, q0)
     times = t0 + np.linspace(0.0, LOOP_DURATION, len(path))
-    return path, {"transition": loop.name, "kind": "loop", "source_state": state.name, "target_state": state.name,
-                  "t_start": t0, "duration_s": LOOP_DURATION, "times": times.tolist(), "q": path.tolist()}
+    last = len(path) - 1
+    # Central differences (one-sided at the ends), in the tangent layout of v.
+    velocities = [pin.difference(world.model, path[max(k - 1, 0)], path[min(k + 1, last)])
+                  / (times[min(k + 1, last)] - times[max(k - 1, 0)]) for k in range(len(path))]
+    return path, {"index": 0, "transition": loop.name, "kind": "loop", "source_state": state.name,
+                  "target_state": state.name, "containing_state": loop.containing_state,
+                  "t_start": t0, "t_end": t0 + LOOP_DURATION, "duration_s": LOOP_DURATION,
+                  "pieces": [(0, last)], "times": times.tolist(), "q": path.tolist(),
+                  "v": np.array(velocities).tolist()}
 
 
-def _insert(plan: dict, index: int, segment: dict) -> None:
-    """Insert ``segment`` before ``plan["segments"][index]``, delaying every later segment by its duration."""
-    for later in plan["segments"][index:]:
-        later["t_start"] += segment["duration_s"]
-        later["times"] = [t + segment["duration_s"] for t in later["times"]]
-    plan["segments"].insert(index, segment)
+def _with_loop(plan: Plan, index: int, segment: dict) -> Plan:
+    """``plan`` with ``segment`` inserted before its segment ``index``, every later segment and junction
+    delayed by its duration, the loop's end junction added, the segments renumbered (dump, edit, validate)."""
+    document = plan.model_dump()
+    shift = segment["duration_s"]
+    for later in document["segments"][index:]:
+        later["t_start"] += shift
+        later["t_end"] += shift
+        later["times"] = [t + shift for t in later["times"]]
+    # junctions[k + 1] is where segment k ends; the loop starts at junctions[index] and ends where it started.
+    for later in document["junctions"][index + 1:]:
+        later["t"] += shift
+    document["junctions"].insert(index + 1, {"t": segment["t_end"], "state": segment["target_state"],
+                                             "q": segment["q"][-1]})
+    document["segments"].insert(index, segment)
+    for k, entry in enumerate(document["segments"]):
+        entry["index"] = k
+    return Plan.model_validate(document)
 
 
 @pytest.fixture(scope="module")
@@ -88,19 +109,18 @@ def double_grasp(real_plans):
         pytest.fail(f"the planner found no plan for {DUAL} with seed 0")
     world, graph, plan = real_plans[DUAL]
     index, state = _double_grasp_junction(world, graph, plan)
-    edited = copy.deepcopy(plan)
-    after = edited["segments"][index + 1]
-    path, segment = _loop_segment(graph, state, np.asarray(after["q"][0], dtype=float), after["t_start"])
-    _insert(edited, index + 1, segment)
+    after = plan.segments[index + 1]
+    path, segment = _loop_segment(graph, state, after.q[0], after.t_start)
+    edited = _with_loop(plan, index + 1, segment)
     # A loop where one gripper alone holds the box: the gripper-in-gripper task must be omitted there.
-    single = next(i for i, s in enumerate(edited["segments"])
-                  if len(graph.states[s["source_state"]].grasps) == 1 and not graph.states[s["source_state"]].is_waypoint)
-    first = edited["segments"][single]
-    _, transfer = _loop_segment(graph, graph.states[first["source_state"]], np.asarray(first["q"][0], dtype=float),
-                                first["t_start"])
-    _insert(edited, single, transfer)
+    single = next(i for i, s in enumerate(edited.segments)
+                  if len(graph.states[s.source_state].grasps) == 1 and not graph.states[s.source_state].is_waypoint)
+    first = edited.segments[single]
+    _, transfer = _loop_segment(graph, graph.states[first.source_state], first.q[0], first.t_start)
+    edited = _with_loop(edited, single, transfer)
     loop_index = index + 2 if single <= index + 1 else index + 1
-    assert edited["segments"][loop_index] is segment
+    loop = edited.segments[loop_index]
+    assert (loop.kind, loop.source_state) == ("loop", state.name) and np.array_equal(loop.q, path)
     bundle = compile_bundle(edited, graph, world=world)
     return world, graph, state, path, bundle, loop_index
 
@@ -125,29 +145,29 @@ def test_loop_path_is_real(double_grasp):
 def test_stack_holds_one_gripper_in_the_other(double_grasp):
     _, _, state, _, bundle, loop_index = double_grasp
     segment = bundle.segments[loop_index]
-    assert segment["kind"] == "loop" and segment["source_state"] == state.name
-    assert segment["roles"]["from"] == "graph" and segment["roles"]["second_gripper"] is not None
-    relative = [t for t in segment["tasks"] if t["type"] == "relative_pose"]
-    assert [t["relation"] for t in relative] == ["gripper_in_gripper"], segment["tasks"]
+    assert segment.kind == "loop" and segment.source_state == state.name
+    assert segment.roles.source == "graph" and segment.roles.second_gripper is not None
+    relative = [t for t in segment.tasks if t.type == "relative_pose"]
+    assert [t.relation for t in relative] == ["gripper_in_gripper"], segment.tasks
     task = relative[0]
-    assert (task["level"], task["priority"]) == (2, "scaled")
-    assert {task["frame_a"]["name"], task["frame_b"]["name"]} == {"left/gripper", "right/gripper"}
-    assert task["frame_a"]["kind"] == "measured" and task["frame_b"]["kind"] == "robot"  # two robots
-    assert task["robot"] == task["frame_b"]["name"].split("/")[0]
-    assert task["measurement"] == "kinematics"
-    assert task["reference"]["kind"] == "frozen_at_start"
-    assert "joint encoders" in task["measured_inputs"]
-    assert not task["visual_servoing"]["used"] and "visual feature" in task["visual_servoing"]["reason"]
-    levels = [t["level"] for t in segment["tasks"]]
+    assert (task.level, task.priority) == (2, "scaled")
+    assert {task.frame_a.name, task.frame_b.name} == {"left/gripper", "right/gripper"}
+    assert task.frame_a.kind == "measured" and task.frame_b.kind == "robot"  # two robots
+    assert task.robot == task.frame_b.name.split("/")[0]
+    assert task.measurement == "kinematics"
+    assert task.reference.kind == "frozen_at_start"
+    assert "joint encoders" in task.measured_inputs
+    assert not task.visual_servoing.used and "visual feature" in task.visual_servoing.reason
+    levels = [t.level for t in segment.tasks]
     assert levels == sorted(levels) and levels[0] == 1 and levels[-1] == 3
-    assert segment["omitted_tasks"] == []
-    assert segment["gripper_actions"] == {"at_start": [], "at_end": []}  # both keep holding
-    others = [s for s in bundle.segments if s["kind"] == "loop" and s["index"] != loop_index]
+    assert segment.omitted_tasks == []
+    assert segment.gripper_actions.at_start == [] and segment.gripper_actions.at_end == []  # both keep holding
+    others = [s for s in bundle.segments if s.kind == "loop" and s.index != loop_index]
     assert others, "the transfer loop is missing"
     for other in others:  # one gripper holds the box: no gripper-in-gripper task
-        assert not [t for t in other["tasks"] if t["type"] == "relative_pose"]
-        assert [o["name"] for o in other["omitted_tasks"]] == ["relative_pose:gripper_in_gripper"]
-        assert "two grippers" in other["omitted_tasks"][0]["reason"]
+        assert not [t for t in other.tasks if t.type == "relative_pose"]
+        assert [o.name for o in other.omitted_tasks] == ["relative_pose:gripper_in_gripper"]
+        assert "two grippers" in other.omitted_tasks[0].reason
 
 
 def test_replay_within_one_millimetre(double_grasp, tmp_path):
@@ -181,19 +201,19 @@ def test_frozen_relative_pose_follows_a_straying_arm(double_grasp, with_task):
     from taskc.run.replay import world_pose_function
 
     world, _, _, _, bundle, loop_index = double_grasp
-    manifest, segment = bundle.manifest, copy.deepcopy(bundle.segments[loop_index])
-    arrays = bundle.arrays[segment["data"]]
-    task = next(t for t in segment["tasks"] if t["type"] == "relative_pose")
+    manifest, segment = bundle.manifest, bundle.segments[loop_index]
+    arrays = bundle.arrays[segment.data]
+    task = next(t for t in segment.tasks if t.type == "relative_pose")
     if not with_task:
-        segment["tasks"] = [t for t in segment["tasks"] if t["type"] != "relative_pose"]
-    leader = task["robot"]
+        segment = segment.model_copy(update={"tasks": [t for t in segment.tasks if t.type != "relative_pose"]})
+    leader = task.robot
     robot = build_placo_robot(manifest, leader)
     qs = arrays["q"]
     robot.set_joints(dict(zip(robot.joints, qs[0][world.robot_q[leader]])))
     pose = world_pose_function(world)
     stack = SegmentStack(robot, segment, arrays, manifest)
     stack.start(qs[0], pose)
-    a, b = task["frame_a"]["name"], task["frame_b"]["name"]
+    a, b = task.frame_a.name, task.frame_b.name
     frozen = pose(a, qs[0]).actInv(pose(b, qs[0]))
     stray = world.robot_q[world.grippers[a].robot][1]  # shoulder pitch of the other arm
     worst = displaced = 0.0

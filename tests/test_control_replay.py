@@ -48,16 +48,16 @@ def test_compile_time_within_one_second(name, real_plans, compiled):
 def test_roles_and_stacks_follow_the_transitions(name, real_plans, compiled):
     _, _, plan = _get(real_plans, name)
     bundle = compiled[name]
-    assert [s["transition"] for s in bundle.segments] == [s["transition"] for s in plan["segments"]]
+    assert [s.transition for s in bundle.segments] == [s.transition for s in plan.segments]
     for segment in bundle.segments:
-        assert segment["roles"]["from"] == "graph"
-        relations = [t["relation"] for t in segment["tasks"] if t["type"] == "relative_pose"]
+        assert segment.roles.source == "graph"
+        relations = [t.relation for t in segment.tasks if t.type == "relative_pose"]
         expected = {"grasp": ["object_in_gripper"], "release": ["object_in_gripper"],
-                    "lift": ["object_in_surface"], "put": ["object_in_surface"]}.get(segment["kind"])
+                    "lift": ["object_in_surface"], "put": ["object_in_surface"]}.get(segment.kind)
         if expected is not None:
-            assert relations == expected, segment["transition"]
-        if segment["kind"] == "grasp":
-            assert [a["command"] for a in segment["gripper_actions"]["at_end"]] == ["close"]
+            assert relations == expected, segment.transition
+        if segment.kind == "grasp":
+            assert [a.command for a in segment.gripper_actions.at_end] == ["close"]
 
 
 @pytest.mark.parametrize("name", EXAMPLES)
@@ -89,12 +89,10 @@ def test_plan_on_another_graph_is_refused(real_plans):
 
 
 def test_plan_of_an_edited_spec_is_refused(real_plans):
-    import copy
-
     from taskc.control import compile_bundle
 
     world, graph, plan = _get(real_plans, "panda_pick_place")
-    edited = copy.deepcopy(plan)
-    edited["spec"]["sha256"] = "0" * 64  # as if the spec had been edited after planning
+    # as if the spec had been edited after planning
+    edited = plan.model_copy(update={"spec": plan.spec.model_copy(update={"sha256": "0" * 64})})
     with pytest.raises(CompileError, match="changed since the plan was made"):
         compile_bundle(edited, graph, world=world)

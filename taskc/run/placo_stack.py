@@ -263,21 +263,31 @@ class SegmentStack:
                 T = T * xyzquat_to_se3(planned[k]).actInv(xyzquat_to_se3(planned[k + 1]))
             self.robot.place_measured(f"measured/{name}", T)
 
+    def _place_held(self, rel: _RelativeTask, measured_q: np.ndarray, world_pose_of) -> None:
+        """Put the held frame of ``rel`` at the measured grasp ``T_gripper_object`` (from ``measured_q``)."""
+        held = rel.entry.frame_b
+        T_gripper_object = world_pose_of(held.gripper, measured_q).actInv(world_pose_of(held.name, measured_q))
+        self.robot.place_held(rel.frame_b, self._link_to_frame(held.gripper) * T_gripper_object)
+
     def start(self, measured_q: np.ndarray, world_pose_of) -> None:
         """Segment entry: place held frames at the measured grasp, freeze frozen references."""
         self._measure(measured_q, world_pose_of)
         for rel in self.relative:
-            held = rel.entry.frame_b
-            if held.kind == "held":
-                T_world_gripper = world_pose_of(held.gripper, measured_q)
-                T_world_object = world_pose_of(held.name, measured_q)
-                T_gripper_object = T_world_gripper.actInv(T_world_object)
-                T_link_gripper = self._link_to_frame(held.gripper)
-                self.robot.place_held(rel.frame_b, T_link_gripper * T_gripper_object)
+            if rel.entry.frame_b.kind == "held":
+                self._place_held(rel, measured_q, world_pose_of)
         self.robot.wrapper.update_kinematics()
         for rel in self.relative:
             if rel.frozen:
                 rel.frozen_value = pin.SE3(self.robot.wrapper.get_T_a_b(rel.frame_a, rel.frame_b))
+
+    def refresh_held(self, measured_q: np.ndarray, world_pose_of) -> None:
+        """Visual servoing on a held object (put/lift on vision, eq. 7): the grasp is re-measured every tick.
+
+        A kinematic task keeps the grasp measured at segment start (:meth:`start`).
+        """
+        for rel in self.relative:
+            if rel.entry.frame_b.kind == "held" and rel.entry.measurement == "vision":
+                self._place_held(rel, measured_q, world_pose_of)
 
     def _link_to_frame(self, gripper: str) -> pin.SE3:
         frame_id = self.robot.wrapper.model.getFrameId(gripper)
@@ -315,9 +325,21 @@ class SegmentStack:
         self.solver.solve(True)
         self.robot.wrapper.update_kinematics()
 
-    def errors(self) -> dict[str, float]:
-        """Current norm of each relative task's position error (m)."""
-        return {rel.entry.name: float(np.linalg.norm(rel.task.position().error())) for rel in self.relative}
+    def errors(self) -> dict[str, tuple[float, float]]:
+        """Each relative task's current error: norms of its position (m) and orientation (rad) parts.
+
+        The error is PlaCo's, between the task's target (set by the last :meth:`step`) and
+        the pose of ``frame_b`` in ``frame_a`` at the robot's current joints.
+        """
+        return {rel.entry.name: (float(np.linalg.norm(rel.task.position().error())),
+                                 float(np.linalg.norm(rel.task.orientation().error())))
+                for rel in self.relative}
+
+    def relative_poses(self) -> dict[str, tuple[pin.SE3, pin.SE3]]:
+        """Each relative task's ``(T_a_b now, T*_a_b target)`` at the robot's current joints."""
+        return {rel.entry.name: (pin.SE3(self.robot.wrapper.get_T_a_b(rel.frame_a, rel.frame_b)),
+                                 pin.SE3(rel.task.T_a_b))
+                for rel in self.relative}
 
 
 __all__ = ["PlacoRobot", "SegmentStack", "build_placo_robot"]

@@ -1,0 +1,133 @@
+"""Control: the bundle's PlaCo stacks at the control rate, turned into safe joint commands.
+
+One :class:`SegmentController` per bundle segment holds a
+:class:`~taskc.run.placo_stack.SegmentStack` per robot. Each tick ``k`` (from ``t[k]`` to
+``t[k+1]``) it sets each PlaCo robot's joints to the encoders (closed loop on the joints),
+places the measured frames from the estimate's ``q_measured`` (objects seen by vision,
+other robots' grippers from their encoders), solves, and reads the robot's new joint
+values as the position targets ``q*``; the velocity targets are ``(q* - q_encoders) / dt``.
+
+:class:`CommandGuard` stands between the solver and the motors: a target that is not
+finite stops the run (:class:`UnsafeCommand`); positions are clamped to the joint limits
+and velocities to the velocity limits (times the robot's ``velocity_scale``), and every
+clamp is counted, so the supervisor never sends a NaN or a command outside the limits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from taskc.control.bundle import Bundle, RelativePoseTask
+from taskc.errors import TaskcError
+from taskc.run.placo_stack import PlacoRobot, SegmentStack, build_placo_robot
+from taskc.run.replay import world_pose_function
+from taskc.world import World
+
+
+class UnsafeCommand(TaskcError):
+    """The controller produced a non-finite joint target: the run stops with the robot held where it is."""
+
+
+@dataclass
+class CommandGuard:
+    """Clamp joint targets to position and velocity limits; refuse non-finite ones (module docstring)."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity_limit: np.ndarray
+    position_clamps: int = 0
+    velocity_clamps: int = 0
+    worst_position_excess: float = 0.0
+    worst_velocity_excess: float = 0.0
+    joint_names: tuple[str, ...] = field(default_factory=tuple)
+
+    @classmethod
+    def for_joints(cls, world: World, joint_names: tuple[str, ...]) -> CommandGuard:
+        """Limits of the world model's joints named ``"<robot>/<joint>"`` (velocity scaled per robot)."""
+        model = world.model
+        scales = {r.name: r.velocity_scale for r in world.spec.robots}
+        lower, upper, velocity = [], [], []
+        for name in joint_names:
+            joint_id = model.getJointId(name)
+            q_index, v_index = model.idx_qs[joint_id], model.idx_vs[joint_id]
+            lower.append(model.lowerPositionLimit[q_index])
+            upper.append(model.upperPositionLimit[q_index])
+            velocity.append(model.velocityLimit[v_index] * scales[name.split("/", 1)[0]])
+        return cls(np.array(lower), np.array(upper), np.array(velocity), joint_names=tuple(joint_names))
+
+    def apply(self, positions: np.ndarray, velocities: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if not (np.all(np.isfinite(positions)) and np.all(np.isfinite(velocities))):
+            bad = [self.joint_names[i] for i in np.flatnonzero(~(np.isfinite(positions) & np.isfinite(velocities)))]
+            raise UnsafeCommand(f"the controller produced a non-finite target for {', '.join(bad)}")
+        clamped = np.clip(positions, self.lower, self.upper)
+        excess = np.abs(clamped - positions)
+        if excess.max(initial=0.0) > 0:
+            self.position_clamps += 1
+            self.worst_position_excess = max(self.worst_position_excess, float(excess.max()))
+        limited = np.clip(velocities, -self.velocity_limit, self.velocity_limit)
+        excess = np.abs(limited - velocities)
+        if excess.max(initial=0.0) > 0:
+            self.velocity_clamps += 1
+            self.worst_velocity_excess = max(self.worst_velocity_excess, float(excess.max()))
+        return clamped, limited
+
+
+def build_robots(bundle: Bundle) -> dict[str, PlacoRobot]:
+    """Every robot of the bundle rebuilt in PlaCo (from its URDF and the manifest alone)."""
+    return {r.name: build_placo_robot(bundle.manifest, r.name) for r in bundle.manifest.robots}
+
+
+class SegmentController:
+    """The stacks of one bundle segment, one per robot, stepped tick by tick (module docstring)."""
+
+    def __init__(self, world: World, bundle: Bundle, index: int, robots: dict[str, PlacoRobot],
+                 commanded_joints: tuple[str, ...]):
+        self.world = world
+        self.segment = bundle.segments[index]
+        self.arrays = bundle.segment_arrays(index)
+        self.times = self.arrays["t"]
+        self.robots = robots
+        self.stacks = {name: SegmentStack(robot, self.segment, self.arrays, bundle.manifest)
+                       for name, robot in robots.items()}
+        self.pose = world_pose_function(world)
+        # commanded joint "<robot>/<joint>" -> (robot, joint)
+        self.command_map = [tuple(name.split("/", 1)) for name in commanded_joints]
+        self.servoed = [t for t in self.segment.tasks if isinstance(t, RelativePoseTask)]
+
+    @property
+    def ticks(self) -> int:
+        return len(self.times)
+
+    def _set_encoders(self, encoders: dict[str, dict[str, float]]) -> None:
+        for name, robot in self.robots.items():
+            robot.set_joints(encoders[name])
+
+    def start(self, q_measured: np.ndarray, encoders: dict[str, dict[str, float]]) -> None:
+        """Segment entry: the robots at their encoders, held frames at the measured grasps, frozen references."""
+        self._set_encoders(encoders)
+        for stack in self.stacks.values():
+            stack.start(q_measured, self.pose)
+
+    def targets(self, k: int, q_measured: np.ndarray, encoders: dict[str, dict[str, float]]) -> np.ndarray:
+        """Position targets of the commanded joints for ``t[min(k + 1, N - 1)]``.
+
+        Past the last tick the final reference is held (``k`` is clamped to ``N - 2``).
+        """
+        k = min(k, self.ticks - 2)
+        for name, stack in self.stacks.items():
+            stack.refresh_held(q_measured, self.pose)
+            stack.step(k, q_measured, self.pose, encoders[name])
+        return np.array([self.robots[robot].wrapper.get_joint(joint) for robot, joint in self.command_map])
+
+    def task_errors(self) -> dict[str, tuple[float, float]]:
+        """Position (m) and orientation (rad) error of every relative-pose task, by task name."""
+        out = {}
+        for stack in self.stacks.values():
+            out.update(stack.errors())
+        return out
+
+    def reference(self, k: int) -> np.ndarray:
+        """The planned world configuration at tick ``k`` (clamped to the segment)."""
+        return self.arrays["q"][min(k, self.ticks - 1)]

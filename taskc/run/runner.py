@@ -1,0 +1,274 @@
+"""``taskc run``: load a bundle, build the simulation, inject the faults, supervise, report.
+
+:func:`run_bundle` is the library entry point (the CLI is a thin layer over it):
+
+1. the bundle is loaded and verified (:func:`taskc.control.bundle.load_bundle`); its spec
+   is found and checked by sha256 (the runtime needs the spec's models, and rebuilds the
+   constraint graph from it for estimation: its hash must be the plan's);
+2. the faults file, if any, is validated and checked against the spec and the bundle's
+   segments (:mod:`taskc.run.faults`);
+3. the simulation starts at the plan's first configuration, with the faults of the
+   simulated world applied (an object not where the spec says, joint calibration
+   offsets, friction changes); vision is built with its own (extrinsics, noise, latency,
+   dropout);
+4. the :class:`~taskc.run.supervisor.Supervisor` runs every segment; slips are applied
+   when their grasp closes, drops when their segment reaches their fraction;
+5. the report (:mod:`taskc.run.report`) compares the simulated objects with the spec's
+   goal, and the plots and the HTML animation of the executed run are written.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from taskc.control.bundle import Bundle, BundleSegment, load_bundle
+from taskc.errors import ArtifactError, TaskcError
+from taskc.run import faults as fault_types
+from taskc.run.report import (
+    Failure,
+    ObjectReport,
+    PoseError,
+    RunReport,
+    RunSettings,
+    SegmentReport,
+    Timing,
+)
+from taskc.run.sim import SimSettings, Simulation
+from taskc.run.supervisor import RunLog, Supervisor, SupervisorSettings
+from taskc.world import World
+
+
+class RunError(TaskcError):
+    """A run cannot start: its inputs (bundle, spec, faults, options) do not fit together."""
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """How to run (``taskc run`` options)."""
+
+    seed: int = 0
+    vision: str = "render"  # "render" | "oracle"
+    no_vs: bool = False
+    grasp_mode: str = "friction"
+    physics_hz: float = 1000.0
+    gui: bool = False
+    faults_file: Path | None = None
+    position_tolerance_m: float = 5e-3
+    angle_tolerance_rad: float = float(np.radians(3.0))
+    supervisor: SupervisorSettings = field(default_factory=SupervisorSettings)
+
+
+@dataclass
+class RunResult:
+    report: RunReport
+    log: RunLog
+    world: World
+    directory: Path | None
+    files: dict[str, Path]
+
+
+def bundle_spec(bundle: Bundle) -> Path:
+    """The bundle's spec file, checked by sha256 (a spec edited after compiling is refused)."""
+    from taskc.plan.artifact import file_sha256
+
+    path = Path(bundle.manifest.spec.path)
+    if not path.is_file():
+        raise ArtifactError(f"bundle {bundle.path}: its spec {path} is not found; the runtime needs the spec's "
+                            "models (URDFs, shapes): compile the plan again where the spec is")
+    if file_sha256(path) != bundle.manifest.spec.sha256:
+        raise ArtifactError(f"bundle {bundle.path}: the spec {path} changed since the bundle was compiled "
+                            "(sha256 differs): plan and compile it again (`taskc run SPEC --sim` does both)")
+    return path
+
+
+def _faults(options: RunOptions, world: World, bundle: Bundle) -> list:
+    if options.faults_file is None:
+        return []
+    document = fault_types.load_faults(options.faults_file)
+    fault_types.check_faults_against(document, world, [s.kind for s in bundle.segments])
+    return list(document.content.faults)
+
+
+def _true_initial(world: World, q_plan: np.ndarray, faults: list) -> np.ndarray:
+    """The simulated world's first configuration: the plan's, objects displaced by their pose errors."""
+    q = np.array(q_plan, dtype=float)
+    for fault in faults:
+        if isinstance(fault, fault_types.ObjectPoseError):
+            pose = world.object_pose(q, fault.object)
+            position, rotation = fault.apply(pose.translation, pose.rotation)
+            world.set_object_pose(q, fault.object, pin.SE3(rotation, position))
+    return q
+
+
+def _sim_settings(options: RunOptions, faults: list) -> SimSettings:
+    offsets: dict[str, float] = {}
+    for fault in faults:
+        if isinstance(fault, fault_types.JointOffset):
+            offsets[fault.joint] = offsets.get(fault.joint, 0.0) + fault.offset_rad
+    return SimSettings(physics_hz=options.physics_hz, grasp_mode=options.grasp_mode, gui=options.gui,
+                       joint_offsets=offsets)
+
+
+def _apply_friction_changes(sim: Simulation, faults: list) -> None:
+    from taskc.run.sim_bodies import body_friction
+    from taskc.spec.models import Friction
+
+    for fault in faults:
+        if not isinstance(fault, fault_types.FrictionChange):
+            continue
+        name = fault.object if fault.object is not None else sim.surface_body(fault.surface)
+        current = body_friction(sim.client, sim.body_id(name))
+        sim.set_friction(name, Friction(lateral=current.lateral * fault.lateral_friction_factor,
+                                        spinning=current.spinning, rolling=current.rolling))
+
+
+def _slip_hook(sim: Simulation, bundle: Bundle, faults: list) -> Callable[[int, str, str], None]:
+    """Apply each slip fault when its grasp closes: ``T_gripper_object ← (p + o, R_e R)`` in gripper axes."""
+    slips = [f for f in faults if isinstance(f, fault_types.Slip)]
+    grasp_segments = [s.index for s in bundle.segments if s.kind == "grasp"]
+    done: set[int] = set()
+
+    def on_grasp(index: int, gripper: str, obj: str) -> None:
+        for k, slip in enumerate(slips):
+            wanted = grasp_segments[0] if slip.after == "first_grasp" and grasp_segments else slip.after
+            if k in done or slip.object != obj or wanted != index:
+                continue
+            done.add(k)
+            T_world_gripper = sim.frame_pose(gripper)
+            T_gripper_object = T_world_gripper.actInv(sim.object_poses()[obj])
+            position, rotation = slip.apply(T_gripper_object.translation, T_gripper_object.rotation)
+            attached = sim.attached(gripper)
+            if attached:
+                sim.detach(gripper)
+            sim.set_object_pose(obj, T_world_gripper * pin.SE3(rotation, position))
+            if attached:
+                sim.attach(gripper, obj)
+
+    return on_grasp
+
+
+def _drop_hook(sim: Simulation, bundle: Bundle, faults: list) -> Callable[[int, int], None]:
+    """Open the gripper holding the object at ``at_fraction`` of segment ``segment`` (issue 14's ``drop``)."""
+    drops = [f for f in faults if isinstance(f, fault_types.Drop)]
+    done: set[int] = set()
+
+    def on_tick(index: int, k: int) -> None:
+        for n, drop in enumerate(drops):
+            if n in done or drop.segment != index:
+                continue
+            segment = bundle.segments[index]
+            if k < drop.at_fraction * max(segment.ticks - 1, 1):
+                continue
+            done.add(n)
+            for gripper, _handle in segment.roles.held_at_start:
+                if sim.attached(gripper) == drop.object:
+                    sim.detach(gripper)
+                sim.command_gripper(gripper, "open")
+
+    return on_tick
+
+
+def _object_reports(world: World, sim: Simulation) -> list[ObjectReport]:
+    goals = world.goal_object_poses()
+    out = []
+    for name, pose in sim.object_poses().items():
+        goal = goals.get(name)
+        if goal is None:
+            out.append(ObjectReport(name=name, position_error_m=None, angle_error_rad=None))
+            continue
+        error = pin.log6(goal.actInv(pose)).vector
+        out.append(ObjectReport(name=name, position_error_m=float(np.linalg.norm(goal.translation - pose.translation)),
+                                angle_error_rad=float(np.linalg.norm(pin.log3(goal.rotation.T @ pose.rotation)))
+                                if np.all(np.isfinite(error)) else None))
+    return out
+
+
+def _segment_reports(log: RunLog) -> list[SegmentReport]:
+    out = []
+    for s in log.segments:
+        error = None if s.final_task_error is None else PoseError(position_m=s.final_task_error[0],
+                                                                  angle_rad=min(s.final_task_error[1], np.pi))
+        out.append(SegmentReport(index=s.index, transition=s.transition, kind=s.kind, ok=s.ok,
+                                 state_reached=s.state_reached, t_start_s=s.t_start,
+                                 duration_s=max(s.t_end - s.t_start, 0.0), planned_duration_s=s.planned_duration_s,
+                                 visual_servoing=s.visual_servoing, task_error=error))
+    return out
+
+
+def run_bundle(bundle_dir: str | Path, options: RunOptions | None = None, out_dir: str | Path | None = None,
+               progress: Callable[[int, BundleSegment], None] | None = None) -> RunResult:
+    """Run the bundle in ``bundle_dir`` in simulation; write the report, plots and HTML to ``out_dir``."""
+    from taskc.graph import build_graph
+    from taskc.world import build_world
+
+    options = options or RunOptions()
+    bundle = load_bundle(bundle_dir)
+    world = build_world(bundle_spec(bundle))
+    graph = build_graph(world)
+    if bundle.manifest.plan.graph_hash and bundle.manifest.plan.graph_hash != graph.hash:
+        raise ArtifactError(f"bundle {bundle.path}: its plan was made on graph {bundle.manifest.plan.graph_hash[:12]},"
+                            f" the spec now gives {graph.hash[:12]}: plan and compile again")
+    faults = _faults(options, world, bundle)
+    use_vision = not options.no_vs
+    started = time.perf_counter()
+    with Simulation(world, _sim_settings(options, faults)) as sim:
+        sim.reset(_true_initial(world, bundle.segment_arrays(0)["q"][0], faults))
+        _apply_friction_changes(sim, faults)
+        vision = None
+        if use_vision:
+            from taskc.run.vision import build_vision
+
+            vision = build_vision(options.vision, world, sim, faults, options.seed)
+        supervisor = Supervisor(world, graph, bundle, sim, vision.poll if vision else (lambda t: []),
+                                use_vision=use_vision, settings=options.supervisor,
+                                on_tick=_drop_hook(sim, bundle, faults), on_grasp=_slip_hook(sim, bundle, faults))
+        log = supervisor.run(progress)
+        wall = time.perf_counter() - started
+        objects = _object_reports(world, sim)
+        simulated = sim.time
+        camera_rates = vision.rates_hz() if vision else {}
+    failure = log.failure
+    misplaced = [o for o in objects if o.position_error_m is not None
+                 and (o.position_error_m > options.position_tolerance_m
+                      or (o.angle_error_rad or 0.0) > options.angle_tolerance_rad)]
+    if failure is None and misplaced:
+        from taskc.run.report import FailureCause
+        from taskc.run.supervisor import Failure as LogFailure
+
+        worst = max(misplaced, key=lambda o: o.position_error_m)
+        failure = LogFailure(None, FailureCause.ERROR_BEYOND_BOUND,
+                             f"`{worst.name}` ends {worst.position_error_m * 1e3:.1f} mm / "
+                             f"{np.degrees(worst.angle_error_rad or 0.0):.1f}° from its goal (tolerance "
+                             f"{options.position_tolerance_m * 1e3:g} mm / {np.degrees(options.angle_tolerance_rad):g}°)")
+    ticks = np.asarray(log.tick_wall_s) if log.tick_wall_s else np.zeros(1)
+    report = RunReport(
+        success=failure is None,
+        failure=None if failure is None else Failure(segment=failure.segment, cause=failure.cause,
+                                                     message=failure.message),
+        settings=RunSettings(bundle=str(bundle_dir), seed=options.seed, vision=options.vision,
+                             grasp=options.grasp_mode, no_vs=options.no_vs,
+                             control_rate_hz=bundle.manifest.control.rate_hz, physics_rate_hz=options.physics_hz,
+                             camera_rates_hz=camera_rates, goal_position_tolerance_m=options.position_tolerance_m,
+                             goal_angle_tolerance_rad=options.angle_tolerance_rad,
+                             faults_file=None if options.faults_file is None else str(options.faults_file),
+                             faults=faults),
+        segments=_segment_reports(log),
+        objects=objects,
+        timing=Timing(ticks=len(log.tick_wall_s), simulated_s=simulated, wall_s=wall,
+                      tick_p50_s=float(np.percentile(ticks, 50)), tick_p95_s=float(np.percentile(ticks, 95)),
+                      real_time_factor=simulated / wall if wall > 0 else 0.0),
+    )
+    files: dict[str, Path] = {}
+    directory = None
+    if out_dir is not None:
+        from taskc.run.outputs import write_outputs
+
+        directory = Path(out_dir)
+        files = write_outputs(directory, report, log, world)
+    return RunResult(report, log, world, directory, files)

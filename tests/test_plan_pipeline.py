@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from taskc.errors import ArtifactError
-from taskc.plan.artifact import read_plan, write_plan
+from taskc.plan.artifact import Plan, read_plan, write_plan
 from taskc.plan.check import PlanChecker
 from taskc.plan.planner import plan_world
 from taskc.plan.timing import Profile, joint_limits
@@ -44,12 +44,12 @@ def _check(world_graph, plan):
 def test_plan_passes_check_and_reaches_goal(world_graph, planned):
     path, _ = planned
     plan = read_plan(path)
-    kinds = [s["kind"] for s in plan["segments"]]
+    kinds = [s.kind for s in plan.segments]
     assert "grasp" in kinds and "lift" in kinds and "put" in kinds and "release" in kinds
     assert kinds.index("grasp") < kinds.index("lift") < kinds.index("put") < kinds.index("release")
     assert _check(world_graph, plan) == []
     world, _ = world_graph
-    last = np.array(plan["segments"][-1]["q"][-1])
+    last = plan.segments[-1].q[-1]
     cube = world.objects["cube"].q_slice
     assert np.allclose(last[cube][:2], [0.45, 0.15], atol=1e-3)
 
@@ -67,34 +67,34 @@ def test_same_seed_same_bytes(world_graph, planned, tmp_path):
 def test_check_detects_moved_object(world_graph, planned):
     path, _ = planned
     world, _ = world_graph
-    plan = json.loads(path.read_text())
-    segment = next(s for s in plan["segments"] if s["kind"] == "grasp")  # cube not grasped, must not move
+    document = json.loads(path.read_text())
+    segment = next(s for s in document["segments"] if s["kind"] == "grasp")  # cube not grasped, must not move
     k = len(segment["q"]) // 2
     segment["q"][k][world.objects["cube"].q_slice.start] += 0.01
-    kinds = {v.kind for v in _check(world_graph, plan)}
+    kinds = {v.kind for v in _check(world_graph, Plan.model_validate(document))}
     assert "leaf" in kinds
 
 
 def test_check_detects_collision(world_graph, planned):
     path, _ = planned
     world, _ = world_graph
-    plan = json.loads(path.read_text())
-    segment = plan["segments"][0]
+    document = json.loads(path.read_text())
+    segment = document["segments"][0]
     k = len(segment["q"]) // 2
     q = np.array(segment["q"][k])
     q[:7] = [0.0, 1.2, 0.0, -1.0, 0.0, 1.5, 0.8]  # arm leaning forward: the hand goes through the table
     segment["q"][k] = q.tolist()
     assert not world.is_collision_free(q)
-    kinds = {v.kind for v in _check(world_graph, plan)}
+    kinds = {v.kind for v in _check(world_graph, Plan.model_validate(document))}
     assert "collision" in kinds
 
 
 def test_check_detects_speeding(world_graph, planned):
     path, _ = planned
-    plan = json.loads(path.read_text())
-    segment = plan["segments"][0]
+    document = json.loads(path.read_text())
+    segment = document["segments"][0]
     segment["times"] = [t * 0.5 for t in segment["times"]]
-    kinds = {v.kind for v in _check(world_graph, plan)}
+    kinds = {v.kind for v in _check(world_graph, Plan.model_validate(document))}
     assert kinds & {"velocity", "acceleration", "continuity"}
 
 
@@ -103,8 +103,8 @@ def test_timing_respects_limits(world_graph, planned):
     _, outcome = planned
     vmax, amax = joint_limits(world)
     limited = np.isfinite(vmax)
-    for segment in outcome.plan["segments"]:
-        times, vs = np.array(segment["times"]), np.array(segment["v"])
+    for segment in outcome.plan.segments:
+        times, vs = segment.times, segment.v
         assert np.all(np.abs(vs[:, limited]) <= vmax[limited] * (1 + 1e-9))
         acc = np.diff(vs[:, limited], axis=0) / np.diff(times)[:, None]
         assert np.all(np.abs(acc) <= amax[limited] * (1 + 1e-6))
@@ -143,12 +143,13 @@ def test_artifact_refusals(planned, tmp_path):
     plan["version"] = 1
     plan["segments"][0]["q"].pop()
     rows.write_text(json.dumps(plan))
-    with pytest.raises(ArtifactError, match="segment 0"):
+    with pytest.raises(ArtifactError, match=r"rows.json: malformed plan file: `segments\[0\]`: \d+ times, "
+                                            r"\d+ q rows and \d+ v rows"):
         read_plan(rows)
 
 
 def test_non_finite_numbers_refused_with_their_position(planned, tmp_path):
-    from taskc.control.compiler import read_plan as read_plan_for_compile
+    from pydantic import ValidationError
 
     path, outcome = planned
     plan = json.loads(path.read_text())
@@ -157,10 +158,11 @@ def test_non_finite_numbers_refused_with_their_position(planned, tmp_path):
     corrupted.write_text(json.dumps(plan))  # Python writes NaN literally, taskc never does
     with pytest.raises(ArtifactError, match=r"nan\.json:1:\d+: non-finite number `NaN`"):
         read_plan(corrupted)
-    in_memory = json.loads(json.dumps(outcome.plan, default=lambda a: a.tolist()))
+    in_memory = outcome.plan.model_dump()
     in_memory["segments"][0]["q"][1][3] = float("inf")
-    with pytest.raises(ArtifactError, match="segment 0: non-finite"):
-        read_plan_for_compile(in_memory)
+    with pytest.raises(ValidationError, match="NaN or an infinity") as error:  # a Plan cannot hold one
+        Plan.model_validate(in_memory)
+    assert [e["loc"] for e in error.value.errors()] == [("segments", 0, "q")]
 
 
 def test_plan_matches_schema(planned):

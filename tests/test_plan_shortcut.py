@@ -44,5 +44,6 @@ def test_plan_after_shortcut_passes_check(world_graph, tmp_path):
     world, graph = world_graph
     outcome = plan_world(world, graph, SPEC, tmp_path / "plan.json", seed=REGRASP_SEED)
     assert outcome.success
-    assert outcome.metrics["arm_path_length_rad"] <= outcome.metrics["raw_arm_path_length_rad"] + 1e-9
+    metrics = outcome.plan.metrics
+    assert metrics.arm_path_length_rad <= metrics.raw_arm_path_length_rad + 1e-9
     assert PlanChecker(world, graph, outcome.plan).run() == []

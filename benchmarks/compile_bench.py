@@ -54,10 +54,10 @@ def main() -> None:
             directory = write_bundle(bundle, Path(tmp) / f"{spec.stem}.bundle")
             write_time = time.perf_counter() - started
             row = {"spec": spec.stem, "segments": len(bundle.segments),
-                   "duration_s": round(bundle.manifest["duration_s"], 3), "plan_time_s": round(plan_time, 3),
+                   "duration_s": round(bundle.manifest.duration_s, 3), "plan_time_s": round(plan_time, 3),
                    "compile_first_s": round(times[0], 4), "compile_median_s": round(statistics.median(times), 4),
                    "compile_max_s": round(max(times), 4), "write_s": round(write_time, 4),
-                   "visual_servoing_segments": sum(s["visual_servoing"]["used"] for s in bundle.segments),
+                   "visual_servoing_segments": sum(s.visual_servoing.used for s in bundle.segments),
                    "within_budget": max(times) <= 1.0}
             if args.replay:
                 report = replay_bundle(load_bundle(directory), world)

@@ -46,20 +46,20 @@ def run_taskc(seeds: list[int], check: bool = False) -> list[dict]:
                "time_collision_s": result.stats.time_collision_s,
                "time_projection_s": result.stats.time_projection_s}
         if result.success:
-            metrics = outcome.metrics
-            kinds = [s["kind"] for s in outcome.plan["segments"]]
-            box = next(iter(metrics["object_path_length_m"].values()), 0.0)
+            metrics = outcome.plan.metrics
+            kinds = [s.kind for s in outcome.plan.segments]
+            box = next(iter(metrics.object_path_length_m.values()), 0.0)
             cycles = kinds.count("grasp")
             # the box must rise and come down by the preplacement distance and travel A -> B at least
-            pose = {name: world.object_pose(outcome.plan["segments"][0]["q"][0], name) for name in world.objects}
+            pose = {name: world.object_pose(outcome.plan.segments[0].q[0], name) for name in world.objects}
             goal = world.goal_object_poses()
             straight = sum(float(np.linalg.norm((goal[n].translation - pose[n].translation)[:2])) for n in goal)
-            row.update(arm_path_length_rad=metrics["arm_path_length_rad"],
-                       raw_arm_path_length_rad=metrics["raw_arm_path_length_rad"],
-                       tcp_path_length_m=metrics["tcp_path_length_m"], box_path_length_m=box,
+            row.update(arm_path_length_rad=metrics.arm_path_length_rad,
+                       raw_arm_path_length_rad=metrics.raw_arm_path_length_rad,
+                       tcp_path_length_m=metrics.tcp_path_length_m, box_path_length_m=box,
                        n_transitions=len(kinds), n_grasp_cycles=cycles, useless_regrasp=cycles > 1,
                        lift_cut=box < cycles * rise + straight - 1e-4,
-                       trajectory_duration_s=metrics["duration_s"])
+                       trajectory_duration_s=metrics.duration_s)
             if check:
                 from taskc.plan.check import PlanChecker
 

@@ -29,9 +29,9 @@ def main() -> None:
     args = parser.parse_args()
 
     from taskc.control import compile_bundle, load_bundle, write_bundle
-    from taskc.run.replay import replay_bundle
     from taskc.graph import build_graph
     from taskc.plan.planner import plan_spec
+    from taskc.run.replay import replay_bundle
     from taskc.world import build_world
 
     specs = [Path(s) for s in args.specs] or sorted((ROOT / "specs").glob("*.yaml"))

@@ -18,7 +18,7 @@ at the path's start configuration instead of at every step (:meth:`PathValidator
 from __future__ import annotations
 
 import re
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -272,99 +272,99 @@ class PathValidator:
         usually rejected after few evaluations. ``last_collision_pairs`` names the
         colliding pair.
         """
-        n = len(qs) - 1
         active = np.flatnonzero(self._active)
-        if n < 1:
+        if len(qs) < 2:
             return self._end_bounds(qs[0], active) is None
-        model = self.model
-        M = self._motion_matrix()
-        if n == 1:
-            dq = np.abs(pin.difference(model, qs[0], qs[1]))[None, :]
-        else:
-            dq = np.abs(np.array([pin.difference(model, qs[k], qs[k + 1]) for k in range(n)]))
-        B = dq @ M.take(active, axis=1)  # (n, active pairs): relative displacement bounds per segment
-        L = np.vstack([np.zeros((1, B.shape[1])), np.cumsum(B, axis=0)])
-        step = self.step
-        l0 = self._end_bounds(qs[0], active)
-        if l0 is None:
+        motion = _PolylineMotion(self.model, qs, follow, self._motion_matrix().take(active, axis=1))
+        bound_start = self._end_bounds(qs[0], active)
+        if bound_start is None:
             return True
-        ln = self._end_bounds(qs[n], active)
-        if ln is None:
+        bound_end = self._end_bounds(qs[-1], active)
+        if bound_end is None:
             return True
-        sel = np.flatnonzero(l0 + ln < L[n])  # positions (into ``active``) still to certify
-        small = _SPHERES_FROM
-        act = active.tolist()
-        Lt = Bt = None  # per pair lists over the points, for the scalar (few pairs) branch
-        if len(sel) <= small:
-            Lt, Bt = L.T.tolist(), B.T.tolist()
-            queue = [(0.0, float(n), sel.tolist(), l0.take(sel).tolist(), ln.take(sel).tolist())] if len(sel) else []
-        else:
-            queue = [(0.0, float(n), sel, l0.take(sel), ln.take(sel))]
+        uncertified = np.flatnonzero(bound_start + bound_end < motion.total)
+        if not len(uncertified):
+            return False
+        queue = [_Piece.of(0.0, float(motion.n), uncertified, bound_start, bound_end)]
+        active_list = active.tolist()
         head = 0
-        while head < len(queue):
-            ta, tb, sel, la, lb = queue[head]
+        while head < len(queue):  # breadth first
+            piece = queue[head]
             head += 1
-            if tb - ta < 1e-9:
-                names = self.cm.geometryObjects
-                pair = self.cm.collisionPairs[int(act[sel[0]])]
-                self.last_collision_pairs = [(names[pair.first].name, names[pair.second].name)]
+            if piece.tb - piece.ta < 1e-9:
+                self._name_collision(active_list[piece.pairs[0]])
                 return True  # touching: no positive bound
-            integer = tb - ta >= 2 and ta == int(ta) and tb == int(tb)
-            if integer:
-                tm = float((int(ta) + int(tb)) // 2)
-                q = qs[int(tm)]
+            tm, q = motion.middle(piece.ta, piece.tb)
+            if isinstance(piece.pairs, list):
+                children = self._split_few_pairs(motion, piece, tm, q, active_list)
             else:
-                tm = 0.5 * (ta + tb)
-                k = min(int(tm), n - 1)
-                q = pin.interpolate(model, qs[k], qs[k + 1], tm - k)
-                if follow is not None:
-                    q = follow(q)
-            ka, kb, km = min(int(ta), n - 1), min(int(tb), n - 1), min(int(tm), n - 1)
-            fa, fb, fm = ta - ka, tb - kb, tm - km
-            if isinstance(sel, list):  # a handful of pairs: plain floats beat numpy's per-call overhead
-                lm = self._bounds_few(q, [act[p] for p in sel])
-                if lm is None:
-                    return True
-                left, right = ([], [], [], []), ([], [], [], [])
-                for i, p in enumerate(sel):
-                    Lp, Bp = Lt[p], Bt[p]
-                    Aa, Am, Ab = Lp[ka] + fa * Bp[ka], Lp[km] + fm * Bp[km], Lp[kb] + fb * Bp[kb]
-                    # a pair stays to split while its bounds do not cover the piece and its bodies move
-                    # relative to each other by more than the resolution ``step`` along it (ends free)
-                    if la[i] + lm[i] < Am - Aa and Am - Aa > step:
-                        left[0].append(p)
-                        left[1].append(la[i])
-                        left[2].append(lm[i])
-                    if lm[i] + lb[i] < Ab - Am and Ab - Am > step:
-                        right[0].append(p)
-                        right[1].append(lm[i])
-                        right[2].append(lb[i])
-                if left[0]:
-                    queue.append((ta, tm, left[0], left[1], left[2]))
-                if right[0]:
-                    queue.append((tm, tb, right[0], right[1], right[2]))
-                continue
-            Aa = L[ka].take(sel) + fa * B[ka].take(sel)
-            Am = L[km].take(sel) + fm * B[km].take(sel)
-            Ab = L[kb].take(sel) + fb * B[kb].take(sel)
-            left_len, right_len = Am - Aa, Ab - Am
-            need = np.maximum(left_len - la, right_len - lb)
-            lm = self._lower_bounds(q, active.take(sel), need)
-            if lm is None:
+                children = self._split_many_pairs(motion, piece, tm, q, active)
+            if children is None:
                 return True
-            for a, b, keep in ((ta, tm, (la + lm < left_len) & (left_len > step)),
-                               (tm, tb, (lm + lb < right_len) & (right_len > step))):
-                child = np.flatnonzero(keep)
-                if not len(child):
-                    continue
-                lo, hi = (la, lm) if a == ta else (lm, lb)
-                if len(child) <= small:
-                    if Lt is None:
-                        Lt, Bt = L.T.tolist(), B.T.tolist()
-                    queue.append((a, b, sel.take(child).tolist(), lo.take(child).tolist(), hi.take(child).tolist()))
-                else:
-                    queue.append((a, b, sel.take(child), lo.take(child), hi.take(child)))
+            queue.extend(children)
         return False
+
+    def _split_few_pairs(self, motion: _PolylineMotion, piece: _Piece, tm: float, q: np.ndarray,
+                         active: list[int]) -> list[_Piece] | None:
+        """The halves of ``piece`` split at ``tm`` (configuration ``q``) that still need splitting,
+        for a handful of pairs (plain floats beat numpy's per-call overhead); None: ``q`` collides.
+
+        A pair stays to split on a half while its bounds do not cover the half and its bodies
+        move relative to each other by more than the resolution ``step`` along it.
+        """
+        bound_m = self._bounds_few(q, [active[p] for p in piece.pairs])
+        if bound_m is None:
+            return None
+        cumulative, segment = motion.per_pair()
+        (ka, fa), (km, fm), (kb, fb) = motion.locate(piece.ta), motion.locate(tm), motion.locate(piece.tb)
+        left, right = ([], [], []), ([], [], [])
+        step = self.step
+        for i, p in enumerate(piece.pairs):
+            cumulative_p, segment_p = cumulative[p], segment[p]
+            travel_a = cumulative_p[ka] + fa * segment_p[ka]
+            travel_m = cumulative_p[km] + fm * segment_p[km]
+            travel_b = cumulative_p[kb] + fb * segment_p[kb]
+            if piece.bound_a[i] + bound_m[i] < travel_m - travel_a and travel_m - travel_a > step:
+                left[0].append(p)
+                left[1].append(piece.bound_a[i])
+                left[2].append(bound_m[i])
+            if bound_m[i] + piece.bound_b[i] < travel_b - travel_m and travel_b - travel_m > step:
+                right[0].append(p)
+                right[1].append(bound_m[i])
+                right[2].append(piece.bound_b[i])
+        children = []
+        if left[0]:
+            children.append(_Piece(piece.ta, tm, *left))
+        if right[0]:
+            children.append(_Piece(tm, piece.tb, *right))
+        return children
+
+    def _split_many_pairs(self, motion: _PolylineMotion, piece: _Piece, tm: float, q: np.ndarray,
+                          active: np.ndarray) -> list[_Piece] | None:
+        """:meth:`_split_few_pairs` for many pairs, vectorized (spheres first, coal where they
+        prove too little to certify a half)."""
+        pairs = piece.pairs
+        travel_a, travel_m, travel_b = (motion.travel(t, pairs) for t in (piece.ta, tm, piece.tb))
+        left_length, right_length = travel_m - travel_a, travel_b - travel_m
+        need = np.maximum(left_length - piece.bound_a, right_length - piece.bound_b)
+        bound_m = self._lower_bounds(q, active.take(pairs), need)
+        if bound_m is None:
+            return None
+        step = self.step
+        children = []
+        for ta, tb, bound_a, bound_b, length in ((piece.ta, tm, piece.bound_a, bound_m, left_length),
+                                                  (tm, piece.tb, bound_m, piece.bound_b, right_length)):
+            keep = np.flatnonzero((bound_a + bound_b < length) & (length > step))
+            if len(keep):
+                children.append(_Piece.of(ta, tb, pairs.take(keep), bound_a.take(keep), bound_b.take(keep),
+                                          selected=True))
+        return children
+
+    def _name_collision(self, k: int) -> None:
+        """Record pair ``k`` as the colliding pair (:attr:`last_collision_pairs`)."""
+        pair = self.cm.collisionPairs[k]
+        names = self.cm.geometryObjects
+        self.last_collision_pairs = [(names[pair.first].name, names[pair.second].name)]
 
     def _bounds_few(self, q: np.ndarray, pairs: list[int]) -> list[float] | None:
         """coal's ``distance_lower_bound`` of a few pairs at ``q`` (None: one collides)."""
@@ -390,11 +390,90 @@ class PathValidator:
             if distance > _EXACT_MARGIN:
                 return distance - _EXACT_MARGIN
         if pin.computeCollision(cm, gdata, k):
-            pair = cm.collisionPairs[k]
-            names = cm.geometryObjects
-            self.last_collision_pairs = [(names[pair.first].name, names[pair.second].name)]
+            self._name_collision(k)
             return None
         return results[k].distance_lower_bound
+
+
+class _Piece(NamedTuple):
+    """A piece ``[ta, tb]`` of a polyline's parameter still to certify for some pairs.
+
+    ``pairs`` are positions into the validator's active pairs, ``bound_a`` / ``bound_b`` their
+    distance lower bounds at the piece's ends: plain lists for a handful of pairs, arrays for
+    more (:meth:`PathValidator._split_few_pairs` / :meth:`~PathValidator._split_many_pairs`).
+    """
+
+    ta: float
+    tb: float
+    pairs: list[int] | np.ndarray
+    bound_a: list[float] | np.ndarray
+    bound_b: list[float] | np.ndarray
+
+    @staticmethod
+    def of(ta: float, tb: float, pairs: np.ndarray, bound_a: np.ndarray, bound_b: np.ndarray,
+           selected: bool = False) -> _Piece:
+        """The piece for ``pairs`` (their bounds ``bound_a[pairs]``, or ``bound_a`` itself when
+        ``selected``), as lists when they are few."""
+        if not selected:
+            bound_a, bound_b = bound_a.take(pairs), bound_b.take(pairs)
+        if len(pairs) <= _SPHERES_FROM:
+            return _Piece(ta, tb, pairs.tolist(), bound_a.tolist(), bound_b.tolist())
+        return _Piece(ta, tb, pairs, bound_a, bound_b)
+
+
+class _PolylineMotion:
+    """How far the bodies of each active pair may move relative to each other along a polyline.
+
+    The polyline ``qs`` is parameterized by ``t`` in ``[0, n]``: ``qs[k]`` at ``t = k``, the
+    straight interpolation (objects put back on the leaf by ``follow``) in between. With ``M``
+    the (nv, active pairs) motion bound matrix, ``segment[k] = |difference(qs[k], qs[k+1])| @ M``
+    bounds the relative displacement of each pair's bodies along segment ``k`` and
+    ``cumulative[k]`` (the sum of the segments before ``k``) along ``qs[0] .. qs[k]``; the
+    displacement from ``qs[0]`` to parameter ``t`` is bounded by :meth:`travel`, linear inside a
+    segment, so that the relative motion along ``[ta, tb]`` is at most
+    ``travel(tb) - travel(ta)``.
+    """
+
+    def __init__(self, model, qs: list[np.ndarray], follow, motion_matrix: np.ndarray):
+        self.model, self.qs, self.follow = model, qs, follow
+        self.n = n = len(qs) - 1
+        if n == 1:
+            dq = np.abs(pin.difference(model, qs[0], qs[1]))[None, :]
+        else:
+            dq = np.abs(np.array([pin.difference(model, qs[k], qs[k + 1]) for k in range(n)]))
+        self.segment = dq @ motion_matrix  # (n, pairs)
+        self.cumulative = np.vstack([np.zeros((1, self.segment.shape[1])), np.cumsum(self.segment, axis=0)])
+        self.total = self.cumulative[n]
+        self._per_pair = None
+
+    def locate(self, t: float) -> tuple[int, float]:
+        """(segment index, parameter inside it) of the polyline parameter ``t``."""
+        k = min(int(t), self.n - 1)
+        return k, t - k
+
+    def travel(self, t: float, pairs: np.ndarray) -> np.ndarray:
+        """Bound of the relative displacement of ``pairs`` from ``qs[0]`` to parameter ``t``."""
+        k, f = self.locate(t)
+        return self.cumulative[k].take(pairs) + f * self.segment[k].take(pairs)
+
+    def per_pair(self) -> tuple[list[list[float]], list[list[float]]]:
+        """``cumulative`` and ``segment`` transposed to per-pair lists of floats (built once)."""
+        if self._per_pair is None:
+            self._per_pair = (self.cumulative.T.tolist(), self.segment.T.tolist())
+        return self._per_pair
+
+    def middle(self, ta: float, tb: float) -> tuple[float, np.ndarray]:
+        """The parameter splitting ``[ta, tb]`` and its configuration: the middle point of ``qs``
+        while the piece spans several, the interpolated (and followed) middle otherwise."""
+        if tb - ta >= 2 and ta == int(ta) and tb == int(tb):
+            tm = float((int(ta) + int(tb)) // 2)
+            return tm, self.qs[int(tm)]
+        tm = 0.5 * (ta + tb)
+        k, f = self.locate(tm)
+        q = pin.interpolate(self.model, self.qs[k], self.qs[k + 1], f)
+        if self.follow is not None:
+            q = self.follow(q)
+        return tm, q
 
 
 #: Geometry types whose pairs get coal's exact distance as their bound (GJK on two primitives).

@@ -30,6 +30,10 @@ class UnsafeCommand(TaskcError):
     """The controller produced a non-finite joint target: the run stops with the robot held where it is."""
 
 
+class InfeasibleStack(TaskcError):
+    """PlaCo found no solution satisfying the stack's hard constraints at this tick."""
+
+
 @dataclass
 class CommandGuard:
     """Clamp joint targets to position and velocity limits; refuse non-finite ones (module docstring)."""
@@ -100,9 +104,22 @@ class SegmentController:
     def ticks(self) -> int:
         return len(self.times)
 
+    def within_limits(self, robot: str, encoders: dict[str, float]) -> dict[str, float]:
+        """Encoder values clamped into the PlaCo model's joint limits.
+
+        A joint pushed a hair past its limit (contact, gravity) would make the hard limit
+        constraint infeasible; the solver starts from the nearest admissible value instead.
+        """
+        wrapper = self.robots[robot].wrapper
+        out = {}
+        for joint, value in encoders.items():
+            lower, upper = wrapper.get_joint_limits(joint)
+            out[joint] = float(min(max(value, lower), upper))
+        return out
+
     def _set_encoders(self, encoders: dict[str, dict[str, float]]) -> None:
         for name, robot in self.robots.items():
-            robot.set_joints(encoders[name])
+            robot.set_joints(self.within_limits(name, encoders[name]))
 
     def start(self, q_measured: np.ndarray, encoders: dict[str, dict[str, float]]) -> None:
         """Segment entry: the robots at their encoders, held frames at the measured grasps, frozen references."""
@@ -118,7 +135,11 @@ class SegmentController:
         k = min(k, self.ticks - 2)
         for name, stack in self.stacks.items():
             stack.refresh_held(q_measured, self.pose)
-            stack.step(k, q_measured, self.pose, encoders[name])
+            try:
+                stack.step(k, q_measured, self.pose, self.within_limits(name, encoders[name]))
+            except RuntimeError as error:  # PlaCo's QPError
+                raise InfeasibleStack(f"robot `{name}`, segment {self.segment.index} ({self.segment.transition})"
+                                      f", tick {k}: {error}") from None
         return np.array([self.robots[robot].wrapper.get_joint(joint) for robot, joint in self.command_map])
 
     def task_errors(self) -> dict[str, tuple[float, float]]:

@@ -79,6 +79,7 @@ class FailureCause(str, Enum):
     VISION_LOST = "vision_lost"
     #: Replanning (recovery) found no path.
     PLANNING_FAILED = "planning_failed"
+    CONTROL_INFEASIBLE = "control_infeasible"  # the stack's hard constraints admit no solution
 
 
 class _ReportModel(ArtifactModel):

@@ -174,6 +174,78 @@ def _drop_hook(sim: Simulation, bundle: Bundle, faults: list) -> Callable[[int, 
     return on_tick
 
 
+class VisionFeed:
+    """The run's vision (rendered or oracle) with the faults' noise, latency, extrinsics and dropout windows.
+
+    ``vision_noise`` (standard deviations and constant biases), ``vision_latency`` and
+    ``camera_extrinsic_error`` apply for the whole run; a ``vision_dropout`` applies inside
+    its window (``from_s``-``to_s`` of run time, or its ``segment``), the whole run without one.
+    """
+
+    def __init__(self, mode: str, sim: Simulation, faults: list, seed: int):
+        from taskc.run.vision import OracleVision, RenderedVision, VisionNoise
+
+        noise = {"seed": seed}
+        extrinsics: dict[str, pin.SE3] = {}
+        self.windows: list = []
+        cameras = [f"{r.name}/{r.camera.name}" for r in sim.world.spec.robots if r.camera is not None]
+        for fault in faults:
+            if isinstance(fault, fault_types.CameraExtrinsicError):
+                name = self._camera(fault.camera, cameras)
+                extrinsics[name] = pin.SE3(fault.rotation(), np.asarray(fault.offset_m, dtype=float))
+            elif isinstance(fault, (fault_types.VisionNoise, fault_types.VisionLatency, fault_types.VisionDropout)):
+                if fault.camera is not None and len(cameras) > 1:
+                    raise RunError(f"a `{fault.type}` fault for one camera ({fault.camera}) of several is not "
+                                   "supported: vision faults apply to every camera; drop `camera`")
+                if isinstance(fault, fault_types.VisionNoise):
+                    noise.update(position_sigma_m=fault.position_m, angle_sigma_rad=float(np.radians(fault.angle_deg)),
+                                 bias_position_m=tuple(fault.bias_position_m),
+                                 bias_rotation=tuple(np.radians(fault.bias_rotation_deg)))
+                elif isinstance(fault, fault_types.VisionLatency):
+                    noise["latency_s"] = fault.latency_s
+                else:
+                    self.windows.append(fault)
+        self.base = VisionNoise(**noise)
+        source = RenderedVision if mode == "render" else OracleVision
+        if mode == "render" and not cameras:
+            raise RunError(f"spec `{sim.world.spec.name}` has no camera: `--vision render` needs one "
+                           "(robots[].camera), or run with `--vision oracle` or `--no-vs`")
+        self.vision = source(sim, self.base, extrinsics)
+        self.sim = sim
+        self.segment = 0
+        self._dropout = 0.0
+
+    @staticmethod
+    def _camera(name: str, cameras: list[str]) -> str:
+        matches = [c for c in cameras if c == name or c.split("/", 1)[1] == name]
+        if len(matches) != 1:
+            raise RunError(f"camera `{name}` is {'ambiguous' if matches else 'not in the spec'} "
+                           f"(cameras: {', '.join(cameras) or 'none'})")
+        return matches[0]
+
+    def _dropout_now(self, t: float) -> float:
+        probability = 0.0
+        for window in self.windows:
+            inside = (window.segment is None or window.segment == self.segment) and \
+                (window.from_s is None or t >= window.from_s) and (window.to_s is None or t < window.to_s)
+            if inside:
+                probability = max(probability, window.probability)
+        return probability
+
+    def poll(self, t: float) -> list:
+        """The observations published by now (images taken at the cameras' rates)."""
+        dropout = self._dropout_now(t)
+        if dropout != self._dropout:
+            from dataclasses import replace
+
+            self.vision.set_noise(replace(self.base, dropout=dropout))
+            self._dropout = dropout
+        return self.vision.update()
+
+    def rates_hz(self) -> dict[str, float]:
+        return {camera.frame: float(camera.spec.rate_hz) for camera in self.vision.cameras}
+
+
 def _object_reports(world: World, sim: Simulation) -> list[ObjectReport]:
     goals = world.goal_object_poses()
     out = []
@@ -220,14 +292,17 @@ def run_bundle(bundle_dir: str | Path, options: RunOptions | None = None, out_di
     with Simulation(world, _sim_settings(options, faults)) as sim:
         sim.reset(_true_initial(world, bundle.segment_arrays(0)["q"][0], faults))
         _apply_friction_changes(sim, faults)
-        vision = None
-        if use_vision:
-            from taskc.run.vision import build_vision
+        vision = VisionFeed(options.vision, sim, faults, options.seed) if use_vision else None
+        drop = _drop_hook(sim, bundle, faults)
 
-            vision = build_vision(options.vision, world, sim, faults, options.seed)
+        def on_tick(index: int, k: int) -> None:
+            drop(index, k)
+            if vision is not None:
+                vision.segment = index
+
         supervisor = Supervisor(world, graph, bundle, sim, vision.poll if vision else (lambda t: []),
                                 use_vision=use_vision, settings=options.supervisor,
-                                on_tick=_drop_hook(sim, bundle, faults), on_grasp=_slip_hook(sim, bundle, faults))
+                                on_tick=on_tick, on_grasp=_slip_hook(sim, bundle, faults))
         log = supervisor.run(progress)
         wall = time.perf_counter() - started
         objects = _object_reports(world, sim)

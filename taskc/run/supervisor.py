@@ -36,7 +36,13 @@ import numpy as np
 import pinocchio as pin
 
 from taskc.control.bundle import Bundle, BundleSegment, GripperAction, RelativePoseTask
-from taskc.run.control import CommandGuard, SegmentController, UnsafeCommand, build_robots
+from taskc.run.control import (
+    CommandGuard,
+    InfeasibleStack,
+    SegmentController,
+    UnsafeCommand,
+    build_robots,
+)
 from taskc.run.estimation import Estimate, Estimator
 from taskc.run.report import FailureCause
 from taskc.run.sim import JointCommand, JointMeasurement, Simulation, SimulationBlowUp
@@ -150,11 +156,17 @@ class Supervisor:
                 if not self._segment(index, segment):
                     break
         except SimulationBlowUp as error:
-            self._fail(None, FailureCause.SIMULATION_BLOWUP, str(error))
+            self._fail(self._current, FailureCause.SIMULATION_BLOWUP, str(error))
         except UnsafeCommand as error:
-            self._fail(None, FailureCause.LIMIT_VIOLATION, str(error))
+            self._fail(self._current, FailureCause.LIMIT_VIOLATION, str(error))
+        except InfeasibleStack as error:
+            self._fail(self._current, FailureCause.CONTROL_INFEASIBLE, str(error))
         self._record(force=True)
         return self.log
+
+    @property
+    def _current(self) -> int | None:
+        return self.log.segments[-1].index if self.log.segments else None
 
     def _segment(self, index: int, segment: BundleSegment) -> bool:
         vs = segment.visual_servoing.used and self.use_vision
@@ -210,20 +222,24 @@ class Supervisor:
         positions = self.measurement.positions
         return {name: {joint: float(positions[k]) for k, joint in rows} for name, rows in self.robot_rows.items()}
 
-    def _tick_estimate(self, candidates: list[str]) -> None:
+    def _tick_estimate(self, candidates: list[str]) -> float:
+        """Poll vision, read the encoders, update the estimate; returns the wall time of the update alone."""
         observations = self.vision(self.sim.time) if self.use_vision else []
         self.measurement = self.sim.measure()
+        started = time.perf_counter()
         self.estimate = self.estimator.update(self.sim.time, self.measurement.positions, observations, candidates)
+        return time.perf_counter() - started
 
     def _control_tick(self, controller: SegmentController, k: int, candidates: list[str], log: SegmentLog) -> None:
+        """One tick; its wall time (estimation + PlaCo solve + guard, without rendering) goes to the log."""
+        estimation_s = self._tick_estimate(candidates)
         started = time.perf_counter()
-        self._tick_estimate(candidates)
         targets = controller.targets(k, self.estimate.q_measured, self._encoders())
         current = self.measurement.positions[self._commanded_rows]
         positions, velocities = self.guard.apply(targets, (targets - current) / self.dt)
         self.sim.apply(JointCommand(positions, velocities))
         self.log.commands += 1
-        self.log.tick_wall_s.append(time.perf_counter() - started)
+        self.log.tick_wall_s.append(estimation_s + time.perf_counter() - started)
         self._log_task_errors(controller, k, log)
         self.sim.step(self.dt)
         self._record()

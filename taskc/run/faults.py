@@ -54,7 +54,6 @@ from taskc.spec.yamlsource import DocPath, SourceMap, dotted, parse_yaml
 if TYPE_CHECKING:
     from taskc.world.world import World
 
-FAULTS_VERSION = 1
 FAULTS_SCHEMA_FILENAME = "taskc-faults.schema.json"
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]

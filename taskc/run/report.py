@@ -75,11 +75,12 @@ class FailureCause(str, Enum):
     LIMIT_VIOLATION = "limit_violation"
     #: The estimated state was not the segment's source state when it was to start.
     ENTRY_CHECK_FAILED = "entry_check_failed"
+    #: The controller's quadratic program had no solution (its hard tasks contradict).
+    CONTROL_INFEASIBLE = "control_infeasible"
     #: A visual-servoing task had no measurement for longer than allowed.
     VISION_LOST = "vision_lost"
     #: Replanning (recovery) found no path.
     PLANNING_FAILED = "planning_failed"
-    CONTROL_INFEASIBLE = "control_infeasible"  # the stack's hard constraints admit no solution
 
 
 class _ReportModel(ArtifactModel):

@@ -8,13 +8,22 @@ from typing import Annotated
 import typer
 
 from taskc.cli.app import app, guarded
-from taskc.errors import SpecError, TaskcError
+from taskc.errors import SpecError
 from taskc.spec.loader import load_spec
-from taskc.spec.starter import BUILT_IN, spec_name, starter_text
+from taskc.spec.starter import BUILT_IN, Starter, StarterError, spec_name, starter_text
 
 
-class InitError(TaskcError):
-    """``taskc init`` cannot write the spec asked for."""
+def _starter(robot: str, spec: Path) -> Starter:
+    """The built-in robot called ``robot``, else the robot of the URDF file at that path."""
+    if robot in BUILT_IN:
+        return BUILT_IN[robot]
+    urdf = Path(robot)
+    if urdf.suffix.lower() != ".urdf" or not urdf.is_file():
+        raise StarterError(f"unknown robot `{robot}`: give one of {', '.join(BUILT_IN)} "
+                           "or the path of a URDF file")
+    from taskc.world.reach import starter_for_urdf  # Pinocchio: only for this case
+
+    return starter_for_urdf(urdf, spec)
 
 
 @app.command()
@@ -33,11 +42,8 @@ def init(
     """
     with guarded():
         if spec.exists() and not force:
-            raise InitError(f"{spec} exists: pass --force to overwrite it, or give another file name")
-        if robot not in BUILT_IN:
-            raise InitError(f"unknown robot `{robot}`: give one of {', '.join(BUILT_IN)} "
-                            "or the path of a URDF file")
-        text = starter_text(BUILT_IN[robot], spec_name(spec.stem))
+            raise StarterError(f"{spec} exists: pass --force to overwrite it, or give another name")
+        text = starter_text(_starter(robot, spec), spec_name(spec.stem))
         spec.parent.mkdir(parents=True, exist_ok=True)
         spec.write_text(text, encoding="utf-8")
         typer.echo(f"wrote {spec} ({robot})")
@@ -45,5 +51,6 @@ def init(
             load_spec(spec)
         except SpecError as error:
             typer.echo(str(error), err=True)
-            raise InitError(f"{spec} was written but does not validate here: see above") from None
+            raise StarterError(f"{spec} was written but does not validate here: see above") \
+                from None
         typer.echo(f"next: taskc validate {spec}; taskc plan {spec} -o plan.json")

@@ -24,9 +24,16 @@ from __future__ import annotations
 
 import math
 import re
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
+from pathlib import Path
 
+from taskc.errors import TaskcError
 from taskc.spec.schema import spec_schema_path
+
+
+class StarterError(TaskcError):
+    """A starting spec cannot be written for the robot asked for."""
 
 
 @dataclass(frozen=True)
@@ -46,11 +53,12 @@ class Starter:
     about: str  # one comment line: where the model comes from
     urdf: str  # a file reference as a spec writes it
     gripper_link: str
-    gripper_position: tuple[float, float, float]  # gripper frame in the link frame (no rotation)
+    gripper_position: tuple[float, float, float]  # gripper frame origin in the link frame
     gripper_about: str  # comment on the gripper frame
     bodies: tuple[str, ...]
     ready: dict[str, float]
     srdf: str | None = None
+    gripper_orientation: tuple[float, float, float, float] | None = None  # [x, y, z, w]
     fingers: tuple[FingerJoint, ...] = ()
     cube: float = 0.05
     handle_height: float = 0.0
@@ -83,7 +91,8 @@ BUILT_IN: dict[str, Starter] = {
         urdf="pybullet_data:kuka_iiwa/model.urdf",
         gripper_link="lbr_iiwa_link_7",
         gripper_position=(0.0, 0.0, 0.045),
-        gripper_about="the flange face, z out of it: add your tool's length to z, its links to bodies",
+        gripper_about="the flange face, z out of it: add your tool's length to z, its links "
+                      "to bodies",
         bodies=("lbr_iiwa_link_7",),
         # Flange at (0.5, 0, 0.35), pointing down, arm in its vertical plane.
         ready={"lbr_iiwa_joint_1": 0.0, "lbr_iiwa_joint_2": 0.4784, "lbr_iiwa_joint_3": 0.0,
@@ -118,6 +127,41 @@ BUILT_IN: dict[str, Starter] = {
 _HALF_TURN_XY = repr(math.sqrt(0.5))
 
 
+def longest_chain(urdf: Path) -> list[str]:
+    """Links from a root of ``urdf`` to the end of its longest chain of joints (fixed ones count).
+
+    On a tie the chain met first in the file wins. For an arm this ends at its tool link
+    (or a finger): where ``taskc init`` puts the gripper of a robot it does not know.
+    """
+    try:
+        robot = ET.parse(urdf).getroot()
+    except (ET.ParseError, OSError) as error:
+        raise StarterError(f"{urdf}: cannot read it as a URDF ({error})") from None
+    children: dict[str, list[str]] = {}
+    has_parent: set[str] = set()
+    for joint in robot.findall("joint"):
+        parent, child = joint.find("parent"), joint.find("child")
+        if parent is None or child is None:
+            continue
+        children.setdefault(parent.get("link", ""), []).append(child.get("link", ""))
+        has_parent.add(child.get("link", ""))
+    roots = [link.get("name", "") for link in robot.findall("link")
+             if link.get("name", "") not in has_parent]
+    if not roots:
+        raise StarterError(f"{urdf}: no <link> without a parent joint (not a URDF tree?)")
+
+    def deepest(link: str, seen: frozenset[str]) -> list[str]:
+        best: list[str] = []
+        for child in children.get(link, []):
+            if child not in seen:
+                chain = deepest(child, seen | {child})
+                best = chain if len(chain) > len(best) else best
+        return [link, *best]
+
+    chains = [deepest(root, frozenset({root})) for root in roots]
+    return max(chains, key=len)
+
+
 def spec_name(stem: str) -> str:
     """A valid spec ``name`` from a file stem: other characters become ``_``."""
     name = re.sub(r"[^A-Za-z0-9_\-]", "_", stem)[:64]
@@ -132,6 +176,12 @@ def _num(value: float) -> str:
 
 def _vec(values) -> str:
     return "[" + ", ".join(_num(v) for v in values) + "]"
+
+
+def _pose(position, orientation) -> str:
+    if orientation is None:
+        return f"{{position: {_vec(position)}}}"
+    return f"{{position: {_vec(position)}, orientation: {_vec(orientation)}}}"
 
 
 def _joints(values: dict[str, float], indent: int) -> str:
@@ -152,14 +202,14 @@ def _robot_section(s: Starter) -> str:
         "      - name: gripper",
         f"        link: {s.gripper_link}",
         f"        # {s.gripper_about}",
-        f"        pose: {{position: {_vec(s.gripper_position)}}}",
+        f"        pose: {_pose(s.gripper_position, s.gripper_orientation)}",
         "        clearance: 0.05  # the gripper's part of the pregrasp distance",
         f"        bodies: [{', '.join(s.bodies)}]",
     ]
     if s.fingers:
         lines.append("        joints:")
-        lines += [f"          - {{joint: {f.joint}, open: {_num(f.open)}, closed: {_num(f.closed)}}}"
-                  for f in s.fingers]
+        lines += [f"          - {{joint: {f.joint}, open: {_num(f.open)}, "
+                  f"closed: {_num(f.closed)}}}" for f in s.fingers]
     return "\n".join(lines)
 
 
@@ -206,20 +256,19 @@ def _environment_section(s: Starter) -> str:
 def _task_section(s: Starter) -> str:
     z = s.cube / 2
     a, b = (s.object_x, -s.object_dy, z), (s.object_x, s.object_dy, z)
+    ready = [f"      {s.robot}:", _joints(s.ready, 8)] if s.ready else [f"      {s.robot}: {{}}"]
     return "\n".join([
         "task:",
         "  initial:",
-        "    robots:",
-        f"      {s.robot}:  # the ready configuration: gripper above the table, pointing down",
-        _joints(s.ready, 8),
+        "    robots:  # the ready configuration: gripper above the table, pointing down",
+        *ready,
         "    objects:",
         f"      cube: {{pose: {{position: {_vec(a)}}}}}  # A, resting on the table",
         "  goal:",
         "    objects:",
         f"      cube: {{pose: {{position: {_vec(b)}}}}}  # B",
         "    robots:  # back to the ready configuration once the cube is placed",
-        f"      {s.robot}:",
-        _joints(s.ready, 8),
+        *ready,
     ])
 
 

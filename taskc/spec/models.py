@@ -256,21 +256,66 @@ class ContactSurface(StrictModel):
     polygon: Annotated[list[Vec3], Field(min_length=3)] = Field(description="Vertices in the parent frame, in order.")
 
 
+class Friction(StrictModel):
+    """Contact friction coefficients of a body, as the physics simulation applies them.
+
+    PyBullet combines the two bodies of a contact by multiplying their ``lateral``
+    coefficients; ``spinning`` and ``rolling`` (m: torque per unit normal force about
+    the contact normal, resp. tangent) enter as ``a.spinning * b.lateral + a.lateral * b.spinning``.
+    """
+
+    lateral: float = Field(default=1.0, ge=0, description="Coulomb friction coefficient (dimensionless).")
+    spinning: float = Field(default=0.001, ge=0, description="Torsional friction about the contact normal (m).")
+    rolling: float = Field(default=0.0, ge=0, description="Rolling friction (m).")
+
+
+def _check_principal_moments(moments: list[float] | None) -> list[float] | None:
+    """Principal moments of inertia must be > 0 and each at most the sum of the other two."""
+    if moments is None:
+        return None
+    if any(m <= 0 for m in moments):
+        raise ValueError("principal moments of inertia must be > 0 (kg m^2)")
+    total = sum(moments)
+    if any(m > total - m + 1e-12 * total for m in moments):
+        raise ValueError("principal moments of inertia violate the triangle inequality "
+                         "(each must be at most the sum of the other two): no rigid body has them")
+    return moments
+
+
 class Object(StrictModel):
-    """A movable rigid object: a URDF, or a primitive ``shape`` with a ``mass``."""
+    """A movable rigid object: a URDF, or a primitive ``shape`` with a ``mass``.
+
+    Physics (used by the simulation only): a shape's ``inertia`` defaults to that of a
+    solid of uniform density (a mesh: the box of its bounds); a URDF object takes mass
+    and inertia from its ``<inertial>``. ``friction`` defaults to :class:`Friction`'s
+    values for a shape and to the URDF's own ``<contact>`` values for a URDF.
+    """
 
     name: Name
     urdf: str | None = None
     shape: Shape | None = None
-    mass: float = Field(default=0.1, gt=0)
+    mass: float = Field(default=0.1, gt=0, description="Mass (kg) of a shape.")
+    inertia: Vec3 | None = Field(
+        default=None, description="Principal moments of inertia (kg m^2) of a shape about its frame's axes "
+                                  "through its centre (default: a uniform solid of the shape).")
+    friction: Friction | None = Field(
+        default=None, description="Contact friction (default: lateral 1.0, spinning 0.001, rolling 0 for a shape; "
+                                  "the URDF's own for a URDF).")
     handles: list[Handle] = Field(default_factory=list)
     contact_surfaces: list[ContactSurface] = Field(default_factory=list)
     tags: list[Tag] = Field(default_factory=list)
+
+    @field_validator("inertia")
+    @classmethod
+    def _physical_inertia(cls, v):
+        return _check_principal_moments(v)
 
     @model_validator(mode="after")
     def _one_geometry(self):
         if (self.urdf is None) == (self.shape is None):
             raise ValueError("give exactly one of `urdf` or `shape`")
+        if self.urdf is not None and self.inertia is not None:
+            raise ValueError("`inertia` is for a shape: a URDF object's inertia comes from its <inertial>")
         return self
 
 
@@ -284,6 +329,9 @@ class Obstacle(StrictModel):
     urdf: str | None = None
     shape: Shape | None = None
     pose: Pose = Field(default_factory=Pose, description="Obstacle frame in the world frame.")
+    friction: Friction | None = Field(
+        default=None, description="Contact friction of the obstacle and so of the surfaces it carries (default: "
+                                  "lateral 1.0, spinning 0.001, rolling 0 for a shape; the URDF's own for a URDF).")
 
     @model_validator(mode="after")
     def _one_geometry(self):

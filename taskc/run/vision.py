@@ -1,0 +1,383 @@
+"""Vision: the spec's cameras see AprilTags and publish their poses, with noise, latency and dropout.
+
+Output message: :class:`TagObservation` ``(t, camera, tag_id, T_camera_tag)``: the pose of
+a tag's frame (:mod:`taskc.run.tags`: z out of the face) in the *OpenCV camera frame*
+(z along the optical axis, x right, y down in the image) at ``t``, the time the image was
+taken. It is published ``latency_s`` later.
+
+Two sources with that output, named as such wherever they are used:
+
+* :class:`RenderedVision`: each camera's image is rendered by PyBullet's TinyRenderer at
+  the camera's rate, with the tags textured where the spec puts them, and a real detector
+  (pupil-apriltags) finds them. Its errors are those of rendering + detection (a
+  pose-dependent bias, mm at 0.5 m), plus the noise settings when any.
+* :class:`OracleVision`: the true pose from the simulation, for every tag the camera could
+  see (inside the image, facing the camera, at least ``min_tag_pixels`` wide, not
+  occluded: rays from the camera to the tag's centre and corners reach it), plus the
+  noise settings. No rendering: for campaigns.
+
+Rendering. The camera's true pose ``T_world_camera`` (its link's pose, the spec's mount,
+then the extrinsic error ``E``: ``T_world_link · T_link_camera · E``) gives the OpenGL view
+matrix of ``T_world_gl = T_world_camera · diag(1, -1, -1)``. The projection matrix puts the
+principal point at the spec's ``(cx, cy)``: TinyRenderer's symmetric frustum centres on
+``(W/2 + 1/2, H/2 - 1/2)`` in OpenCV pixel coordinates, so the frustum is shifted by the
+difference. The detector's tag frame (x right, y down, z into the tag) is the spec's
+turned by π about x.
+
+Noise (:class:`VisionNoise`), in camera axes, per (camera, tag): a measured pose ``(p, R)``
+becomes ``(p + b_p + w_p, exp(b_r + w_r) R)`` where ``w`` is white (a new draw per image)
+and ``b`` a slowly varying bias: a first-order Gauss-Markov process of correlation time
+``bias_time_s`` (``b ← a b + sqrt(1 - a²) σ n``, ``a = exp(-Δt/τ)``), plus the constant
+``bias_position_m`` / ``bias_rotation``. A depth term adds ``σ_z = depth_px · z² / (fx · s)``
+along the optical axis (``z`` the tag's depth, ``s`` its size: the error of a corner
+localisation of ``depth_px`` pixels). Angles are RMS angles (each axis gets ``σ/√3``).
+Dropout: each image independently yields nothing with probability ``dropout``.
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+import pybullet
+
+from taskc.run.sim import Simulation, SimulationError
+from taskc.run.tags import FAMILY, TagDecals, TagPlacement, tag_placements
+from taskc.spec.models import Camera
+
+#: OpenGL camera axes in OpenCV camera axes (x right; y up vs down; z backwards vs forwards).
+GL_FROM_CV = pin.SE3(np.diag([1.0, -1.0, -1.0]), np.zeros(3))
+#: The detector's tag frame (x right, y down, z into the tag) in the spec's (z out of the face).
+DETECTOR_TAG_FROM_SPEC = pin.SE3(np.diag([1.0, -1.0, -1.0]), np.zeros(3))
+
+
+@dataclass(frozen=True)
+class TagObservation:
+    """Tag ``tag_id`` seen by ``camera`` (its world frame name, ``<robot>/<camera>``) in an image taken at ``t``.
+
+    ``T_camera_tag``: the tag frame in the OpenCV camera frame (z forward, x right, y down).
+    """
+
+    t: float
+    camera: str
+    tag_id: int
+    T_camera_tag: pin.SE3
+
+
+@dataclass(frozen=True)
+class VisionNoise:
+    """Errors added to every measured tag pose (module docstring for the model); all zero: none.
+
+    Positions in m per camera axis, angles as RMS rotation angles in rad, ``bias_rotation``
+    a rotation vector (rad). ``seed`` seeds every draw (noise and dropout), per camera.
+    """
+
+    position_sigma_m: float = 0.0
+    angle_sigma_rad: float = 0.0
+    bias_position_sigma_m: float = 0.0
+    bias_angle_sigma_rad: float = 0.0
+    bias_time_s: float = 2.0
+    bias_position_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    bias_rotation: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    depth_px: float = 0.0
+    latency_s: float = 0.0
+    dropout: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self):
+        for name in ("position_sigma_m", "angle_sigma_rad", "bias_position_sigma_m", "bias_angle_sigma_rad",
+                     "depth_px", "latency_s"):
+            if not getattr(self, name) >= 0:
+                raise SimulationError(f"VisionNoise.{name} must be >= 0, got {getattr(self, name)}")
+        if not self.bias_time_s > 0:
+            raise SimulationError(f"VisionNoise.bias_time_s must be > 0, got {self.bias_time_s}")
+        if not 0 <= self.dropout <= 1:
+            raise SimulationError(f"VisionNoise.dropout is a probability in [0, 1], got {self.dropout}")
+
+
+@dataclass(frozen=True)
+class CameraModel:
+    """A spec camera: its world frame name, intrinsics, rate and clipping, and extrinsic error ``E``."""
+
+    frame: str
+    spec: Camera
+    extrinsic_error: pin.SE3 = field(default_factory=pin.SE3.Identity)
+
+    @property
+    def K(self) -> np.ndarray:
+        i = self.spec.intrinsics
+        return np.array([[i.fx, 0.0, i.cx], [0.0, i.fy, i.cy], [0.0, 0.0, 1.0]])
+
+
+def spec_cameras(sim: Simulation, extrinsic_errors: dict[str, pin.SE3] | None = None) -> list[CameraModel]:
+    """Every camera of the spec, with ``extrinsic_errors`` (by camera frame name) where given."""
+    errors = dict(extrinsic_errors or {})
+    cameras = [CameraModel(f"{robot.name}/{robot.camera.name}", robot.camera,
+                           errors.pop(f"{robot.name}/{robot.camera.name}", pin.SE3.Identity()))
+               for robot in sim.world.spec.robots if robot.camera is not None]
+    if errors:
+        raise SimulationError(f"extrinsic errors name unknown cameras: {', '.join(sorted(errors))} "
+                              f"(cameras: {', '.join(c.frame for c in cameras) or 'none'})")
+    return cameras
+
+
+def view_matrix(T_world_camera: pin.SE3) -> list[float]:
+    """PyBullet's (column-major OpenGL) view matrix of an OpenCV camera at ``T_world_camera``."""
+    T_gl_world = (T_world_camera * GL_FROM_CV).inverse()
+    return T_gl_world.homogeneous.flatten(order="F").tolist()
+
+
+def projection_matrix(camera: Camera) -> list[float]:
+    """PyBullet's (column-major OpenGL) projection matrix of ``camera``'s pinhole intrinsics.
+
+    ``P[0,2] = -2 (cx - W/2 - 1/2) / W`` and ``P[1,2] = 2 (cy - H/2 + 1/2) / H`` move
+    TinyRenderer's principal point from ``(W/2 + 1/2, H/2 - 1/2)`` to ``(cx, cy)``.
+    """
+    i, near, far = camera.intrinsics, camera.near, camera.far
+    width, height = i.width, i.height
+    matrix = np.array([
+        [2 * i.fx / width, 0.0, -2 * (i.cx - width / 2 - 0.5) / width, 0.0],
+        [0.0, 2 * i.fy / height, 2 * (i.cy - height / 2 + 0.5) / height, 0.0],
+        [0.0, 0.0, -(far + near) / (far - near), -2 * far * near / (far - near)],
+        [0.0, 0.0, -1.0, 0.0],
+    ])
+    return matrix.flatten(order="F").tolist()
+
+
+class _NoiseModel:
+    """The errors of :class:`VisionNoise` for one camera: its random stream and a bias state per tag."""
+
+    def __init__(self, noise: VisionNoise, camera_index: int):
+        self.noise = noise
+        self.rng = np.random.default_rng([noise.seed, camera_index])
+        self.bias: dict[int, tuple[float, np.ndarray]] = {}  # tag -> (time of last draw, 6-vector)
+
+    def drop_image(self) -> bool:
+        return self.noise.dropout > 0 and bool(self.rng.random() < self.noise.dropout)
+
+    def _sigmas(self, bias: bool) -> np.ndarray:
+        noise = self.noise
+        position, angle = ((noise.bias_position_sigma_m, noise.bias_angle_sigma_rad) if bias
+                           else (noise.position_sigma_m, noise.angle_sigma_rad))
+        return np.repeat([position, angle / math.sqrt(3.0)], 3)
+
+    def _bias(self, tag_id: int, t: float) -> np.ndarray:
+        """The Gauss-Markov bias of ``tag_id`` at ``t`` (first use: a draw from its stationary law)."""
+        sigma = self._sigmas(bias=True)
+        previous = self.bias.get(tag_id)
+        if previous is None:
+            value = sigma * self.rng.standard_normal(6)
+        else:
+            decay = math.exp(-(t - previous[0]) / self.noise.bias_time_s)
+            value = decay * previous[1] + math.sqrt(1.0 - decay * decay) * sigma * self.rng.standard_normal(6)
+        self.bias[tag_id] = (t, value)
+        return value
+
+    def perturb(self, t: float, tag_id: int, T_camera_tag: pin.SE3, size: float, fx: float) -> pin.SE3:
+        noise = self.noise
+        error = self._bias(tag_id, t) + self._sigmas(bias=False) * self.rng.standard_normal(6)
+        position = T_camera_tag.translation + error[:3] + np.asarray(noise.bias_position_m)
+        if noise.depth_px > 0:
+            depth = T_camera_tag.translation[2]
+            position[2] += noise.depth_px * depth * depth / (fx * size) * self.rng.standard_normal()
+        rotation = pin.exp3(error[3:]) @ pin.exp3(np.asarray(noise.bias_rotation)) @ T_camera_tag.rotation
+        return pin.SE3(rotation, position)
+
+
+class _Vision:
+    """What both sources share: the cameras' schedule, noise, dropout and latency queue."""
+
+    def __init__(self, sim: Simulation, noise: VisionNoise | None = None,
+                 extrinsic_errors: dict[str, pin.SE3] | None = None):
+        self.sim = sim
+        self.cameras = spec_cameras(sim, extrinsic_errors)
+        self.placements: dict[int, TagPlacement] = {p.tag_id: p for p in tag_placements(sim.world.spec)}
+        self._next_frame = [0] * len(self.cameras)  # index n of each camera's next image
+        self._pending: deque[tuple[float, TagObservation]] = deque()
+        self.set_noise(noise or VisionNoise())
+
+    def set_noise(self, noise: VisionNoise) -> None:
+        """Change the noise settings from now on (a new seed restarts the random streams and biases)."""
+        models = getattr(self, "_noise_models", None)
+        if models is None or noise.seed != self.noise.seed:
+            models = [_NoiseModel(noise, k) for k in range(len(self.cameras))]
+        for model in models:
+            model.noise = noise
+        self.noise, self._noise_models = noise, models
+
+    def camera_pose(self, camera: CameraModel) -> pin.SE3:
+        """True ``T_world_camera`` (extrinsic error included)."""
+        return self.sim.frame_pose(camera.frame) * camera.extrinsic_error
+
+    def update(self) -> list[TagObservation]:
+        """Take the images due at the simulation's time; return the observations published by now.
+
+        Camera ``k`` takes its ``n``-th image at the first call with ``t >= n / rate_hz``
+        (images due while no call came are skipped); an image's observations are published
+        ``latency_s`` after ``t``, in the order they were taken.
+        """
+        t = self.sim.time
+        for k, camera in enumerate(self.cameras):
+            rate = camera.spec.rate_hz
+            if t * rate + 1e-9 < self._next_frame[k]:
+                continue
+            self._next_frame[k] = math.floor(t * rate + 1e-9) + 1
+            noise_model = self._noise_models[k]
+            if noise_model.drop_image():
+                continue
+            for tag_id, T_camera_tag in self._measure(camera):
+                placement = self.placements[tag_id]
+                noisy = noise_model.perturb(t, tag_id, T_camera_tag, placement.size, camera.spec.intrinsics.fx)
+                self._pending.append((t + self.noise.latency_s, TagObservation(t, camera.frame, tag_id, noisy)))
+        published = []
+        while self._pending and self._pending[0][0] <= t + 1e-12:
+            published.append(self._pending.popleft()[1])
+        return published
+
+    def _measure(self, camera: CameraModel) -> list[tuple[int, pin.SE3]]:
+        raise NotImplementedError
+
+    def true_tag_pose(self, camera: CameraModel, tag_id: int) -> pin.SE3:
+        """True ``T_camera_tag`` of ``tag_id`` in ``camera`` now (ground truth, for the oracle and for tests)."""
+        return self.camera_pose(camera).inverse() * self.sim.frame_pose(self.placements[tag_id].frame)
+
+
+def _free_detector(detector) -> None:
+    """Free a pupil-apriltags detector in the right order: the detector, then its tag families.
+
+    pupil-apriltags 1.0.4's own ``__del__`` frees the families first while the detector
+    still points to them, which crashes the process now and then (a use after free); once
+    this ran, that ``__del__`` has nothing left to do.
+    """
+    libc = detector.libc
+    libc.apriltag_detector_destroy.restype = None
+    libc.apriltag_detector_destroy(detector.tag_detector_ptr)
+    for family in detector.tag_families.values():
+        libc.tag36h11_destroy.restype = None
+        libc.tag36h11_destroy(family)
+    detector.tag_detector_ptr = None
+
+
+class RenderedVision(_Vision):
+    """Tags detected by pupil-apriltags in images rendered by PyBullet's TinyRenderer (module docstring).
+
+    ``max_hamming``: bit errors accepted in a decoded tag; ``min_decision_margin``: the
+    detector's confidence below which a detection is dropped.
+    """
+
+    def __init__(self, sim: Simulation, noise: VisionNoise | None = None,
+                 extrinsic_errors: dict[str, pin.SE3] | None = None,
+                 max_hamming: int = 0, min_decision_margin: float = 20.0):
+        super().__init__(sim, noise, extrinsic_errors)
+        if not self.cameras:
+            raise SimulationError(f"spec `{sim.world.spec.name}` has no camera: rendered vision needs one "
+                                  "(robots[].camera), or use the oracle vision")
+        self.decals = TagDecals(sim.client, list(self.placements.values()))
+        import pupil_apriltags
+
+        self.detector = pupil_apriltags.Detector(families=FAMILY, nthreads=1, quad_decimate=1.0)
+        weakref.finalize(self, _free_detector, self.detector)
+        self.max_hamming, self.min_decision_margin = max_hamming, min_decision_margin
+        self._projections = [projection_matrix(c.spec) for c in self.cameras]
+
+    def render(self, camera: CameraModel) -> np.ndarray:
+        """The camera's grey image now (``H x W`` uint8), tags in place."""
+        self.decals.place(self.sim.frame_pose)
+        intrinsics = camera.spec.intrinsics
+        _, _, rgba, _, _ = pybullet.getCameraImage(
+            intrinsics.width, intrinsics.height, view_matrix(self.camera_pose(camera)),
+            self._projections[self.cameras.index(camera)], renderer=pybullet.ER_TINY_RENDERER,
+            flags=pybullet.ER_NO_SEGMENTATION_MASK, shadow=0, physicsClientId=self.sim.client)
+        rgb = np.reshape(rgba, (intrinsics.height, intrinsics.width, 4))[:, :, :3].astype(np.float32)
+        return (rgb @ np.array([0.299, 0.587, 0.114], dtype=np.float32)).astype(np.uint8)
+
+    def detect(self, camera: CameraModel, image: np.ndarray) -> list[tuple[int, pin.SE3]]:
+        """Known tags found in ``image``: ``(tag_id, T_camera_tag)`` (spec tag frame, OpenCV camera frame).
+
+        The detector estimates each pose for a tag of edge 1; the translation scales with the
+        true edge (the pose problem is invariant to scale), so one call serves every size.
+        """
+        i = camera.spec.intrinsics
+        found = []
+        for detection in self.detector.detect(image, estimate_tag_pose=True,
+                                              camera_params=(i.fx, i.fy, i.cx, i.cy), tag_size=1.0):
+            placement = self.placements.get(detection.tag_id)
+            if placement is None or detection.hamming > self.max_hamming \
+                    or detection.decision_margin < self.min_decision_margin:
+                continue
+            T_camera_detector = pin.SE3(np.asarray(detection.pose_R),
+                                        placement.size * np.asarray(detection.pose_t).reshape(3))
+            found.append((detection.tag_id, T_camera_detector * DETECTOR_TAG_FROM_SPEC))
+        return found
+
+    def _measure(self, camera: CameraModel) -> list[tuple[int, pin.SE3]]:
+        return self.detect(camera, self.render(camera))
+
+
+class OracleVision(_Vision):
+    """True tag poses of the tags a camera could see, plus the noise settings; no rendering.
+
+    A tag is seen when its black square is inside the image (with ``margin_px``), in front
+    of the camera within its clipping range, at most ``max_view_angle_rad`` from facing it,
+    its shortest projected edge at least ``min_tag_pixels`` long, and not occluded.
+    """
+
+    def __init__(self, sim: Simulation, noise: VisionNoise | None = None,
+                 extrinsic_errors: dict[str, pin.SE3] | None = None,
+                 min_tag_pixels: float = 15.0, max_view_angle_rad: float = math.radians(75.0),
+                 margin_px: float = 2.0):
+        super().__init__(sim, noise, extrinsic_errors)
+        self.min_tag_pixels, self.max_view_angle_rad, self.margin_px = min_tag_pixels, max_view_angle_rad, margin_px
+
+    def _measure(self, camera: CameraModel) -> list[tuple[int, pin.SE3]]:
+        T_world_camera = self.camera_pose(camera)
+        seen = []
+        for tag_id, placement in self.placements.items():
+            T_world_tag = self.sim.frame_pose(placement.frame)
+            T_camera_tag = T_world_camera.inverse() * T_world_tag
+            if self.visible(camera, T_world_camera, T_camera_tag, placement.size):
+                seen.append((tag_id, T_camera_tag))
+        return seen
+
+    def visible(self, camera: CameraModel, T_world_camera: pin.SE3, T_camera_tag: pin.SE3, size: float) -> bool:
+        """Whether a tag of edge ``size`` at ``T_camera_tag`` would be detected (see the class docstring)."""
+        half = size / 2
+        corners = np.array([[-half, -half, 0.0], [half, -half, 0.0], [half, half, 0.0], [-half, half, 0.0]])
+        points = corners @ T_camera_tag.rotation.T + T_camera_tag.translation
+        spec = camera.spec
+        if np.any(points[:, 2] < spec.near) or np.any(points[:, 2] > spec.far):
+            return False
+        to_tag = T_camera_tag.translation / np.linalg.norm(T_camera_tag.translation)
+        if -to_tag @ T_camera_tag.rotation[:, 2] < math.cos(self.max_view_angle_rad):
+            return False
+        pixels = points @ camera.K.T
+        pixels = pixels[:, :2] / pixels[:, 2:]
+        i, margin = spec.intrinsics, self.margin_px
+        if np.any(pixels < margin) or np.any(pixels[:, 0] > i.width - 1 - margin) \
+                or np.any(pixels[:, 1] > i.height - 1 - margin):
+            return False
+        edges = np.linalg.norm(pixels - np.roll(pixels, 1, axis=0), axis=1)
+        if edges.min() < self.min_tag_pixels:
+            return False
+        return self._unoccluded(T_world_camera, T_camera_tag, corners)
+
+    def _unoccluded(self, T_world_camera: pin.SE3, T_camera_tag: pin.SE3, corners: np.ndarray) -> bool:
+        """Rays from the camera to the tag's centre and (slightly inset) corners reach them.
+
+        A ray may only hit something within 1 mm of its target (the face the tag lies on).
+        """
+        T_world_tag = T_world_camera * T_camera_tag
+        targets = np.vstack([np.zeros(3), 0.9 * corners]) @ T_world_tag.rotation.T + T_world_tag.translation
+        origin = T_world_camera.translation
+        results = pybullet.rayTestBatch([origin.tolist()] * len(targets), targets.tolist(),
+                                        physicsClientId=self.sim.client)
+        for target, (body, _link, fraction, *_rest) in zip(targets, results):
+            length = float(np.linalg.norm(target - origin))
+            if body >= 0 and fraction < 1.0 - 1e-3 / length:
+                return False
+        return True
+

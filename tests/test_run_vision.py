@@ -1,0 +1,199 @@
+"""Vision: tags rendered and detected where they are; the oracle's noise, dropout and latency as set."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from taskc.run.sim import JointCommand, Simulation, SimulationError
+from taskc.run.tags import BLACK_BITS, IMAGE_BITS, PIXELS_PER_BIT, tag_image, tag_placements
+from taskc.run.vision import OracleVision, RenderedVision, VisionNoise
+from taskc.spec.loader import load_spec_text
+from taskc.world import build_world
+from test_run_sim import solve_ik
+
+ROOT = Path(__file__).resolve().parent.parent
+PICK_PLACE = ROOT / "specs" / "panda_pick_place.yaml"
+HPP_BOX = ROOT / "specs" / "hpp_panda_box.yaml"
+ARM = np.arange(7)
+
+
+@pytest.fixture(scope="module")
+def world():
+    return build_world(PICK_PLACE)
+
+
+def pregrasp(world, distance: float) -> np.ndarray:
+    """The arm above the cube's handle ``top_x``, the gripper ``distance`` back along the approach axis."""
+    q = world.initial_configuration()
+    handle = world.frame_pose(q, "cube/top_x")
+    return solve_ik(world, q, "panda/gripper", handle * pin.SE3(np.eye(3), np.array([0.0, 0.0, -distance])), ARM)
+
+
+def looking_down(world, height: float, yaw: float) -> np.ndarray:
+    """The wrist camera ``height`` above the cube's tag, looking straight at it, turned ``yaw`` about its axis."""
+    q = world.initial_configuration()
+    tag = world.frame_pose(q, "cube/tag0")
+    T_tag_camera = pin.SE3(pin.rpy.rpyToMatrix(math.pi, 0.0, yaw), np.array([0.0, 0.0, height]))
+    return solve_ik(world, q, "panda/wrist_camera", tag * T_tag_camera, ARM)
+
+
+def pose_error(measured: pin.SE3, true: pin.SE3) -> tuple[float, float]:
+    """Position (m) and rotation angle (rad) of ``measured`` relative to ``true``."""
+    relative = true.inverse() * measured
+    return float(np.linalg.norm(measured.translation - true.translation)), float(np.linalg.norm(
+        pin.log3(relative.rotation)))
+
+
+def test_tag_image_is_the_official_layout():
+    image = tag_image(0)
+    bit = PIXELS_PER_BIT
+    assert image.shape == (IMAGE_BITS * bit, IMAGE_BITS * bit)
+    assert np.all(image[:bit] == 255) and np.all(image[:, -bit:] == 255)  # the quiet zone
+    assert np.all(image[bit:2 * bit, bit:(BLACK_BITS + 1) * bit] == 0)  # the black border
+    assert not np.array_equal(image, tag_image(1))
+
+
+def test_tags_are_placed_where_the_spec_puts_them(world):
+    (placement,) = tag_placements(world.spec)
+    assert (placement.tag_id, placement.size, placement.frame) == (0, 0.04, "cube/tag0")
+
+
+@pytest.mark.parametrize("configuration, tolerance", [
+    (lambda w: pregrasp(w, 0.075), 2e-3),  # the pregrasp: the tag about 13 cm ahead, low in the image
+    (lambda w: looking_down(w, 0.3, 0.5), 4e-3),
+], ids=["pregrasp", "above-0.3m"])
+def test_rendered_tag_is_detected_at_its_true_pose(world, configuration, tolerance):
+    with Simulation(world) as sim:
+        sim.reset(configuration(world))
+        vision = RenderedVision(sim)
+        (camera,) = vision.cameras
+        image = vision.render(camera)
+        assert image.shape == (480, 640) and image.dtype == np.uint8
+        (detection,) = vision.detect(camera, image)
+        tag_id, T_camera_tag = detection
+        position, angle = pose_error(T_camera_tag, vision.true_tag_pose(camera, 0))
+        assert tag_id == 0 and position < tolerance and angle < 0.05, (position, angle)
+
+
+def test_off_centre_principal_point_is_rendered_where_the_intrinsics_say():
+    text = PICK_PLACE.read_text().replace("cx: 320.5, cy: 239.5", "cx: 290.0, cy: 270.0")
+    world = build_world(load_spec_text(text, PICK_PLACE))
+    with Simulation(world) as sim:
+        sim.reset(looking_down(world, 0.3, 0.0))
+        vision = RenderedVision(sim)
+        (camera,) = vision.cameras
+        (detection,) = vision.detect(camera, vision.render(camera))
+        position, _ = pose_error(detection[1], vision.true_tag_pose(camera, 0))
+        assert position < 4e-3
+
+
+def test_oracle_and_rendering_agree_on_visibility(world):
+    with Simulation(world) as sim:
+        rendered, oracle = RenderedVision(sim), OracleVision(sim)
+        (camera,) = rendered.cameras
+        for distance in (0.075, 0.15):  # at 15 cm the tag has left the bottom of the image
+            sim.reset(pregrasp(world, distance))
+            seen = [tag for tag, _ in rendered.detect(camera, rendered.render(camera))]
+            assert [tag for tag, _ in oracle._measure(camera)] == seen == ([0] if distance < 0.1 else [])
+
+
+def test_oracle_does_not_see_a_tag_turned_away(world):
+    with Simulation(world) as sim:
+        sim.reset(looking_down(world, 0.3, 0.0))
+        oracle = OracleVision(sim)
+        (camera,) = oracle.cameras
+        assert [tag for tag, _ in oracle._measure(camera)] == [0]
+        cube = sim.object_poses()["cube"]
+        sim.set_object_pose("cube", pin.SE3(pin.rpy.rpyToMatrix(math.pi, 0.0, 0.0), cube.translation))
+        assert oracle._measure(camera) == []
+
+
+def run_oracle(world, noise: VisionNoise, seconds: float):
+    """Observations of a still scene over ``seconds`` and, for each, the true pose when it was taken."""
+    with Simulation(world) as sim:
+        q = looking_down(world, 0.3, 0.0)
+        sim.reset(q)
+        command = JointCommand(q[:7], np.zeros(7))
+        oracle = OracleVision(sim, noise)
+        (camera,) = oracle.cameras
+        observations, truths = [], {}
+        while sim.time < seconds:
+            sim.apply(command)
+            sim.step(0.01)
+            truths[round(sim.time, 6)] = oracle.true_tag_pose(camera, 0)
+            observations += oracle.update()
+        return observations, [truths[round(o.t, 6)] for o in observations], camera.spec.rate_hz
+
+
+def errors_in_camera_axes(observations, truths) -> tuple[np.ndarray, np.ndarray]:
+    positions = np.array([o.T_camera_tag.translation - t.translation for o, t in zip(observations, truths)])
+    rotations = np.array([pin.log3(o.T_camera_tag.rotation @ t.rotation.T) for o, t in zip(observations, truths)])
+    return positions, rotations
+
+
+def test_oracle_white_noise_has_the_set_spread(world):
+    noise = VisionNoise(position_sigma_m=0.002, angle_sigma_rad=0.02, seed=4)
+    observations, truths, rate = run_oracle(world, noise, 20.0)
+    assert len(observations) == pytest.approx(20.0 * rate, abs=2)
+    positions, rotations = errors_in_camera_axes(observations, truths)
+    assert np.all(np.abs(positions.mean(axis=0)) < 3 * 0.002 / math.sqrt(len(positions)))
+    assert positions.std(axis=0) == pytest.approx([0.002] * 3, rel=0.12)
+    rms_angle = math.sqrt(np.mean(np.sum(rotations ** 2, axis=1)))
+    assert rms_angle == pytest.approx(0.02, rel=0.12)
+    lag_one = np.corrcoef(positions[:-1, 0], positions[1:, 0])[0, 1]
+    assert abs(lag_one) < 0.15  # white: no memory between images
+
+
+def test_oracle_bias_drifts_slowly_with_its_time_constant(world):
+    noise = VisionNoise(bias_position_sigma_m=0.003, bias_time_s=0.25, bias_position_m=(0.0, 0.0, 0.01), seed=5)
+    observations, truths, rate = run_oracle(world, noise, 20.0)
+    positions, _ = errors_in_camera_axes(observations, truths)
+    lag_one = np.mean([np.corrcoef(positions[:-1, k], positions[1:, k])[0, 1] for k in range(3)])
+    assert lag_one == pytest.approx(math.exp(-1.0 / (rate * 0.25)), abs=0.06)
+    assert positions[:, :2].std() == pytest.approx(0.003, rel=0.35)
+    assert positions[:, 2].mean() == pytest.approx(0.01, abs=0.003)  # the constant bias
+
+
+def test_oracle_dropout_rate_is_as_set(world):
+    observations, _, rate = run_oracle(world, VisionNoise(dropout=0.3, seed=6), 20.0)
+    assert 1.0 - len(observations) / (20.0 * rate) == pytest.approx(0.3, abs=0.06)
+
+
+def test_oracle_latency_delays_publication(world):
+    with Simulation(world) as sim:
+        sim.reset(looking_down(world, 0.3, 0.0))
+        oracle = OracleVision(sim, VisionNoise(latency_s=0.1))
+        delays = []
+        while sim.time < 1.0:
+            sim.step(0.002)
+            delays += [sim.time - o.t for o in oracle.update()]
+        assert len(delays) >= 25 and all(0.1 - 1e-9 <= d < 0.1 + 0.002 + 1e-9 for d in delays)
+
+
+def test_same_seed_same_observations(world):
+    noise = VisionNoise(position_sigma_m=0.001, dropout=0.2, seed=8)
+    first, _, _ = run_oracle(world, noise, 1.0)
+    again, _, _ = run_oracle(world, noise, 1.0)
+    other, _, _ = run_oracle(world, VisionNoise(position_sigma_m=0.001, dropout=0.2, seed=9), 1.0)
+    assert [(o.t, o.T_camera_tag.translation.tolist()) for o in first] == \
+           [(o.t, o.T_camera_tag.translation.tolist()) for o in again]
+    assert [o.T_camera_tag.translation.tolist() for o in first] != [o.T_camera_tag.translation.tolist()
+                                                                    for o in other]
+
+
+def test_camera_less_spec_cannot_render():
+    with Simulation(build_world(HPP_BOX)) as sim:
+        with pytest.raises(SimulationError, match="has no camera"):
+            RenderedVision(sim)
+
+
+def test_noise_settings_are_checked():
+    with pytest.raises(SimulationError, match="dropout is a probability"):
+        VisionNoise(dropout=1.5)
+    with pytest.raises(SimulationError, match="position_sigma_m must be >= 0"):
+        VisionNoise(position_sigma_m=-1.0)

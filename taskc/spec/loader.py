@@ -99,7 +99,7 @@ def load_spec_text(text: str, path: str | Path, *, file: str | None = None) -> S
     if not isinstance(parsed.data, dict):
         raise SpecError(issues=[SpecIssue(
             file, 1, 1, "", f"a spec must be a mapping of keys (`name:`, `robots:`, ...), got {show(parsed.data)}",
-            hint="start from specs/panda_pick_place.yaml")])
+            hint="`taskc init my_spec.yaml` writes one to start from")])
     try:
         # Strict: YAML has real types, so `true` or "0.1" where a number belongs is a mistake.
         spec = Spec.model_validate(parsed.data, strict=True)

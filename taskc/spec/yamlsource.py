@@ -172,7 +172,7 @@ def parse_yaml(text: str, file: str) -> ParsedYaml:
         if root is None:
             result.issues.append(SpecIssue(
                 file, 1, 1, "", "the file is empty",
-                hint="a spec is a mapping; start from specs/panda_pick_place.yaml"))
+                hint="a spec is a mapping; `taskc init my_spec.yaml` writes one to start from"))
             return result
         _index(yaml, root, (), file, result)
         result.data = yaml.constructor.construct_document(root)

@@ -21,7 +21,7 @@ empty_file:
 comments_only:
   - {line: 1, column: 1, path: "", message: "the file is empty"}
 top_level_list:
-  - {line: 1, column: 1, path: "", message: "a spec must be a mapping", hint: "specs/panda_pick_place.yaml"}
+  - {line: 1, column: 1, path: "", message: "a spec must be a mapping", hint: "taskc init"}
 scalar_document:
   - {line: 1, column: 1, path: "", message: "got 'just some text'"}
 

@@ -69,7 +69,7 @@ from taskc.control.templates import (
     TemplateSet,
     load_templates,
 )
-from taskc.control.visibility import VisibilityChecker, cameras, tags
+from taskc.control.visibility import ENVIRONMENT, VisibilityChecker, cameras, tags
 from taskc.errors import CompileError
 from taskc.plan.artifact import Plan, PlanSegment, read_plan, resolve_spec
 from taskc.world import World
@@ -410,9 +410,11 @@ class _Compiler:
             frame_a, frame_b = roles.surface, roles.object
             a_kind, b_kind = "measured", "held"
             robot = self.robot_of_gripper(roles.gripper)
-            support_owner = world.surfaces[roles.surface].owner
-            support = (f"the environment (surface `{roles.surface}`)", []) if support_owner is None else \
-                (f"object `{support_owner}`", self.tags[support_owner])
+            # An environment surface is measured through any tag of the environment (one static
+            # body): the spec does not say which obstacle carries the surface.
+            carrier = world.surfaces[roles.surface].owner
+            support = ((f"the environment (surface `{roles.surface}`)", self.tags[ENVIRONMENT])
+                       if carrier is None else (f"object `{carrier}`", self.tags[carrier]))
             needed = [(f"object `{roles.object}`", self.tags[roles.object]), support]
         else:  # gripper_in_gripper
             frame_a, frame_b = roles.second_gripper, roles.gripper

@@ -48,11 +48,12 @@ class CameraInfo:
 
 @dataclass(frozen=True)
 class TagInfo:
-    """A tag and what carries it: an object (``"<object>"``) or a gripper (``"<robot>/<gripper>"``)."""
+    """A tag and what carries it: an object (``"<object>"``), a gripper (``"<robot>/<gripper>"``)
+    or an obstacle of the environment (``"env/<obstacle>"``)."""
 
     carrier: str
     tag_id: int
-    name: str  # "<object>/tag<id>" or "<robot>/<gripper>/tag<id>"
+    name: str  # "<object>/tag<id>", "<robot>/<gripper>/tag<id>" or "env/<obstacle>/tag<id>"
     frame_id: int
     size: float
     carrier_geometries: tuple[int, ...] = ()  # bodies the tag is stuck on: never occluders of it
@@ -101,8 +102,18 @@ def cameras(world: World) -> dict[str, CameraInfo]:
     return result
 
 
+#: Key of :func:`tags` under which every tag of the environment's obstacles is listed.
+ENVIRONMENT = "env"
+
+
 def tags(world: World) -> dict[str, list[TagInfo]]:
-    """The tags of every object (by object name) and gripper (by ``"<robot>/<gripper>"``); none: empty list."""
+    """The tags of every object (by object name), gripper (by ``"<robot>/<gripper>"``) and of the
+    environment (under :data:`ENVIRONMENT`, all obstacles together); none: empty list.
+
+    The environment is one static rigid body in the world model, so any of its tags measures
+    the pose of every environment surface (``env/<surface>``): the obstacles' tags are listed
+    together. Each tag's carrier geometries (never occluders of it) are those of its obstacle.
+    """
     result = {}
     for obj in world.spec.objects:
         geometries = world.objects[obj.name].geometries
@@ -115,6 +126,15 @@ def tags(world: World) -> dict[str, list[TagInfo]]:
             geometries = world.grippers[name].body_geometries
             result[name] = [TagInfo(name, t.id, f"{name}/tag{t.id}", world.model.getFrameId(f"{name}/tag{t.id}"),
                                     t.size, geometries) for t in gripper.tags]
+    result[ENVIRONMENT] = []
+    for obstacle in world.spec.environment.obstacles:
+        carrier = f"env/{obstacle.name}"
+        geometries = tuple(i for i, g in enumerate(world.collision_model.geometryObjects)
+                           if g.name.startswith(carrier + "/"))
+        for tag in obstacle.tags:
+            name = f"{carrier}/tag{tag.id}"
+            result[ENVIRONMENT].append(TagInfo(carrier, tag.id, name, world.model.getFrameId(name),
+                                               tag.size, geometries))
     return result
 
 

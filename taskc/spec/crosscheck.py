@@ -439,11 +439,15 @@ def _same_pose(a: Pose, b: Pose, goal) -> bool:
 
 
 def check_tags(spec: Spec, report: Report) -> None:
-    """A tag id is used once in the whole spec (objects and grippers): the detector cannot tell two apart."""
+    """A tag id is used once in the whole spec (objects, grippers, obstacles): the detector
+    cannot tell two apart. An obstacle's tags lie on its surface
+    (:func:`check_obstacle_tags_on_surface`)."""
     first: dict[int, str] = {}
     carriers = [(("objects", i), obj.name, obj.tags) for i, obj in enumerate(spec.objects)]
     carriers += [(("robots", i, "grippers", k), f"{robot.name}/{gripper.name}", gripper.tags)
                  for i, robot in enumerate(spec.robots) for k, gripper in enumerate(robot.grippers)]
+    carriers += [(("environment", "obstacles", i), f"env/{obstacle.name}", obstacle.tags)
+                 for i, obstacle in enumerate(spec.environment.obstacles)]
     for prefix, owner, owner_tags in carriers:
         for j, tag in enumerate(owner_tags):
             path = (*prefix, "tags", j, "id")
@@ -452,3 +456,65 @@ def check_tags(spec: Spec, report: Report) -> None:
                              "every tag in the scene needs its own id")
             else:
                 first[tag.id] = f"{owner}.tags[{j}]"
+    check_obstacle_tags_on_surface(spec, report)
+
+
+#: How far (m) an obstacle's tag centre may lie from the obstacle's surface, and how far (rad)
+#: its normal may turn from the face's, before ``taskc validate`` warns.
+TAG_SURFACE_TOLERANCE = 5e-3
+TAG_NORMAL_TOLERANCE = math.radians(5.0)
+
+
+def check_obstacle_tags_on_surface(spec: Spec, report: Report) -> None:
+    """Warn when a tag of a primitive obstacle is not flat on its surface.
+
+    The visibility prediction never lets a tag's own carrier occlude it, so a tag buried
+    inside the table, or floating above it, would be predicted visible where no camera
+    could detect it as written. For a box, cylinder or sphere (centred on the obstacle
+    frame) the tag centre ``p`` must lie within :data:`TAG_SURFACE_TOLERANCE` of the
+    surface (signed distance) and the tag's z axis within :data:`TAG_NORMAL_TOLERANCE` of
+    the outward normal of the nearest face. Meshes and URDF obstacles are not checked.
+    """
+    for i, obstacle in enumerate(spec.environment.obstacles):
+        shape = obstacle.shape
+        if shape is None or shape.type == "mesh":
+            continue
+        for j, tag in enumerate(obstacle.tags):
+            x, y, z, w = tag.pose.quaternion()
+            z_axis = (2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y))
+            distance, normal = _signed_distance(shape, tag.pose.position)
+            angle = math.acos(max(-1.0, min(1.0, sum(a * b for a, b in zip(z_axis, normal)))))
+            path = ("environment", "obstacles", i, "tags", j, "pose")
+            where = f"tag {tag.id} on obstacle `{obstacle.name}`"
+            if abs(distance) > TAG_SURFACE_TOLERANCE:
+                side = "outside" if distance > 0 else "inside"
+                report.warning(path, f"{where} is {abs(distance) * 1000:.0f} mm {side} the "
+                                     f"obstacle's {shape.type}, not on its surface",
+                               "put its centre on a face; the pose is in the obstacle frame, whose "
+                               "origin is the shape's centre")
+            elif angle > TAG_NORMAL_TOLERANCE:
+                report.warning(path, f"{where} is not flat on the face it lies on: its z axis is "
+                                     f"{math.degrees(angle):.0f}° from the face's outward normal "
+                                     f"[{', '.join(f'{c:g}' for c in normal)}]",
+                               "turn the tag so that its z axis points out of the face")
+
+
+def _signed_distance(shape, point) -> tuple[float, tuple[float, float, float]]:
+    """Signed distance (m, > 0 outside) of ``point`` to a centred primitive, and the outward
+    normal of its nearest face."""
+    px, py, pz = point
+    if shape.type == "sphere":
+        norm = math.hypot(px, py, pz)
+        normal = (px / norm, py / norm, pz / norm) if norm > 1e-12 else (0.0, 0.0, 1.0)
+        return norm - shape.radius, normal
+    if shape.type == "cylinder":  # axis z
+        rho = math.hypot(px, py)
+        excess = (rho - shape.radius, abs(pz) - shape.length / 2)
+        radial = (px / rho, py / rho, 0.0) if rho > 1e-12 else (1.0, 0.0, 0.0)
+        normal = radial if excess[0] > excess[1] else (0.0, 0.0, math.copysign(1.0, pz))
+    else:  # box
+        excess = tuple(abs(c) - s / 2 for c, s in zip(point, shape.size))
+        axis = max(range(3), key=lambda k: excess[k])
+        normal = tuple(math.copysign(1.0, point[k]) if k == axis else 0.0 for k in range(3))
+    outside = math.sqrt(sum(max(e, 0.0) ** 2 for e in excess))
+    return outside + min(max(excess), 0.0), normal

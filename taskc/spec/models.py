@@ -123,13 +123,14 @@ Shape = Annotated[BoxShape | CylinderShape | SphereShape | MeshShape, Field(disc
 class Tag(StrictModel):
     """A square fiducial (AprilTag 36h11); ``size`` is the black edge (m).
 
-    On an object its pose is in the object frame; on a gripper, in the gripper frame.
+    On an object its pose is in the object frame; on a gripper, in the gripper frame; on an
+    obstacle, in the obstacle frame.
     """
 
     id: int = Field(ge=0, le=586)
     size: float = Field(gt=0)
     pose: Pose = Field(default_factory=Pose, description="Tag frame (z out of the face) in its parent frame "
-                                                        "(the object's, or the gripper's).")
+                                                        "(the object's, the gripper's or the obstacle's).")
 
 
 class GripperJoint(StrictModel):
@@ -323,7 +324,12 @@ class Object(StrictModel):
 
 
 class Obstacle(StrictModel):
-    """A static body of the environment: a URDF or a primitive shape at ``pose``."""
+    """A static body of the environment: a URDF or a primitive shape at ``pose``.
+
+    ``tags`` are fiducials stuck on it, poses in the obstacle frame: a camera that sees one
+    measures the environment's pose, so a put/lift onto an environment surface can servo
+    on the object's pose relative to that surface (paper IV-B e).
+    """
 
     name: Name
     urdf: str | None = None
@@ -332,6 +338,8 @@ class Obstacle(StrictModel):
     friction: Friction | None = Field(
         default=None, description="Contact friction of the obstacle and so of the surfaces it carries (default: "
                                   "lateral 1.0, spinning 0.001, rolling 0 for a shape; the URDF's own for a URDF).")
+    tags: list[Tag] = Field(default_factory=list, description="Fiducials on the obstacle (poses in the obstacle "
+                                                              "frame), for visual servoing of put/lift.")
 
     @model_validator(mode="after")
     def _one_geometry(self):

@@ -8,8 +8,12 @@ joint. Names are scoped so that two identical robots can coexist:
 * object joint ``"<object>/root_joint"``, body frame ``"<object>/base_link"``;
 * gripper frames ``"<robot>/<gripper>"``, handle frames ``"<object>/<handle>"``,
   surface frames ``"<object>/<surface>"`` or ``"env/<surface>"``, tag frames
-  ``"<object>/tag<id>"`` and ``"<robot>/<gripper>/tag<id>"``, camera frames ``"<robot>/<camera>"``;
+  ``"<object>/tag<id>"``, ``"<robot>/<gripper>/tag<id>"`` and ``"env/<obstacle>/tag<id>"``, camera
+  frames ``"<robot>/<camera>"``;
 * obstacles ``"env/<obstacle>"``.
+
+An obstacle's tag frame hangs off the universe at its world pose
+``T_world_tag = T_world_obstacle T_obstacle_tag`` (the spec gives the tag in the obstacle frame).
 
 Contact surface frames sit at the polygon centroid with their z axis along the
 polygon normal (right-hand rule of the vertex order).
@@ -254,6 +258,11 @@ class _Assembler:
                 self._add_surface(f"{obj.name}/{surface.name}", obj.name, body, surface.polygon)
         for surface in self.spec.environment.contact_surfaces:
             self._add_surface(f"env/{surface.name}", None, "universe", surface.polygon)
+        for obstacle in self.spec.environment.obstacles:
+            T_world_obstacle = se3_from_pose(obstacle.pose)
+            for tag in obstacle.tags:
+                self.add_frame(f"env/{obstacle.name}/tag{tag.id}", "universe",
+                               T_world_obstacle * se3_from_pose(tag.pose))
 
     def _add_surface(self, name: str, owner: str | None, parent: str, polygon):
         placement, vertices = surface_frame(polygon)

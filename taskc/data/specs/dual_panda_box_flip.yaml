@@ -104,6 +104,13 @@ environment:
     - name: table
       shape: {type: box, size: [0.8, 0.6, 0.05]}
       pose: {position: [0, 0, -0.025]}
+      # As on the paper's table: AprilTags on the top face (z = 0.025 in the table frame, its
+      # centre), beside where the box stands, so that a wrist camera sees the box and one of
+      # them while it lifts or puts the box: put/lift servo on the box's pose in the table top.
+      tags:
+        - {id: 20, size: 0.04, pose: {position: [0.04, 0, 0.025]}}
+        - {id: 21, size: 0.04, pose: {position: [0.1, -0.14, 0.025]}}
+        - {id: 22, size: 0.04, pose: {position: [0.1, 0.04, 0.025]}}
   contact_surfaces:
     - name: table_top   # normal +z
       polygon: [[-0.4, -0.3, 0], [0.4, -0.3, 0], [0.4, 0.3, 0], [-0.4, 0.3, 0]]

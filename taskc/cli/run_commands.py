@@ -47,6 +47,8 @@ def run(
     output: Annotated[Path, typer.Option("-o", "--output", help="Run directory (report, plots, HTML).")] = Path(
         "run"),
     gui: Annotated[bool, typer.Option("--gui", help="Open PyBullet's window (needs a display).")] = False,
+    meshcat: Annotated[bool, typer.Option("--meshcat", help="Stream the executed motion to a live meshcat "
+                                                            "viewer (its URL is printed).")] = False,
     json_output: Annotated[bool, typer.Option("--json", help="Print the report as JSON.")] = False,
 ) -> None:
     """Execute a controller bundle in simulation under the supervisor; write report, plots and HTML."""
@@ -63,10 +65,14 @@ def run(
         bundle = source
         if source.is_file():
             bundle = _bundle_from_spec(source, output, seed)
-        options = RunOptions(seed=seed, vision=vision, no_vs=no_vs, grasp_mode=grasp, gui=gui,
+        options = RunOptions(seed=seed, vision=vision, no_vs=no_vs, grasp_mode=grasp, gui=gui, meshcat=meshcat,
                              faults_file=faults)
+
+        def on_viewer(url: str) -> None:
+            err_console.print(f"live viewer at {url}", highlight=False)
+
         if json_output:
-            result = run_bundle(bundle, options, output)
+            result = run_bundle(bundle, options, output, on_viewer=on_viewer)
             print_json(result.report.model_dump(mode="json"))
             raise typer.Exit(0 if result.report.success else 1)
         from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
@@ -79,7 +85,7 @@ def run(
                 bar.update(task, total=index + 1 if bar.tasks[0].total is None else bar.tasks[0].total,
                            completed=index, description=f"segment {index} {segment.kind}: {segment.transition}")
 
-            result = run_bundle(bundle, options, output, progress)
+            result = run_bundle(bundle, options, output, progress, on_viewer)
         report = result.report
         for s in report.segments:
             error = "" if s.task_error is None else (f", task error {s.task_error.position_m * 1e3:.2f} mm / "

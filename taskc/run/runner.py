@@ -19,6 +19,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -58,6 +59,7 @@ class RunOptions:
     grasp_mode: str = "friction"
     physics_hz: float = 1000.0
     gui: bool = False
+    meshcat: bool = False  # stream the executed motion to a live meshcat viewer
     faults_file: Path | None = None
     position_tolerance_m: float = 5e-3
     angle_tolerance_rad: float = float(np.radians(3.0))
@@ -274,8 +276,13 @@ def _segment_reports(log: RunLog) -> list[SegmentReport]:
 
 
 def run_bundle(bundle_dir: str | Path, options: RunOptions | None = None, out_dir: str | Path | None = None,
-               progress: Callable[[int, BundleSegment], None] | None = None) -> RunResult:
-    """Run the bundle in ``bundle_dir`` in simulation; write the report, plots and HTML to ``out_dir``."""
+               progress: Callable[[int, BundleSegment], None] | None = None,
+               on_viewer: Callable[[str], None] | None = None) -> RunResult:
+    """Run the bundle in ``bundle_dir`` in simulation; write the report, plots and HTML to ``out_dir``.
+
+    With ``options.meshcat`` the executed motion is streamed to a live meshcat viewer whose
+    URL is given to ``on_viewer`` before the run starts.
+    """
     from taskc.graph import build_graph
     from taskc.world import build_world
 
@@ -289,7 +296,18 @@ def run_bundle(bundle_dir: str | Path, options: RunOptions | None = None, out_di
     faults = _faults(options, world, bundle)
     use_vision = not options.no_vs
     started = time.perf_counter()
-    with Simulation(world, _sim_settings(options, faults)) as sim:
+    with contextlib.ExitStack() as stack:
+        sim = stack.enter_context(Simulation(world, _sim_settings(options, faults)))
+        on_record = None
+        if options.meshcat:
+            from taskc.world.viewer import meshcat_visualizer
+
+            visualizer, _ = stack.enter_context(meshcat_visualizer(world, "collision"))
+            if on_viewer is not None:
+                on_viewer(visualizer.viewer.url())
+
+            def on_record(t, q):
+                visualizer.display(q)
         sim.reset(_true_initial(world, bundle.segment_arrays(0)["q"][0], faults))
         _apply_friction_changes(sim, faults)
         vision = VisionFeed(options.vision, sim, faults, options.seed) if use_vision else None
@@ -302,7 +320,7 @@ def run_bundle(bundle_dir: str | Path, options: RunOptions | None = None, out_di
 
         supervisor = Supervisor(world, graph, bundle, sim, vision.poll if vision else (lambda t: []),
                                 use_vision=use_vision, settings=options.supervisor,
-                                on_tick=on_tick, on_grasp=_slip_hook(sim, bundle, faults))
+                                on_tick=on_tick, on_grasp=_slip_hook(sim, bundle, faults), on_record=on_record)
         log = supervisor.run(progress)
         wall = time.perf_counter() - started
         objects = _object_reports(world, sim)

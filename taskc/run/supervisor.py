@@ -107,19 +107,23 @@ class Supervisor:
 
     ``vision(t) -> list of observations`` is called every tick (it renders or draws at its
     own rate and returns what arrived); ``on_tick(segment, k)`` hooks fault injection
-    (drops) and progress. ``use_vision=False`` is the ``--no-vs`` baseline.
+    (drops) and progress, ``on_grasp(segment, gripper, object)`` slips, ``on_record(t, q)`` a live
+    viewer (the executed configuration, about 25 times per simulated second).
+    ``use_vision=False`` is the ``--no-vs`` baseline.
     """
 
     def __init__(self, world: World, graph, bundle: Bundle, sim: Simulation, vision: Callable[[float], list],
                  *, use_vision: bool = True, settings: SupervisorSettings | None = None,
                  on_tick: Callable[[int, int], None] | None = None,
-                 on_grasp: Callable[[int, str, str], None] | None = None):
+                 on_grasp: Callable[[int, str, str], None] | None = None,
+                 on_record: Callable[[float, np.ndarray], None] | None = None):
         self.world, self.graph, self.bundle, self.sim = world, graph, bundle, sim
         self.vision = vision
         self.use_vision = use_vision
         self.settings = settings or SupervisorSettings()
         self.on_tick = on_tick
         self.on_grasp = on_grasp
+        self.on_record = on_record
         self.robots = build_robots(bundle)
         self.estimator = Estimator(world, graph, sim.q_index, use_vision=use_vision)
         self.guard = CommandGuard.for_joints(world, sim.commanded_joints)
@@ -308,8 +312,11 @@ class Supervisor:
 
     def _record(self, force: bool = False) -> None:
         if force or self.sim.time - self._last_record >= self.settings.record_period_s:
-            self.log.trajectory.append((self.sim.time, self._true_configuration()))
+            q = self._true_configuration()
+            self.log.trajectory.append((self.sim.time, q))
             self._last_record = self.sim.time
+            if self.on_record is not None:
+                self.on_record(self.sim.time, q)
 
     # ---------------------------------------------------------------- checks
 

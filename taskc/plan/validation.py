@@ -316,22 +316,24 @@ class PathValidator:
         if bound_m is None:
             return None
         cumulative, segment = motion.per_pair()
-        (ka, fa), (km, fm), (kb, fb) = motion.locate(piece.ta), motion.locate(tm), motion.locate(piece.tb)
+        last = motion.n - 1  # :meth:`_PolylineMotion.locate`, inline: this loop is the planner's hottest
+        ka, km, kb = min(int(piece.ta), last), min(int(tm), last), min(int(piece.tb), last)
+        fa, fm, fb = piece.ta - ka, tm - km, piece.tb - kb
         left, right = ([], [], []), ([], [], [])
-        step = self.step
+        step, bound_a, bound_b = self.step, piece.bound_a, piece.bound_b
         for i, p in enumerate(piece.pairs):
             cumulative_p, segment_p = cumulative[p], segment[p]
             travel_a = cumulative_p[ka] + fa * segment_p[ka]
             travel_m = cumulative_p[km] + fm * segment_p[km]
             travel_b = cumulative_p[kb] + fb * segment_p[kb]
-            if piece.bound_a[i] + bound_m[i] < travel_m - travel_a and travel_m - travel_a > step:
+            if bound_a[i] + bound_m[i] < travel_m - travel_a and travel_m - travel_a > step:
                 left[0].append(p)
-                left[1].append(piece.bound_a[i])
+                left[1].append(bound_a[i])
                 left[2].append(bound_m[i])
-            if bound_m[i] + piece.bound_b[i] < travel_b - travel_m and travel_b - travel_m > step:
+            if bound_m[i] + bound_b[i] < travel_b - travel_m and travel_b - travel_m > step:
                 right[0].append(p)
                 right[1].append(bound_m[i])
-                right[2].append(piece.bound_b[i])
+                right[2].append(bound_b[i])
         children = []
         if left[0]:
             children.append(_Piece(piece.ta, tm, *left))

@@ -108,13 +108,18 @@ def model_error(seeds, directory, out):
 
 
 def slip(seeds, directory, out):
-    faults = ("version: 1\nfaults:\n  - {type: slip, object: cube, after: first_grasp, offset_m: [0.01, 0.0, 0.0], "
-              "rotation_deg: [0.0, 8.0, 0.0]}\n")
+    """Paper Fig. 1: the box slips 1 cm / 8 deg in the right gripper after the handover grasp (dual-arm
+    example, whose table carries tags): the servoed put must bring it back within 5 mm / 3 deg."""
     rows = []
     for seed in seeds:
-        bundle = bundle_for("panda_pick_place", seed, directory)
+        bundle = bundle_for("dual_panda_box_flip", seed, directory)
+        from taskc.control.bundle import load_bundle
+
+        grasps = [s.index for s in load_bundle(bundle).segments if s.kind == "grasp"]
+        faults = (f"version: 1\nfaults:\n  - {{type: slip, object: box, after: {grasps[-1]}, offset_m: [0.01, 0.0, "
+                  "0.0], rotation_deg: [0.0, 8.0, 0.0]}\n")
         vs, no_vs = run(bundle, seed, faults), run(bundle, seed, faults, no_vs=True)
-        rows.append((*final_error(vs, "cube"), *final_error(no_vs, "cube"), vs.success))
+        rows.append((*final_error(vs, "box"), *final_error(no_vs, "box"), vs.success))
         print(f"  seed {seed}: VS {rows[-1][0] * 1e3:.2f} mm / {np.degrees(rows[-1][1]):.2f} deg "
               f"({'ok' if vs.success else vs.failure.cause.value}); no-VS {rows[-1][2] * 1e3:.2f} mm / "
               f"{np.degrees(rows[-1][3]):.2f} deg", flush=True)
@@ -123,9 +128,9 @@ def slip(seeds, directory, out):
                    "vs_angle_median_rad": float(np.median(rows[:, 1])),
                    "no_vs_position_median_m": float(np.median(rows[:, 2])),
                    "no_vs_angle_median_rad": float(np.median(rows[:, 3])), "vs_success": int(rows[:, 4].sum())}
-    print(f"slip 1 cm / 8 deg after the grasp: VS median {np.median(rows[:, 0]) * 1e3:.2f} mm / "
-          f"{np.degrees(np.median(rows[:, 1])):.2f} deg; no-VS {np.median(rows[:, 2]) * 1e3:.2f} mm / "
-          f"{np.degrees(np.median(rows[:, 3])):.2f} deg", flush=True)
+    print(f"slip 1 cm / 8 deg after the second grasp (box flip): VS {int(rows[:, 4].sum())}/{len(seeds)} "
+          f"succeed, median {np.median(rows[:, 0]) * 1e3:.2f} mm / {np.degrees(np.median(rows[:, 1])):.2f} deg; "
+          f"no-VS {np.median(rows[:, 2]) * 1e3:.2f} mm / {np.degrees(np.median(rows[:, 3])):.2f} deg", flush=True)
 
 
 def dropout(seeds, directory, out):

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import subprocess
 
 import numpy as np
 import pytest
@@ -41,13 +42,7 @@ def checked_commands(monkeypatch):
     original = Simulation.apply
 
     def apply(self, command):
-        world = self.world
-        for name, position, velocity in zip(self.commanded_joints, command.positions, command.velocities):
-            joint = world.model.getJointId(name)
-            q_index, v_index = world.model.idx_qs[joint], world.model.idx_vs[joint]
-            assert np.isfinite(position) and np.isfinite(velocity), name
-            assert world.model.lowerPositionLimit[q_index] <= position <= world.model.upperPositionLimit[q_index]
-            assert abs(velocity) <= world.model.velocityLimit[v_index] * (1 + 1e-12), name
+        _check_command(self, command)
         sent.append(command)
         return original(self, command)
 
@@ -61,8 +56,33 @@ def _faults(tmp_path, text: str):
     return path
 
 
-def test_nominal_run_succeeds_and_reports(pick_place_bundle, tmp_path, checked_commands):
-    result = run_bundle(pick_place_bundle, RunOptions(vision="oracle"), tmp_path / "run")
+BROWSER = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+@pytest.fixture(scope="module")
+def nominal_run(pick_place_bundle, tmp_path_factory):
+    """A nominal run (oracle vision), every command checked against the limits."""
+    sent = []
+    original = Simulation.apply
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(Simulation, "apply", lambda self, command: (_check_command(self, command), sent.append(1),
+                                                                   original(self, command))[-1])
+        result = run_bundle(pick_place_bundle, RunOptions(vision="oracle"), tmp_path_factory.mktemp("run") / "run")
+    return result, sent
+
+
+def _check_command(sim, command) -> None:
+    world = sim.world
+    for name, position, velocity in zip(sim.commanded_joints, command.positions, command.velocities):
+        joint = world.model.getJointId(name)
+        q_index, v_index = world.model.idx_qs[joint], world.model.idx_vs[joint]
+        assert np.isfinite(position) and np.isfinite(velocity), name
+        assert world.model.lowerPositionLimit[q_index] <= position <= world.model.upperPositionLimit[q_index], name
+        assert abs(velocity) <= world.model.velocityLimit[v_index] * (1 + 1e-12), name
+
+
+def test_nominal_run_succeeds_and_reports(nominal_run):
+    result, checked_commands = nominal_run
     report = result.report
     assert report.success, report.failure
     assert [s.ok for s in report.segments] == [True] * 7
@@ -71,11 +91,29 @@ def test_nominal_run_succeeds_and_reports(pick_place_bundle, tmp_path, checked_c
     assert report.settings.vision == "oracle" and report.settings.grasp == "friction"
     assert checked_commands and report.timing.ticks > 1000
     assert {"report.json", "report.md", "vs_errors.png", "tracking.png", "run.html"} <= set(result.files)
-    assert dumps(read_report(tmp_path / "run")) == dumps(report)  # the file holds the report (rounded)
-    text = (tmp_path / "run" / "report.md").read_text()
+    assert dumps(read_report(result.directory)) == dumps(report)  # the file holds the report (rounded)
+    text = (result.directory / "report.md").read_text()
     assert "oracle" in text and "friction" in text
     # The estimate ends in the spec's final state: cube placed, nothing grasped.
     assert report.segments[-1].state_reached == "free"
+
+
+@pytest.mark.skipif(BROWSER is None, reason="no headless browser: `apt-get install chromium` (Debian) to run it")
+def test_run_html_shows_the_scene_in_a_real_browser(nominal_run, tmp_path):
+    result, _ = nominal_run
+    screenshot = tmp_path / "shot.png"
+    subprocess.run([BROWSER, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                    "--disable-component-update", "--disable-sync", "--no-first-run",
+                    f"--user-data-dir={tmp_path / 'profile'}", "--window-size=800,600",
+                    "--virtual-time-budget=8000", f"--screenshot={screenshot}",
+                    result.files["run.html"].resolve().as_uri()],
+                   check=True, capture_output=True, timeout=180)
+    from matplotlib.image import imread
+
+    image = imread(screenshot)[:, :, :3]
+    background = np.median(image.reshape(-1, 3), axis=0)
+    differs = np.abs(image - background).max(axis=2) > 0.1
+    assert differs.mean() > 0.02, f"only {differs.mean():.1%} of the pixels differ from the background"
 
 
 def test_visual_servoing_corrects_an_object_pose_error(pick_place_bundle, tmp_path, checked_commands):

@@ -90,7 +90,8 @@ class _ReportModel(ArtifactModel):
 
 
 class Failure(_ReportModel):
-    """Where (plan segment index; null before the first segment), why and, in words, what."""
+    """Where (plan segment index; null: not within a segment, e.g. the final placement check), why and, in
+    words, what."""
 
     segment: int | None = Field(ge=0)
     cause: FailureCause
@@ -335,7 +336,7 @@ def report_markdown(report: RunReport) -> str:
     failure = report.failure
     if failure is not None:
         where = (
-            "before the first segment"
+            "outside any segment (at the end of the run)"
             if failure.segment is None
             else f"in segment {failure.segment}"
         )

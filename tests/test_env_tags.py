@@ -236,3 +236,18 @@ def test_dual_arm_example_servos_put_and_lift_on_the_table_tags(real_plans):
         reason = segment.visual_servoing.reason
         assert segment.visual_servoing.used is True, (segment.index, reason)
         assert "env/table/tag" in reason and "box/tag" in reason
+
+
+def test_runtime_estimator_knows_the_table_tags(real_plans):
+    """The runtime's estimation takes `env/<obstacle>/tag<id>` frames as environment tags (fixed in
+    the world), which locate the camera when seen beside an object's tag."""
+    from taskc.run.estimation import Estimator
+
+    world, graph, _ = real_plans["dual_panda_box_flip"]
+    estimator = Estimator(world, graph, np.arange(world.nq))
+    q = world.initial_configuration()
+    for tag_id in (20, 21, 22):
+        owner = estimator.owners[tag_id]
+        assert owner.object is None
+        assert owner.T_owner_tag.isApprox(world.frame_pose(q, f"env/table/tag{tag_id}"), 1e-12)
+    assert {estimator.owners[i].object for i in range(10, 16)} == {"box"}

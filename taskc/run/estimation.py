@@ -102,7 +102,7 @@ class Estimator:
             if owner in self.world.objects:
                 T_owner = data.oMf[self.world.objects[owner].frame_id]
                 owners[tag_id] = _TagOwner(frame_id, owner, T_owner.actInv(data.oMf[frame_id]))
-            elif owner == "env":
+            elif owner.startswith("env/"):  # env/<obstacle>/tag<id>
                 owners[tag_id] = _TagOwner(frame_id, None, pin.SE3(data.oMf[frame_id]))
         return owners
 
@@ -193,11 +193,15 @@ class Estimator:
         return pin.SE3(data.oMf[self.world.model.getFrameId(camera)])
 
     def _project(self, q: np.ndarray, candidates: Sequence[str]) -> None:
+        """Keep the candidate state whose projection of ``q`` is closest (a state ``q`` satisfies: distance 0)."""
         best = None
         for name in dict.fromkeys(candidates):
             state = self.graph.states.get(name)
             if state is None:
                 continue
+            if state.residual(q) < self.projector.threshold:
+                self.distance, self.state, self.q_projected = 0.0, name, q.copy()
+                return
             result = self.projector.project(q, state.constraints)
             if not result.success:
                 continue

@@ -1,4 +1,4 @@
-"""The PyBullet simulation of a spec: same kinematics as the world model, grasps that hold, layouts, faults."""
+"""The PyBullet simulation of a spec: the world's kinematics, grasps that hold, layouts, faults."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import numpy as np
 import pinocchio as pin
 import pybullet
 import pytest
+from run_scenes import ARM, solve_ik
 
 from taskc.errors import SpecError
 from taskc.run.sim import JointCommand, SimSettings, Simulation, SimulationBlowUp, SimulationError
@@ -20,24 +21,6 @@ BOX_FLIP = ROOT / "specs" / "dual_panda_box_flip.yaml"
 CONTROL_DT = 0.002
 
 
-def solve_ik(world, q, frame: str, target: pin.SE3, joints: np.ndarray) -> np.ndarray:
-    """``q`` with ``joints`` moved so that ``frame`` reaches ``target`` (damped least squares within limits)."""
-    q = q.copy()
-    frame_id = world.model.getFrameId(frame)
-    data = world.model.createData()
-    for _ in range(300):
-        pin.framesForwardKinematics(world.model, data, q)
-        error = pin.log6(data.oMf[frame_id].inverse() * target).vector
-        if np.linalg.norm(error) < 1e-10:
-            break
-        jacobian = pin.computeFrameJacobian(world.model, data, q, frame_id, pin.LOCAL)[:, joints]
-        step = jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + 1e-8 * np.eye(6), error)
-        q[joints] += np.clip(step, -0.2, 0.2)
-        q = world.clamp(q)
-    assert np.linalg.norm(error) < 1e-8, "IK did not converge"
-    return q
-
-
 @pytest.fixture(scope="module")
 def world():
     return build_world(PICK_PLACE)
@@ -47,15 +30,14 @@ def world():
 def grasp(world):
     """(grasp configuration on the cube's handle top_x, the same 10 cm higher)."""
     q = world.initial_configuration()
-    arm = np.arange(7)
     handle = world.frame_pose(q, "cube/top_x")
-    q_grasp = solve_ik(world, q, "panda/gripper", handle, arm)
+    q_grasp = solve_ik(world, q, "panda/gripper", handle, ARM)
     lifted = pin.SE3(np.eye(3), np.array([0.0, 0.0, 0.10])) * handle
-    return q_grasp, solve_ik(world, q_grasp, "panda/gripper", lifted, arm)
+    return q_grasp, solve_ik(world, q_grasp, "panda/gripper", lifted, ARM)
 
 
 def worst_frame_error(world, sim, q) -> tuple[float, float, str]:
-    """Largest position and rotation difference between the sim's and the world's frames at ``q``."""
+    """Largest position and rotation differences of the sim's and the world's frames at ``q``."""
     sim.reset(q)
     data = world.model.createData()
     pin.framesForwardKinematics(world.model, data, q)
@@ -92,7 +74,9 @@ def test_layouts_follow_the_world(world):
         assert sim.commanded_joints == sim.joint_names[:7]  # the fingers belong to the gripper
         measurement = sim.measure()
         assert measurement.t == 0.0
-        assert np.allclose(measurement.positions, world.initial_configuration()[sim.q_index], atol=1e-9)
+        assert np.allclose(
+            measurement.positions, world.initial_configuration()[sim.q_index], atol=1e-9
+        )
         with pytest.raises(ValueError):
             measurement.positions[0] = 1.0  # messages are immutable
         with pytest.raises(SimulationError, match="expected 7 positions"):
@@ -122,7 +106,8 @@ def test_position_control_tracks_a_moving_target(world, grasp):
 
 
 def lift_and_hold(sim, q_grasp, q_lift, fixed: bool):
-    """Close on the cube, lift it 10 cm in 1 s, hold 2 s; the cube's pose in the gripper at each stage."""
+    """Close on the cube, lift 10 cm in 1 s, hold 2 s: the cube's pose in the gripper after each."""
+
     def cube_in_gripper():
         return sim.frame_pose("panda/gripper").inverse() * sim.object_poses()["cube"]
 
@@ -135,7 +120,7 @@ def lift_and_hold(sim, q_grasp, q_lift, fixed: bool):
     closed = cube_in_gripper()
     for i in range(500):
         s = (i + 1) / 500
-        s = 3 * s * s - 2 * s ** 3
+        s = 3 * s * s - 2 * s**3
         sim.apply(JointCommand((q_grasp + s * (q_lift - q_grasp))[:7], np.zeros(7)))
         sim.step(CONTROL_DT)
     lifted = cube_in_gripper()
@@ -157,14 +142,16 @@ def test_friction_grasp_holds_the_cube(world, grasp):
 
 def test_fixed_grasp_holds_exactly(world, grasp):
     with Simulation(world, SimSettings(grasp_mode="fixed")) as sim:
-        closed, lifted, held = lift_and_hold(sim, *grasp, fixed=True)
+        closed, _, held = lift_and_hold(sim, *grasp, fixed=True)
         assert sim.attached("panda/gripper") == "cube"
         assert np.linalg.norm((closed.inverse() * held).translation) < 2e-5
         assert np.linalg.norm(pin.log3((closed.inverse() * held).rotation)) < 3e-4
         sim.detach("panda/gripper")
         sim.command_gripper("panda/gripper", "open")
         sim.step(0.5)
-        assert sim.object_poses()["cube"].translation[2] < 0.03  # released, it falls back to the table
+        assert (
+            sim.object_poses()["cube"].translation[2] < 0.03
+        )  # released, it falls back to the table
 
 
 def test_open_gripper_releases(world, grasp):
@@ -181,9 +168,13 @@ def test_joint_offsets_shift_the_simulated_joints(world):
     with Simulation(world, settings) as sim, Simulation(world) as true_sim:
         q = world.initial_configuration()
         sim.reset(q)
-        assert np.allclose(sim.measure().positions, q[sim.q_index], atol=1e-9)  # encoders say the model's q
+        assert np.allclose(
+            sim.measure().positions, q[sim.q_index], atol=1e-9
+        )  # encoders say the model's q
         hand, model_hand = sim.frame_pose("panda/gripper"), true_sim.frame_pose("panda/gripper")
-        assert np.linalg.norm(hand.translation - model_hand.translation) > 0.01  # but the arm is elsewhere
+        assert (
+            np.linalg.norm(hand.translation - model_hand.translation) > 0.01
+        )  # but the arm is elsewhere
     with pytest.raises(SimulationError, match="unknown joints: panda/joint9"):
         Simulation(world, SimSettings(joint_offsets={"panda/joint9": 0.1}))
 
@@ -212,10 +203,12 @@ PHYSICS_KEYS = """
 
 
 def with_physics_keys(text: str) -> str:
-    """The pick-and-place spec with the cube's inertia and friction and the table's friction written out."""
+    """The pick-and-place spec with the cube's inertia and friction, and the table's friction."""
     text = text.replace("    mass: 0.1\n", "    mass: 0.1\n" + PHYSICS_KEYS.lstrip("\n"))
-    return text.replace("      pose: {position: [0.5, 0, -0.025]}\n",
-                        "      pose: {position: [0.5, 0, -0.025]}\n      friction: {lateral: 0.4}\n")
+    return text.replace(
+        "      pose: {position: [0.5, 0, -0.025]}\n",
+        "      pose: {position: [0.5, 0, -0.025]}\n      friction: {lateral: 0.4}\n",
+    )
 
 
 def test_spec_physics_keys_reach_pybullet():
@@ -233,24 +226,33 @@ def test_spec_physics_keys_reach_pybullet():
 def test_shape_inertia_defaults_to_the_uniform_solid(world):
     with Simulation(world) as sim:
         cube = pybullet.getDynamicsInfo(sim.body_id("cube"), -1, physicsClientId=sim.client)
-        assert cube[2] == pytest.approx([0.1 * (0.05 ** 2 + 0.05 ** 2) / 12] * 3)
+        assert cube[2] == pytest.approx([0.1 * (0.05**2 + 0.05**2) / 12] * 3)
         assert cube[1] == pytest.approx(1.0)  # default lateral friction
 
 
-@pytest.mark.parametrize("inertia, message", [
-    ("[1.0e-4, 1.0e-4, 3.0e-4]", "triangle inequality"),
-    ("[0.0, 1.0e-4, 1.0e-4]", "must be > 0"),
-])
+@pytest.mark.parametrize(
+    "inertia, message",
+    [
+        ("[1.0e-4, 1.0e-4, 3.0e-4]", "triangle inequality"),
+        ("[0.0, 1.0e-4, 1.0e-4]", "must be > 0"),
+    ],
+)
 def test_unphysical_inertia_is_refused_with_its_position(inertia, message):
-    text = PICK_PLACE.read_text().replace("    mass: 0.1\n", f"    mass: 0.1\n    inertia: {inertia}\n")
+    text = PICK_PLACE.read_text().replace(
+        "    mass: 0.1\n", f"    mass: 0.1\n    inertia: {inertia}\n"
+    )
     with pytest.raises(SpecError) as raised:
         load_spec_text(text, PICK_PLACE)
     (issue,) = raised.value.issues
-    assert message in issue.message and issue.path == "objects[0].inertia" and issue.line is not None
+    assert (
+        message in issue.message and issue.path == "objects[0].inertia" and issue.line is not None
+    )
 
 
 def test_negative_friction_is_refused():
-    text = PICK_PLACE.read_text().replace("    mass: 0.1\n", "    mass: 0.1\n    friction: {lateral: -1}\n")
+    text = PICK_PLACE.read_text().replace(
+        "    mass: 0.1\n", "    mass: 0.1\n    friction: {lateral: -1}\n"
+    )
     with pytest.raises(SpecError) as raised:
         load_spec_text(text, PICK_PLACE)
     assert [i.path for i in raised.value.issues] == ["objects[0].friction.lateral"]

@@ -1,4 +1,4 @@
-"""Vision: tags rendered and detected where they are; the oracle's noise, dropout and latency as set."""
+"""Vision: tags rendered and detected where they are; the oracle's noise, dropout, latency."""
 
 from __future__ import annotations
 
@@ -8,18 +8,18 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from run_scenes import looking_down, pregrasp
 
 from taskc.run.sim import JointCommand, Simulation, SimulationError
 from taskc.run.tags import BLACK_BITS, IMAGE_BITS, PIXELS_PER_BIT, tag_image, tag_placements
 from taskc.run.vision import OracleVision, RenderedVision, VisionNoise
 from taskc.spec.loader import load_spec_text
 from taskc.world import build_world
-from test_run_sim import solve_ik
 
 ROOT = Path(__file__).resolve().parent.parent
 PICK_PLACE = ROOT / "specs" / "panda_pick_place.yaml"
 HPP_BOX = ROOT / "specs" / "hpp_panda_box.yaml"
-ARM = np.arange(7)
+BOX_FLIP = ROOT / "specs" / "dual_panda_box_flip.yaml"
 
 
 @pytest.fixture(scope="module")
@@ -27,26 +27,12 @@ def world():
     return build_world(PICK_PLACE)
 
 
-def pregrasp(world, distance: float) -> np.ndarray:
-    """The arm above the cube's handle ``top_x``, the gripper ``distance`` back along the approach axis."""
-    q = world.initial_configuration()
-    handle = world.frame_pose(q, "cube/top_x")
-    return solve_ik(world, q, "panda/gripper", handle * pin.SE3(np.eye(3), np.array([0.0, 0.0, -distance])), ARM)
-
-
-def looking_down(world, height: float, yaw: float) -> np.ndarray:
-    """The wrist camera ``height`` above the cube's tag, looking straight at it, turned ``yaw`` about its axis."""
-    q = world.initial_configuration()
-    tag = world.frame_pose(q, "cube/tag0")
-    T_tag_camera = pin.SE3(pin.rpy.rpyToMatrix(math.pi, 0.0, yaw), np.array([0.0, 0.0, height]))
-    return solve_ik(world, q, "panda/wrist_camera", tag * T_tag_camera, ARM)
-
-
 def pose_error(measured: pin.SE3, true: pin.SE3) -> tuple[float, float]:
     """Position (m) and rotation angle (rad) of ``measured`` relative to ``true``."""
     relative = true.inverse() * measured
-    return float(np.linalg.norm(measured.translation - true.translation)), float(np.linalg.norm(
-        pin.log3(relative.rotation)))
+    return float(np.linalg.norm(measured.translation - true.translation)), float(
+        np.linalg.norm(pin.log3(relative.rotation))
+    )
 
 
 def test_tag_image_is_the_official_layout():
@@ -54,7 +40,7 @@ def test_tag_image_is_the_official_layout():
     bit = PIXELS_PER_BIT
     assert image.shape == (IMAGE_BITS * bit, IMAGE_BITS * bit)
     assert np.all(image[:bit] == 255) and np.all(image[:, -bit:] == 255)  # the quiet zone
-    assert np.all(image[bit:2 * bit, bit:(BLACK_BITS + 1) * bit] == 0)  # the black border
+    assert np.all(image[bit : 2 * bit, bit : (BLACK_BITS + 1) * bit] == 0)  # the black border
     assert not np.array_equal(image, tag_image(1))
 
 
@@ -63,10 +49,17 @@ def test_tags_are_placed_where_the_spec_puts_them(world):
     assert (placement.tag_id, placement.size, placement.frame) == (0, 0.04, "cube/tag0")
 
 
-@pytest.mark.parametrize("configuration, tolerance", [
-    (lambda w: pregrasp(w, 0.075), 2e-3),  # the pregrasp: the tag about 13 cm ahead, low in the image
-    (lambda w: looking_down(w, 0.3, 0.5), 4e-3),
-], ids=["pregrasp", "above-0.3m"])
+@pytest.mark.parametrize(
+    "configuration, tolerance",
+    [
+        (
+            lambda w: pregrasp(w, 0.075),
+            2e-3,
+        ),  # the pregrasp: the tag about 13 cm ahead, low in the image
+        (lambda w: looking_down(w, 0.3, 0.5), 4e-3),
+    ],
+    ids=["pregrasp", "above-0.3m"],
+)
 def test_rendered_tag_is_detected_at_its_true_pose(world, configuration, tolerance):
     with Simulation(world) as sim:
         sim.reset(configuration(world))
@@ -78,6 +71,29 @@ def test_rendered_tag_is_detected_at_its_true_pose(world, configuration, toleran
         tag_id, T_camera_tag = detection
         position, angle = pose_error(T_camera_tag, vision.true_tag_pose(camera, 0))
         assert tag_id == 0 and position < tolerance and angle < 0.05, (position, angle)
+
+
+def test_cropped_rendering_gives_the_full_image_detections(world):
+    with Simulation(world) as sim:
+        sim.reset(pregrasp(world, 0.075))
+        vision = RenderedVision(sim)
+        (camera,) = vision.cameras
+        full = vision.render(camera)
+        window = vision.tag_window(camera)
+        assert window.width * window.height < 0.3 * full.size
+        cropped = vision.render(camera, window)
+        same_place = full[
+            window.y0 : window.y0 + window.height, window.x0 : window.x0 + window.width
+        ]
+        assert cropped.shape == same_place.shape and np.mean(cropped != same_place) < 1e-3
+        ((tag, T_full),), ((tag_cropped, T_cropped),) = (
+            vision.detect(camera, full),
+            vision.detect(camera, cropped, window),
+        )
+        assert tag == tag_cropped == 0
+        assert pose_error(T_cropped, T_full)[0] < 1e-6
+        sim.reset(world.initial_configuration())  # the cube far below the camera's view
+        assert vision.tag_window(camera) is None and vision.update() == []
 
 
 def test_off_centre_principal_point_is_rendered_where_the_intrinsics_say():
@@ -99,7 +115,11 @@ def test_oracle_and_rendering_agree_on_visibility(world):
         for distance in (0.075, 0.15):  # at 15 cm the tag has left the bottom of the image
             sim.reset(pregrasp(world, distance))
             seen = [tag for tag, _ in rendered.detect(camera, rendered.render(camera))]
-            assert [tag for tag, _ in oracle._measure(camera)] == seen == ([0] if distance < 0.1 else [])
+            assert (
+                [tag for tag, _ in oracle._measure(camera)]
+                == seen
+                == ([0] if distance < 0.1 else [])
+            )
 
 
 def test_oracle_does_not_see_a_tag_turned_away(world):
@@ -109,12 +129,37 @@ def test_oracle_does_not_see_a_tag_turned_away(world):
         (camera,) = oracle.cameras
         assert [tag for tag, _ in oracle._measure(camera)] == [0]
         cube = sim.object_poses()["cube"]
-        sim.set_object_pose("cube", pin.SE3(pin.rpy.rpyToMatrix(math.pi, 0.0, 0.0), cube.translation))
+        sim.set_object_pose(
+            "cube", pin.SE3(pin.rpy.rpyToMatrix(math.pi, 0.0, 0.0), cube.translation)
+        )
         assert oracle._measure(camera) == []
 
 
+def test_a_tag_under_the_table_is_hidden_from_both(world):
+    with Simulation(world) as sim:
+        sim.reset(looking_down(world, 0.3, 0.0))
+        rendered, oracle = RenderedVision(sim), OracleVision(sim)
+        (camera,) = oracle.cameras
+        cube = sim.object_poses()["cube"]
+        sim.set_object_pose("cube", pin.SE3(cube.rotation, cube.translation - [0.0, 0.0, 0.12]))
+        T_camera_tag = oracle.true_tag_pose(camera, 0)
+        assert oracle.visible(camera, oracle.camera_pose(camera), T_camera_tag, 0.04) is False
+        assert rendered.detect(camera, rendered.render(camera)) == []
+
+
+def test_environment_tags_are_detected_where_the_spec_puts_them():
+    world = build_world(BOX_FLIP)
+    assert {p.frame for p in tag_placements(world.spec)} >= {"env/table/tag20", "env/table/tag21"}
+    with Simulation(world) as sim:
+        vision = RenderedVision(sim)
+        camera = vision.cameras[0]  # the left arm's, seeing the table's tag 21 at the start
+        found = dict(vision.detect(camera, vision.render(camera)))
+        position, angle = pose_error(found[21], vision.true_tag_pose(camera, 21))
+        assert position < 5e-3 and angle < 0.05
+
+
 def run_oracle(world, noise: VisionNoise, seconds: float):
-    """Observations of a still scene over ``seconds`` and, for each, the true pose when it was taken."""
+    """Observations of a still scene over ``seconds`` and the true pose when each was taken."""
     with Simulation(world) as sim:
         q = looking_down(world, 0.3, 0.0)
         sim.reset(q)
@@ -131,8 +176,12 @@ def run_oracle(world, noise: VisionNoise, seconds: float):
 
 
 def errors_in_camera_axes(observations, truths) -> tuple[np.ndarray, np.ndarray]:
-    positions = np.array([o.T_camera_tag.translation - t.translation for o, t in zip(observations, truths)])
-    rotations = np.array([pin.log3(o.T_camera_tag.rotation @ t.rotation.T) for o, t in zip(observations, truths)])
+    positions = np.array(
+        [o.T_camera_tag.translation - t.translation for o, t in zip(observations, truths)]
+    )
+    rotations = np.array(
+        [pin.log3(o.T_camera_tag.rotation @ t.rotation.T) for o, t in zip(observations, truths)]
+    )
     return positions, rotations
 
 
@@ -143,14 +192,16 @@ def test_oracle_white_noise_has_the_set_spread(world):
     positions, rotations = errors_in_camera_axes(observations, truths)
     assert np.all(np.abs(positions.mean(axis=0)) < 3 * 0.002 / math.sqrt(len(positions)))
     assert positions.std(axis=0) == pytest.approx([0.002] * 3, rel=0.12)
-    rms_angle = math.sqrt(np.mean(np.sum(rotations ** 2, axis=1)))
+    rms_angle = math.sqrt(np.mean(np.sum(rotations**2, axis=1)))
     assert rms_angle == pytest.approx(0.02, rel=0.12)
     lag_one = np.corrcoef(positions[:-1, 0], positions[1:, 0])[0, 1]
     assert abs(lag_one) < 0.15  # white: no memory between images
 
 
 def test_oracle_bias_drifts_slowly_with_its_time_constant(world):
-    noise = VisionNoise(bias_position_sigma_m=0.003, bias_time_s=0.25, bias_position_m=(0.0, 0.0, 0.01), seed=5)
+    noise = VisionNoise(
+        bias_position_sigma_m=0.003, bias_time_s=0.25, bias_position_m=(0.0, 0.0, 0.01), seed=5
+    )
     observations, truths, rate = run_oracle(world, noise, 20.0)
     positions, _ = errors_in_camera_axes(observations, truths)
     lag_one = np.mean([np.corrcoef(positions[:-1, k], positions[1:, k])[0, 1] for k in range(3)])
@@ -180,16 +231,20 @@ def test_same_seed_same_observations(world):
     first, _, _ = run_oracle(world, noise, 1.0)
     again, _, _ = run_oracle(world, noise, 1.0)
     other, _, _ = run_oracle(world, VisionNoise(position_sigma_m=0.001, dropout=0.2, seed=9), 1.0)
-    assert [(o.t, o.T_camera_tag.translation.tolist()) for o in first] == \
-           [(o.t, o.T_camera_tag.translation.tolist()) for o in again]
-    assert [o.T_camera_tag.translation.tolist() for o in first] != [o.T_camera_tag.translation.tolist()
-                                                                    for o in other]
+    assert [(o.t, o.T_camera_tag.translation.tolist()) for o in first] == [
+        (o.t, o.T_camera_tag.translation.tolist()) for o in again
+    ]
+    assert [o.T_camera_tag.translation.tolist() for o in first] != [
+        o.T_camera_tag.translation.tolist() for o in other
+    ]
 
 
 def test_camera_less_spec_cannot_render():
-    with Simulation(build_world(HPP_BOX)) as sim:
-        with pytest.raises(SimulationError, match="has no camera"):
-            RenderedVision(sim)
+    with (
+        Simulation(build_world(HPP_BOX)) as sim,
+        pytest.raises(SimulationError, match="has no camera"),
+    ):
+        RenderedVision(sim)
 
 
 def test_noise_settings_are_checked():

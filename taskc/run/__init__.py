@@ -5,15 +5,15 @@ from taskc.run.report import FailureCause, RunReport, read_report, write_report
 
 #: Exported on first use: they import PyBullet and OpenCV, which commands that only read
 #: faults files or reports do not need.
-_LAZY = {
-    "JointCommand": "taskc.run.sim", "JointMeasurement": "taskc.run.sim", "SimSettings": "taskc.run.sim",
-    "Simulation": "taskc.run.sim", "SimulationBlowUp": "taskc.run.sim", "SimulationError": "taskc.run.sim",
-    "OracleVision": "taskc.run.vision", "RenderedVision": "taskc.run.vision",
-    "TagObservation": "taskc.run.vision", "VisionNoise": "taskc.run.vision",
-}
+_SIM = ("JointCommand", "JointMeasurement", "SimSettings", "Simulation", "SimulationBlowUp",
+        "SimulationError")
+_VISION = ("OracleVision", "RenderedVision", "TagObservation", "VisionNoise")
+_LAZY = {**dict.fromkeys(_SIM, "taskc.run.sim"), **dict.fromkeys(_VISION, "taskc.run.vision")}
 
-__all__ = ["FailureCause", "FaultsDocument", "RunReport", "check_faults_against", "load_faults",
-           "read_report", "write_report", *_LAZY]
+__all__ = ["FailureCause", "FaultsDocument", "JointCommand", "JointMeasurement", "OracleVision",
+           "RenderedVision", "RunReport", "SimSettings", "Simulation", "SimulationBlowUp",
+           "SimulationError", "TagObservation", "VisionNoise", "check_faults_against",
+           "load_faults", "read_report", "write_report"]
 
 
 def __getattr__(name: str):

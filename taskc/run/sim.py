@@ -1,4 +1,4 @@
-"""The physics simulation of a spec's scene (PyBullet), with the messages the runtime exchanges with it.
+"""The physics simulation of a spec's scene (PyBullet) and the messages the runtime sends it.
 
 The loop talks to it through three messages, so that a ROS 2 bridge or a real robot can
 stand in its place: :class:`JointCommand` in (position + velocity targets), a
@@ -66,7 +66,12 @@ from taskc.world import World
 from taskc.world.build import se3_from_pose
 
 __all__ = [
-    "GraspMode", "JointCommand", "JointMeasurement", "SimSettings", "Simulation", "SimulationBlowUp",
+    "GraspMode",
+    "JointCommand",
+    "JointMeasurement",
+    "SimSettings",
+    "Simulation",
+    "SimulationBlowUp",
     "SimulationError",
 ]
 
@@ -97,7 +102,7 @@ class JointCommand:
 
 @dataclass(frozen=True)
 class JointMeasurement:
-    """Encoders at time ``t`` (s): positions (rad or m) and velocities of :attr:`Simulation.joint_names`."""
+    """Encoders at ``t`` (s): positions (rad, m), velocities of :attr:`Simulation.joint_names`."""
 
     t: float
     positions: np.ndarray
@@ -136,21 +141,25 @@ class SimSettings:
         if not self.physics_hz > 0:
             raise SimulationError(f"physics_hz must be > 0, got {self.physics_hz}")
         if self.grasp_mode not in ("friction", "fixed"):
-            raise SimulationError(f"grasp_mode must be `friction` or `fixed`, got `{self.grasp_mode}`")
+            raise SimulationError(
+                f"grasp_mode must be `friction` or `fixed`, got `{self.grasp_mode}`"
+            )
 
 
 class SimulationBlowUp(SimulationError):
     """The physics diverged: ``what`` (a joint or object) had ``value`` at time ``t``."""
 
     def __init__(self, t: float, what: str, value: str):
-        super().__init__(f"simulation blow-up at t={t:.4f} s: {what} {value}; the run cannot go on "
-                         "(a command far from the measured state, or interpenetrating bodies)")
+        super().__init__(
+            f"simulation blow-up at t={t:.4f} s: {what} {value}; the run cannot go on "
+            "(a command far from the measured state, or interpenetrating bodies)"
+        )
         self.t, self.what, self.value = t, what, value
 
 
 @dataclass(frozen=True)
 class _Joint:
-    """A simulated robot joint: its body and PyBullet index, URDF effort limit, and calibration offset."""
+    """A simulated robot joint: body, PyBullet index, URDF effort and speed limits, offset."""
 
     name: str
     body: int
@@ -162,7 +171,7 @@ class _Joint:
 
 @dataclass(frozen=True)
 class _Gripper:
-    """A spec gripper in PyBullet: its link, its finger joints (indices into ``joint_names``) and values."""
+    """A spec gripper in PyBullet: its link, its fingers (rows of ``joint_names``), their values."""
 
     name: str
     body: int
@@ -174,7 +183,7 @@ class _Gripper:
 
 @dataclass(frozen=True)
 class _MotorGroup:
-    """The joints of one PyBullet body: rows in :attr:`Simulation.joint_names`, PyBullet indices, limits."""
+    """The joints of one PyBullet body: rows of :attr:`Simulation.joint_names`, indices, limits."""
 
     body: int
     rows: np.ndarray
@@ -184,14 +193,23 @@ class _MotorGroup:
 
 
 def _motor_groups(joints: list[_Joint], rows: list[int]) -> list[_MotorGroup]:
-    """``rows`` of ``joints`` grouped by body: one motor call and one state call per robot and tick."""
+    """``rows`` of ``joints`` grouped by body: one motor call and one state call per robot."""
     rows_by_body: dict[int, list[int]] = {}
     for row in rows:
         rows_by_body.setdefault(joints[row].body, []).append(row)
-    return [_MotorGroup(body, np.array(rows, dtype=int), [joints[r].index for r in rows],
-                        np.array([joints[r].offset for r in rows]),
-                        [joints[r].effort if math.isfinite(joints[r].effort) else UNLIMITED_EFFORT for r in rows])
-            for body, rows in rows_by_body.items()]
+    return [
+        _MotorGroup(
+            body,
+            np.array(rows, dtype=int),
+            [joints[r].index for r in rows],
+            np.array([joints[r].offset for r in rows]),
+            [
+                joints[r].effort if math.isfinite(joints[r].effort) else UNLIMITED_EFFORT
+                for r in rows
+            ],
+        )
+        for body, rows in rows_by_body.items()
+    ]
 
 
 #: Motor force (N or N m) and finger speed (m/s or rad/s) for a joint whose URDF gives no limit.
@@ -227,7 +245,9 @@ class Simulation:
         self.joint_names: tuple[str, ...] = tuple(j.name for j in self._joints)
         self.q_index = np.array([world.q_names.index(n) for n in self.joint_names], dtype=int)
         finger = {k for g in self._grippers.values() for k in g.joints}
-        self._commanded = np.array([k for k in range(len(self._joints)) if k not in finger], dtype=int)
+        self._commanded = np.array(
+            [k for k in range(len(self._joints)) if k not in finger], dtype=int
+        )
         self._groups = _motor_groups(self._joints, list(range(len(self._joints))))
         self._command_groups = _motor_groups(self._joints, self._commanded.tolist())
         self.commanded_joints: tuple[str, ...] = tuple(self.joint_names[k] for k in self._commanded)
@@ -242,15 +262,21 @@ class Simulation:
     def _configure_physics(self) -> None:
         pybullet.setGravity(0, 0, self.settings.gravity, physicsClientId=self.client)
         pybullet.setPhysicsEngineParameter(
-            fixedTimeStep=self.physics_dt, numSubSteps=0, numSolverIterations=self.settings.solver_iterations,
-            deterministicOverlappingPairs=1, physicsClientId=self.client)
+            fixedTimeStep=self.physics_dt,
+            numSubSteps=0,
+            numSolverIterations=self.settings.solver_iterations,
+            deterministicOverlappingPairs=1,
+            physicsClientId=self.client,
+        )
 
     def _load_scene(self) -> None:
         spec, base_dir = self.world.spec, self.world.document.base_dir
         for robot in spec.robots:
             path = resolve_path(robot.urdf, base_dir, robot.package_dirs, "URDF")
             body = load_urdf(self.client, path, base_dir, robot.package_dirs, fixed=True)
-            loaded = LoadedBody(body, inertial_offset(self.client, body), link_indices(self.client, body))
+            loaded = LoadedBody(
+                body, inertial_offset(self.client, body), link_indices(self.client, body)
+            )
             place_root(self.client, loaded, se3_from_pose(robot.base_pose))
             self._bodies[robot.name] = loaded
         for obj in spec.objects:
@@ -259,7 +285,7 @@ class Simulation:
             self._bodies[f"env/{obstacle.name}"] = load_obstacle(self.client, obstacle, base_dir)
 
     def _map_joints(self) -> list[_Joint]:
-        """The world's robot joints, each matched by name to a PyBullet joint of the same type and limits."""
+        """The world's robot joints, matched by name to PyBullet joints of same type and limits."""
         model, offsets = self.world.model, dict(self.settings.joint_offsets)
         joints = []
         for robot in self.world.spec.robots:
@@ -273,25 +299,42 @@ class Simulation:
                 joint_id = model.getJointId(scoped)
                 info = by_name.get(name)
                 if info is None:
-                    raise SimulationError(f"robot `{robot.name}`: joint `{name}` of the world model is not in "
-                                          "PyBullet's model of its URDF")
-                kind = {pybullet.JOINT_REVOLUTE: "revolute", pybullet.JOINT_PRISMATIC: "prismatic"}.get(info[2])
+                    raise SimulationError(
+                        f"robot `{robot.name}`: joint `{name}` of the world model is not in "
+                        "PyBullet's model of its URDF"
+                    )
+                kind = {
+                    pybullet.JOINT_REVOLUTE: "revolute",
+                    pybullet.JOINT_PRISMATIC: "prismatic",
+                }.get(info[2])
                 if model.nqs[joint_id] != 1 or kind is None:
-                    raise SimulationError(f"joint `{scoped}`: the simulation supports 1-DoF revolute and "
-                                          "prismatic joints only (continuous and multi-DoF joints are not yet)")
+                    raise SimulationError(
+                        f"joint `{scoped}`: the simulation supports 1-DoF revolute and "
+                        "prismatic joints only (continuous and multi-DoF joints are not yet)"
+                    )
                 q = model.idx_qs[joint_id]
                 lower, upper = model.lowerPositionLimit[q], model.upperPositionLimit[q]
                 if abs(lower - info[8]) > 1e-6 or abs(upper - info[9]) > 1e-6:
-                    raise SimulationError(f"joint `{scoped}`: limits differ between the world model "
-                                          f"[{lower}, {upper}] and PyBullet [{info[8]}, {info[9]}]")
+                    raise SimulationError(
+                        f"joint `{scoped}`: limits differ between the world model "
+                        f"[{lower}, {upper}] and PyBullet [{info[8]}, {info[9]}]"
+                    )
                 effort = info[10] if info[10] > 0 else math.inf
                 max_velocity = info[11] if info[11] > 0 else UNLIMITED_VELOCITY
-                joints.append(_Joint(scoped, body, info[0], effort, max_velocity, float(offsets.pop(scoped, 0.0))))
+                joints.append(
+                    _Joint(
+                        scoped, body, info[0], effort, max_velocity, float(offsets.pop(scoped, 0.0))
+                    )
+                )
         if offsets:
-            raise SimulationError(f"joint offsets name unknown joints: {', '.join(sorted(offsets))} "
-                                  f"(joints are `<robot>/<joint>`, e.g. `{joints[0].name}`)")
+            raise SimulationError(
+                f"joint offsets name unknown joints: {', '.join(sorted(offsets))} "
+                f"(joints are `<robot>/<joint>`, e.g. `{joints[0].name}`)"
+            )
         if len(joints) != len(self.world.q_names) - 7 * len(self.world.objects):
-            raise SimulationError("the world's robot coordinates and the simulated joints disagree in number")
+            raise SimulationError(
+                "the world's robot coordinates and the simulated joints disagree in number"
+            )
         return joints
 
     def _map_grippers(self) -> dict[str, _Gripper]:
@@ -301,16 +344,23 @@ class Simulation:
             loaded = self._bodies[robot.name]
             for gripper in robot.grippers:
                 if gripper.link not in loaded.links:
-                    raise SimulationError(f"gripper `{robot.name}/{gripper.name}`: link `{gripper.link}` is "
-                                          "not in PyBullet's model of the URDF")
+                    raise SimulationError(
+                        f"gripper `{robot.name}/{gripper.name}`: link `{gripper.link}` is "
+                        "not in PyBullet's model of the URDF"
+                    )
                 indices = tuple(position[f"{robot.name}/{j.joint}"] for j in gripper.joints)
                 grippers[f"{robot.name}/{gripper.name}"] = _Gripper(
-                    f"{robot.name}/{gripper.name}", loaded.body, loaded.links[gripper.link], indices,
-                    tuple(j.open for j in gripper.joints), tuple(j.closed for j in gripper.joints))
+                    f"{robot.name}/{gripper.name}",
+                    loaded.body,
+                    loaded.links[gripper.link],
+                    indices,
+                    tuple(j.open for j in gripper.joints),
+                    tuple(j.closed for j in gripper.joints),
+                )
         return grippers
 
     def _couple_fingers(self) -> None:
-        """Gear every finger of a gripper to its first: ``v_0 + r v_k = 0`` with ``r = -Δ_0 / Δ_k``.
+        """Gear every finger of a gripper to its first: ``v_0 + r v_k = 0``, ``r = -Δ_0 / Δ_k``.
 
         ``Δ = closed - open``: the fingers move together from open to closed.
         """
@@ -323,11 +373,24 @@ class Simulation:
                 if span_first == 0 or span == 0:
                     continue
                 constraint = pybullet.createConstraint(
-                    first.body, first.index, other.body, other.index, pybullet.JOINT_GEAR, [1, 0, 0],
-                    [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
+                    first.body,
+                    first.index,
+                    other.body,
+                    other.index,
+                    pybullet.JOINT_GEAR,
+                    [1, 0, 0],
+                    [0, 0, 0],
+                    [0, 0, 0],
+                    physicsClientId=self.client,
+                )
                 force = 2 * min(max(first.effort, other.effort), UNLIMITED_EFFORT)
-                pybullet.changeConstraint(constraint, gearRatio=-span_first / span, erp=0.1, maxForce=force,
-                                          physicsClientId=self.client)
+                pybullet.changeConstraint(
+                    constraint,
+                    gearRatio=-span_first / span,
+                    erp=0.1,
+                    maxForce=force,
+                    physicsClientId=self.client,
+                )
 
     # ------------------------------------------------------------------ state
 
@@ -341,20 +404,24 @@ class Simulation:
         return tuple(self._grippers)
 
     def reset(self, q_world: np.ndarray) -> None:
-        """Put robots and objects at the world configuration ``q_world`` (layout ``world.q_names``), at rest.
+        """Put robots and objects at rest at the world configuration ``q_world``.
 
         Motor targets become the new joint positions (the robot holds still), fixed
         attachments are removed; simulated time goes on.
         """
         q_world = np.asarray(q_world, dtype=float)
         if q_world.shape != (self.world.nq,):
-            raise SimulationError(f"reset: expected a world configuration of {self.world.nq} values, "
-                                  f"got shape {q_world.shape}")
+            raise SimulationError(
+                f"reset: expected a world configuration of {self.world.nq} values, "
+                f"got shape {q_world.shape}"
+            )
         for gripper in list(self._attachments):
             self.detach(gripper)
         positions = q_world[self.q_index]
         for joint, value in zip(self._joints, positions):
-            pybullet.resetJointState(joint.body, joint.index, value + joint.offset, 0.0, physicsClientId=self.client)
+            pybullet.resetJointState(
+                joint.body, joint.index, value + joint.offset, 0.0, physicsClientId=self.client
+            )
         self._targets = positions.copy()
         self._target_velocities = np.zeros(len(self._joints))
         for name, info in self.world.objects.items():
@@ -368,9 +435,11 @@ class Simulation:
         """Set the motor targets of :attr:`commanded_joints` (held until the next command)."""
         expected = (len(self._commanded),)
         if command.positions.shape != expected or command.velocities.shape != expected:
-            raise SimulationError(f"JointCommand: expected {expected[0]} positions and velocities "
-                                  f"({', '.join(self.commanded_joints)}), got {command.positions.shape[0]} and "
-                                  f"{command.velocities.shape[0]}")
+            raise SimulationError(
+                f"JointCommand: expected {expected[0]} positions and velocities "
+                f"({', '.join(self.commanded_joints)}), got {command.positions.shape[0]} and "
+                f"{command.velocities.shape[0]}"
+            )
         if not (np.all(np.isfinite(command.positions)) and np.all(np.isfinite(command.velocities))):
             raise SimulationError("JointCommand holds a NaN or an infinity; refused")
         self._targets[self._commanded] = command.positions
@@ -385,35 +454,48 @@ class Simulation:
         """
         info = self._gripper(gripper)
         if action not in ("open", "close"):
-            raise SimulationError(f"gripper `{gripper}`: action must be `open` or `close`, got `{action}`")
+            raise SimulationError(
+                f"gripper `{gripper}`: action must be `open` or `close`, got `{action}`"
+            )
         values = info.open if action == "open" else info.closed
         for k, value in zip(info.joints, values):
             self._targets[k], self._target_velocities[k] = value, 0.0
         self._drive_fingers(info)
 
     def _drive_fingers(self, gripper: _Gripper) -> None:
-        """Send the finger targets of ``gripper``, the fingers' speed capped at their URDF velocity limit."""
+        """Send ``gripper``'s finger targets, the speed capped at the fingers' URDF limit."""
         for k in gripper.joints:
             joint = self._joints[k]
             pybullet.setJointMotorControl2(
-                joint.body, joint.index, pybullet.POSITION_CONTROL, targetPosition=self._targets[k] + joint.offset,
-                force=min(joint.effort, UNLIMITED_EFFORT), maxVelocity=joint.max_velocity,
-                positionGain=self.settings.position_gain, velocityGain=self.settings.velocity_gain,
-                physicsClientId=self.client)
+                joint.body,
+                joint.index,
+                pybullet.POSITION_CONTROL,
+                targetPosition=self._targets[k] + joint.offset,
+                force=min(joint.effort, UNLIMITED_EFFORT),
+                maxVelocity=joint.max_velocity,
+                positionGain=self.settings.position_gain,
+                velocityGain=self.settings.velocity_gain,
+                physicsClientId=self.client,
+            )
 
     def _drive(self) -> None:
-        """Send the current targets of the commanded joints to their motors (one array call per robot)."""
+        """Send the commanded joints' current targets to their motors (one array call per robot)."""
         kp, kd = self.settings.position_gain, self.settings.velocity_gain
         for group in self._command_groups:
             pybullet.setJointMotorControlArray(
-                group.body, group.indices, pybullet.POSITION_CONTROL,
+                group.body,
+                group.indices,
+                pybullet.POSITION_CONTROL,
                 targetPositions=(self._targets[group.rows] + group.offsets).tolist(),
                 targetVelocities=self._target_velocities[group.rows].tolist(),
-                forces=group.forces, positionGains=[kp] * len(group.rows), velocityGains=[kd] * len(group.rows),
-                physicsClientId=self.client)
+                forces=group.forces,
+                positionGains=[kp] * len(group.rows),
+                velocityGains=[kd] * len(group.rows),
+                physicsClientId=self.client,
+            )
 
     def _joint_states(self) -> tuple[np.ndarray, np.ndarray]:
-        """Simulated positions (offsets included) and velocities of every joint, in :attr:`joint_names` order."""
+        """Simulated positions (offsets included) and velocities of :attr:`joint_names`."""
         positions, velocities = np.empty(len(self._joints)), np.empty(len(self._joints))
         for group in self._groups:
             states = pybullet.getJointStates(group.body, group.indices, physicsClientId=self.client)
@@ -429,8 +511,10 @@ class Simulation:
         """
         count = 1 if dt is None else round(dt * self.settings.physics_hz)
         if dt is not None and (count < 1 or abs(count * self.physics_dt - dt) > 1e-9):
-            raise SimulationError(f"step: dt={dt} s is not a whole number of physics steps of "
-                                  f"{self.physics_dt} s (physics_hz {self.settings.physics_hz:g})")
+            raise SimulationError(
+                f"step: dt={dt} s is not a whole number of physics steps of "
+                f"{self.physics_dt} s (physics_hz {self.settings.physics_hz:g})"
+            )
         for _ in range(count):
             pybullet.stepSimulation(physicsClientId=self.client)
         self._steps += count
@@ -443,16 +527,23 @@ class Simulation:
         bad = ~(np.isfinite(positions) & (np.abs(velocities) <= settings.max_joint_speed))
         if np.any(bad):
             k = int(np.flatnonzero(bad)[0])
-            raise SimulationBlowUp(self.time, f"joint `{self.joint_names[k]}`",
-                                   f"at q={positions[k]}, velocity {velocities[k]}")
+            raise SimulationBlowUp(
+                self.time,
+                f"joint `{self.joint_names[k]}`",
+                f"at q={positions[k]}, velocity {velocities[k]}",
+            )
         for name in self.world.objects:
-            linear, angular = pybullet.getBaseVelocity(self._bodies[name].body, physicsClientId=self.client)
+            linear, angular = pybullet.getBaseVelocity(
+                self._bodies[name].body, physicsClientId=self.client
+            )
             speed, spin = np.linalg.norm(linear), np.linalg.norm(angular)
             if not (speed <= settings.max_object_speed and spin <= settings.max_object_spin):
-                raise SimulationBlowUp(self.time, f"object `{name}`", f"moving at {speed} m/s, {spin} rad/s")
+                raise SimulationBlowUp(
+                    self.time, f"object `{name}`", f"moving at {speed} m/s, {spin} rad/s"
+                )
 
     def measure(self) -> JointMeasurement:
-        """The encoders now: positions and velocities of :attr:`joint_names` (calibration offsets removed)."""
+        """The encoders now: :attr:`joint_names`' positions (offsets removed) and velocities."""
         steps, positions, velocities = self._last_states
         if steps != self._steps:
             positions, velocities = self._joint_states()
@@ -465,9 +556,11 @@ class Simulation:
         return {name: root_pose(self.client, self._bodies[name]) for name in self.world.objects}
 
     def set_object_pose(self, name: str, T_world_object: pin.SE3) -> None:
-        """Teleport object ``name`` (at rest) to ``T_world_object``; a fixed attachment follows it."""
+        """Teleport object ``name`` to ``T_world_object`` at rest; a fixed attachment follows."""
         if name not in self.world.objects:
-            raise SimulationError(f"no object `{name}` (objects: {', '.join(self.world.objects) or 'none'})")
+            raise SimulationError(
+                f"no object `{name}` (objects: {', '.join(self.world.objects) or 'none'})"
+            )
         place_root(self.client, self._bodies[name], T_world_object)
         for gripper, (obj, _) in list(self._attachments.items()):
             if obj == name:
@@ -475,7 +568,7 @@ class Simulation:
                 self.attach(gripper, name)
 
     def frame_pose(self, name: str) -> pin.SE3:
-        """True ``T_world_frame`` of a world-model frame (a link, gripper, camera, tag, handle, surface)."""
+        """True ``T_world_frame`` of a world-model frame (link, gripper, camera, tag, ...)."""
         anchor = self.anchors.get(name)
         if anchor is None:
             raise SimulationError(f"frame `{name}` is not a frame of the simulated scene")
@@ -488,7 +581,9 @@ class Simulation:
         if link == -1:
             loaded = next(b for b in self._bodies.values() if b.body == body)
             return root_pose(self.client, loaded)
-        state = pybullet.getLinkState(body, link, computeForwardKinematics=True, physicsClientId=self.client)
+        state = pybullet.getLinkState(
+            body, link, computeForwardKinematics=True, physicsClientId=self.client
+        )
         return se3_from_bullet(state[4], state[5])
 
     def body_id(self, name: str) -> int:
@@ -502,7 +597,7 @@ class Simulation:
         set_friction(self.client, self.body_id(name), friction)
 
     def surface_body(self, surface: str) -> str:
-        """The obstacle (``env/<obstacle>``) carrying environment surface ``surface`` (``env/<name>``).
+        """The obstacle (``env/<obstacle>``) that carries environment surface ``surface``.
 
         Found by a ray along the surface normal through its centre, from 1 cm above to 1 cm below.
         """
@@ -521,24 +616,40 @@ class Simulation:
     # ------------------------------------------------------------------ fixed grasps
 
     def attach(self, gripper: str, obj: str) -> None:
-        """Fix ``obj`` to ``gripper``'s link at their current relative pose (``grasp_mode="fixed"`` only)."""
+        """Fix ``obj`` to ``gripper``'s link at their relative pose now (grasp mode ``fixed``)."""
         if self.settings.grasp_mode != "fixed":
-            raise SimulationError("attach: this simulation holds grasps by friction (grasp_mode `friction`); "
-                                  "build it with grasp_mode `fixed` to attach objects")
+            raise SimulationError(
+                "attach: this simulation holds grasps by friction (grasp_mode `friction`); "
+                "build it with grasp_mode `fixed` to attach objects"
+            )
         info = self._gripper(gripper)
         if obj not in self.world.objects:
             raise SimulationError(f"attach: no object `{obj}`")
         if gripper in self._attachments:
-            raise SimulationError(f"attach: gripper `{gripper}` already holds `{self._attachments[gripper][0]}`")
+            raise SimulationError(
+                f"attach: gripper `{gripper}` already holds `{self._attachments[gripper][0]}`"
+            )
         child = self._bodies[obj].body
-        state = pybullet.getLinkState(info.body, info.link, computeForwardKinematics=True,
-                                      physicsClientId=self.client)
+        state = pybullet.getLinkState(
+            info.body, info.link, computeForwardKinematics=True, physicsClientId=self.client
+        )
         T_world_parent_com = se3_from_bullet(state[0], state[1])
-        T_world_child_com = se3_from_bullet(*pybullet.getBasePositionAndOrientation(child, physicsClientId=self.client))
+        T_world_child_com = se3_from_bullet(
+            *pybullet.getBasePositionAndOrientation(child, physicsClientId=self.client)
+        )
         position, orientation = bullet_from_se3(T_world_parent_com.inverse() * T_world_child_com)
         constraint = pybullet.createConstraint(
-            info.body, info.link, child, -1, pybullet.JOINT_FIXED, [0, 0, 0], position, [0, 0, 0],
-            parentFrameOrientation=orientation, physicsClientId=self.client)
+            info.body,
+            info.link,
+            child,
+            -1,
+            pybullet.JOINT_FIXED,
+            [0, 0, 0],
+            position,
+            [0, 0, 0],
+            parentFrameOrientation=orientation,
+            physicsClientId=self.client,
+        )
         pybullet.changeConstraint(constraint, maxForce=1e4, physicsClientId=self.client)
         self._attachments[gripper] = (obj, constraint)
 
@@ -555,7 +666,9 @@ class Simulation:
 
     def _gripper(self, name: str) -> _Gripper:
         if name not in self._grippers:
-            raise SimulationError(f"no gripper `{name}` (grippers: {', '.join(self._grippers) or 'none'})")
+            raise SimulationError(
+                f"no gripper `{name}` (grippers: {', '.join(self._grippers) or 'none'})"
+            )
         return self._grippers[name]
 
     # ------------------------------------------------------------------ lifetime

@@ -1,4 +1,4 @@
-"""The PyBullet bodies of a spec's scene: robots, objects, obstacles, and where world frames sit on them.
+"""The PyBullet bodies of a spec's scene (robots, objects, obstacles) and where world frames sit.
 
 Every body is loaded from what the world model was built from (same URDFs, same
 shapes, same poses), so a configuration means the same thing in both:
@@ -36,15 +36,15 @@ from taskc.spec.resolve import mesh_package_dirs, resolve_path, resolve_urdf_mes
 from taskc.world import World
 from taskc.world.build import OBJECT_COLOR, OBSTACLE_COLOR, se3_from_pose
 
-#: Name of the one link of a primitive shape's body, as the world model names it (``<name>/base_link``).
+#: The one link of a primitive shape's body, as the world model names it (``<name>/base_link``).
 SHAPE_LINK = "base_link"
 
-#: Friction of a shape object or obstacle without a ``friction`` key (the spec's documented default).
+#: Friction of a shape object or obstacle without a ``friction`` key (the documented default).
 DEFAULT_FRICTION = Friction()
 
 
 class SimulationError(TaskcError):
-    """The simulation could not be built from the spec, or was used wrongly (the message says how)."""
+    """The simulation cannot be built from the spec, or was used wrongly (the message says how)."""
 
 
 def se3_from_bullet(position, orientation) -> pin.SE3:
@@ -60,9 +60,10 @@ def bullet_from_se3(pose: pin.SE3) -> tuple[list[float], list[float]]:
 
 @dataclass(frozen=True)
 class FrameAnchor:
-    """Where a world-model frame sits in PyBullet: ``T_world_frame = T_world_link(body, link) · T_link_frame``.
+    """Where a world-model frame sits in PyBullet: ``T_world_frame = T_world_link · T_link_frame``.
 
-    ``body`` is ``None`` for a frame fixed in the world (``T_link_frame`` is then ``T_world_frame``);
+    ``T_world_link`` is the pose of link ``link`` of ``body``; ``body`` is ``None`` for a frame
+    fixed in the world (``T_link_frame`` is then ``T_world_frame``);
     ``link`` is ``-1`` for a body's root link.
     """
 
@@ -73,7 +74,7 @@ class FrameAnchor:
 
 @dataclass(frozen=True)
 class LoadedBody:
-    """One PyBullet body: its id, ``T_link_com`` of its root link, and its link indices by URDF name."""
+    """One PyBullet body: its id, its root link's ``T_link_com``, its link indices by URDF name."""
 
     body: int
     T_link_com: pin.SE3
@@ -98,7 +99,7 @@ _MESH_FILENAME = re.compile(r'(<mesh\b[^>]*\bfilename\s*=\s*)(["\'])(.*?)\2')
 
 
 def urdf_with_absolute_meshes(urdf_path: Path, base_dir: Path, package_dirs: list[str]) -> str:
-    """The URDF text with every mesh file it names replaced by the absolute path the world model uses.
+    """The URDF text, every mesh file it names replaced by the absolute path the world model uses.
 
     A mesh that cannot be found is left as written (``taskc validate`` reports it).
     """
@@ -111,29 +112,39 @@ def urdf_with_absolute_meshes(urdf_path: Path, base_dir: Path, package_dirs: lis
     return _MESH_FILENAME.sub(absolute, urdf_path.read_text())
 
 
-def load_urdf(client: int, urdf_path: Path, base_dir: Path, package_dirs: list[str], fixed: bool) -> int:
+def load_urdf(
+    client: int, urdf_path: Path, base_dir: Path, package_dirs: list[str], fixed: bool
+) -> int:
     """Load a URDF (inertia from the file, meshes resolved as the world model resolves them)."""
     text = urdf_with_absolute_meshes(urdf_path, base_dir, package_dirs)
     with tempfile.TemporaryDirectory(prefix="taskc-urdf-") as directory:
         rewritten = Path(directory) / urdf_path.name
         rewritten.write_text(text)
         try:
-            return pybullet.loadURDF(str(rewritten), useFixedBase=fixed,
-                                     flags=pybullet.URDF_USE_INERTIA_FROM_FILE, physicsClientId=client)
+            return pybullet.loadURDF(
+                str(rewritten),
+                useFixedBase=fixed,
+                flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
+                physicsClientId=client,
+            )
         except pybullet.error as error:
             raise SimulationError(f"PyBullet could not load {urdf_path}: {error}") from None
 
 
 def principal_inertia(shape: Shape, mass: float) -> list[float] | None:
-    """Principal moments (kg m²) of a uniform solid ``shape`` about its frame's axes (None: a mesh)."""
+    """Principal moments (kg m²) of a uniform solid ``shape`` on its frame's axes (None: mesh)."""
     if shape.type == "box":
         x, y, z = shape.size
-        return [mass * (y * y + z * z) / 12, mass * (x * x + z * z) / 12, mass * (x * x + y * y) / 12]
+        return [
+            mass * (y * y + z * z) / 12,
+            mass * (x * x + z * z) / 12,
+            mass * (x * x + y * y) / 12,
+        ]
     if shape.type == "cylinder":
-        radial = mass * (3 * shape.radius ** 2 + shape.length ** 2) / 12
-        return [radial, radial, mass * shape.radius ** 2 / 2]
+        radial = mass * (3 * shape.radius**2 + shape.length**2) / 12
+        return [radial, radial, mass * shape.radius**2 / 2]
     if shape.type == "sphere":
-        return [0.4 * mass * shape.radius ** 2] * 3
+        return [0.4 * mass * shape.radius**2] * 3
     return None
 
 
@@ -141,17 +152,25 @@ def _shape_arguments(shape: Shape, base_dir: Path) -> tuple[dict, dict]:
     """Keyword arguments of ``createCollisionShape`` and ``createVisualShape`` for a spec shape."""
     if shape.type == "box":
         half = [s / 2 for s in shape.size]
-        return ({"shapeType": pybullet.GEOM_BOX, "halfExtents": half},
-                {"shapeType": pybullet.GEOM_BOX, "halfExtents": half})
+        return (
+            {"shapeType": pybullet.GEOM_BOX, "halfExtents": half},
+            {"shapeType": pybullet.GEOM_BOX, "halfExtents": half},
+        )
     if shape.type == "cylinder":
-        return ({"shapeType": pybullet.GEOM_CYLINDER, "radius": shape.radius, "height": shape.length},
-                {"shapeType": pybullet.GEOM_CYLINDER, "radius": shape.radius, "length": shape.length})
+        return (
+            {"shapeType": pybullet.GEOM_CYLINDER, "radius": shape.radius, "height": shape.length},
+            {"shapeType": pybullet.GEOM_CYLINDER, "radius": shape.radius, "length": shape.length},
+        )
     if shape.type == "sphere":
-        return ({"shapeType": pybullet.GEOM_SPHERE, "radius": shape.radius},
-                {"shapeType": pybullet.GEOM_SPHERE, "radius": shape.radius})
+        return (
+            {"shapeType": pybullet.GEOM_SPHERE, "radius": shape.radius},
+            {"shapeType": pybullet.GEOM_SPHERE, "radius": shape.radius},
+        )
     path = resolve_path(shape.file, base_dir, what="mesh")
     if path.suffix.lower() not in (".obj", ".stl"):
-        raise SimulationError(f"mesh {path}: PyBullet simulates OBJ and STL meshes only; convert it to one")
+        raise SimulationError(
+            f"mesh {path}: PyBullet simulates OBJ and STL meshes only; convert it to one"
+        )
     mesh = {"shapeType": pybullet.GEOM_MESH, "fileName": str(path), "meshScale": list(shape.scale)}
     return mesh, dict(mesh)
 
@@ -160,17 +179,28 @@ def create_shape_body(client: int, shape: Shape, base_dir: Path, mass: float, co
     """A one-link body of ``shape`` centred on its frame (``mass`` 0: static)."""
     collision_args, visual_args = _shape_arguments(shape, base_dir)
     collision = pybullet.createCollisionShape(**collision_args, physicsClientId=client)
-    visual = pybullet.createVisualShape(**visual_args, rgbaColor=list(color), physicsClientId=client)
-    return pybullet.createMultiBody(baseMass=mass, baseCollisionShapeIndex=collision,
-                                    baseVisualShapeIndex=visual, physicsClientId=client)
+    visual = pybullet.createVisualShape(
+        **visual_args, rgbaColor=list(color), physicsClientId=client
+    )
+    return pybullet.createMultiBody(
+        baseMass=mass,
+        baseCollisionShapeIndex=collision,
+        baseVisualShapeIndex=visual,
+        physicsClientId=client,
+    )
 
 
 def set_friction(client: int, body: int, friction: Friction) -> None:
     """Apply ``friction`` to every link of ``body``."""
     for link in range(-1, pybullet.getNumJoints(body, physicsClientId=client)):
-        pybullet.changeDynamics(body, link, lateralFriction=friction.lateral,
-                                spinningFriction=friction.spinning, rollingFriction=friction.rolling,
-                                physicsClientId=client)
+        pybullet.changeDynamics(
+            body,
+            link,
+            lateralFriction=friction.lateral,
+            spinningFriction=friction.spinning,
+            rollingFriction=friction.rolling,
+            physicsClientId=client,
+        )
 
 
 def body_friction(client: int, body: int) -> Friction:
@@ -182,7 +212,9 @@ def body_friction(client: int, body: int) -> Friction:
 def load_object(client: int, obj: Object, base_dir: Path) -> LoadedBody:
     """A movable object: its URDF, or its shape with the spec's mass, inertia and friction."""
     if obj.urdf is not None:
-        body = load_urdf(client, resolve_path(obj.urdf, base_dir, what="URDF"), base_dir, [], fixed=False)
+        body = load_urdf(
+            client, resolve_path(obj.urdf, base_dir, what="URDF"), base_dir, [], fixed=False
+        )
         if obj.friction is not None:
             set_friction(client, body, obj.friction)
     else:
@@ -202,7 +234,9 @@ def load_obstacle(client: int, obstacle: Obstacle, base_dir: Path) -> LoadedBody
         set_friction(client, body, obstacle.friction or DEFAULT_FRICTION)
         loaded = LoadedBody(body, pin.SE3.Identity(), {SHAPE_LINK: -1})
     else:
-        body = load_urdf(client, resolve_path(obstacle.urdf, base_dir, what="URDF"), base_dir, [], fixed=True)
+        body = load_urdf(
+            client, resolve_path(obstacle.urdf, base_dir, what="URDF"), base_dir, [], fixed=True
+        )
         if obstacle.friction is not None:
             set_friction(client, body, obstacle.friction)
         loaded = LoadedBody(body, inertial_offset(client, body), link_indices(client, body))
@@ -213,13 +247,17 @@ def load_obstacle(client: int, obstacle: Obstacle, base_dir: Path) -> LoadedBody
 def place_root(client: int, loaded: LoadedBody, T_world_link: pin.SE3) -> None:
     """Put ``loaded``'s root link frame at ``T_world_link`` (velocities zeroed)."""
     position, orientation = bullet_from_se3(T_world_link * loaded.T_link_com)
-    pybullet.resetBasePositionAndOrientation(loaded.body, position, orientation, physicsClientId=client)
+    pybullet.resetBasePositionAndOrientation(
+        loaded.body, position, orientation, physicsClientId=client
+    )
     pybullet.resetBaseVelocity(loaded.body, [0, 0, 0], [0, 0, 0], physicsClientId=client)
 
 
 def root_pose(client: int, loaded: LoadedBody) -> pin.SE3:
     """``T_world_link`` of ``loaded``'s root link."""
-    position, orientation = pybullet.getBasePositionAndOrientation(loaded.body, physicsClientId=client)
+    position, orientation = pybullet.getBasePositionAndOrientation(
+        loaded.body, physicsClientId=client
+    )
     return se3_from_bullet(position, orientation) * loaded.T_link_com.inverse()
 
 
@@ -248,8 +286,11 @@ def frame_anchors(world: World, bodies: dict[str, LoadedBody]) -> dict[str, Fram
     anchors = {}
     for frame in model.frames:
         ancestor = frame
-        while body_link(ancestor) is None and ancestor.name != "universe" \
-                and model.frames[ancestor.parentFrame].parentJoint == frame.parentJoint:
+        while (
+            body_link(ancestor) is None
+            and ancestor.name != "universe"
+            and model.frames[ancestor.parentFrame].parentJoint == frame.parentJoint
+        ):
             ancestor = model.frames[ancestor.parentFrame]
         if body_link(ancestor) is None:
             if frame.parentJoint == 0:
@@ -259,5 +300,7 @@ def frame_anchors(world: World, bodies: dict[str, LoadedBody]) -> dict[str, Fram
             if ancestor is None:
                 continue
         body, link = body_link(ancestor)
-        anchors[frame.name] = FrameAnchor(body, link, ancestor.placement.inverse() * frame.placement)
+        anchors[frame.name] = FrameAnchor(
+            body, link, ancestor.placement.inverse() * frame.placement
+        )
     return anchors

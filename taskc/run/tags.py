@@ -1,8 +1,9 @@
-"""AprilTag 36h11 fiducials in the simulated scene: where the spec puts them, and their textured bodies.
+"""AprilTag 36h11 fiducials in the simulated scene: where the spec puts them, their textured bodies.
 
-A tag of the spec (on an object, on a gripper) is a frame of the world model,
-``<object>/tag<id>`` or ``<robot>/<gripper>/tag<id>``: origin at the tag centre, z out of
-the face, x towards the image's right, y towards its top (as seen from the front).
+A tag of the spec (on an object, a gripper or an obstacle) is a frame of the world model,
+``<object>/tag<id>``, ``<robot>/<gripper>/tag<id>`` or ``env/<obstacle>/tag<id>``: origin
+at the tag centre, z out of the face, x towards the image's right, y towards its top (as
+seen from the front).
 ``size`` is the edge of the black square.
 
 In PyBullet each tag is a *decal*: a static, collision-free body whose visual is a square
@@ -51,11 +52,26 @@ class TagPlacement:
 
 
 def tag_placements(spec: Spec) -> list[TagPlacement]:
-    """Every tag the spec places: on objects (``<object>/tag<id>``) and grippers (``<robot>/<gripper>/tag<id>``)."""
-    placements = [TagPlacement(tag.id, tag.size, f"{obj.name}/tag{tag.id}")
-                  for obj in spec.objects for tag in obj.tags]
-    placements += [TagPlacement(tag.id, tag.size, f"{robot.name}/{gripper.name}/tag{tag.id}")
-                   for robot in spec.robots for gripper in robot.grippers for tag in gripper.tags]
+    """Every tag the spec places: on objects, grippers and obstacles, with its world-model frame.
+
+    Frames: ``<object>/tag<id>``, ``<robot>/<gripper>/tag<id>``, ``env/<obstacle>/tag<id>``.
+    """
+    placements = [
+        TagPlacement(tag.id, tag.size, f"{obj.name}/tag{tag.id}")
+        for obj in spec.objects
+        for tag in obj.tags
+    ]
+    placements += [
+        TagPlacement(tag.id, tag.size, f"{robot.name}/{gripper.name}/tag{tag.id}")
+        for robot in spec.robots
+        for gripper in robot.grippers
+        for tag in gripper.tags
+    ]
+    placements += [
+        TagPlacement(tag.id, tag.size, f"env/{obstacle.name}/tag{tag.id}")
+        for obstacle in spec.environment.obstacles
+        for tag in obstacle.tags
+    ]
     return placements
 
 
@@ -65,7 +81,9 @@ def tag_image(tag_id: int) -> np.ndarray:
     ``IMAGE_BITS * PIXELS_PER_BIT`` pixels square; row 0 is the top of the tag.
     """
     dictionary = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11)
-    marker = cv2.aruco.generateImageMarker(dictionary, tag_id, BLACK_BITS * PIXELS_PER_BIT, borderBits=1)
+    marker = cv2.aruco.generateImageMarker(
+        dictionary, tag_id, BLACK_BITS * PIXELS_PER_BIT, borderBits=1
+    )
     marker = np.rot90(marker, 2)
     return np.pad(marker, PIXELS_PER_BIT, constant_values=255)
 
@@ -105,7 +123,7 @@ _URDF = """<?xml version="1.0"?>
 
 
 def write_tag_asset(directory: Path, tag_id: int) -> Path:
-    """Write the unit-square decal of tag ``tag_id`` (URDF, OBJ, MTL, PNG) into ``directory``; its URDF path.
+    """Write the unit-square decal of tag ``tag_id`` (URDF, OBJ, MTL, PNG) into ``directory``.
 
     The square spans [-0.5, 0.5]² in its x-y plane (the whole image, quiet zone included);
     load it with ``globalScaling`` = the image's edge in metres.
@@ -135,13 +153,17 @@ class TagDecals:
             for placement in self.placements:
                 urdf = write_tag_asset(Path(directory), placement.tag_id)
                 edge = placement.size * IMAGE_BITS / BLACK_BITS
-                self.bodies.append(pybullet.loadURDF(str(urdf), useFixedBase=True, globalScaling=edge,
-                                                     physicsClientId=client))
+                self.bodies.append(
+                    pybullet.loadURDF(
+                        str(urdf), useFixedBase=True, globalScaling=edge, physicsClientId=client
+                    )
+                )
 
     def place(self, frame_pose) -> None:
         """Move every decal onto its tag: ``frame_pose(frame) -> T_world_tag`` (``pin.SE3``)."""
         lift = pin.SE3(np.eye(3), np.array([0.0, 0.0, DECAL_LIFT]))
         for placement, body in zip(self.placements, self.bodies):
             xyzquat = pin.SE3ToXYZQUAT(frame_pose(placement.frame) * lift)
-            pybullet.resetBasePositionAndOrientation(body, xyzquat[:3].tolist(), xyzquat[3:].tolist(),
-                                                     physicsClientId=self.client)
+            pybullet.resetBasePositionAndOrientation(
+                body, xyzquat[:3].tolist(), xyzquat[3:].tolist(), physicsClientId=self.client
+            )

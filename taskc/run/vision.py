@@ -1,4 +1,4 @@
-"""Vision: the spec's cameras see AprilTags and publish their poses, with noise, latency and dropout.
+"""Vision: the spec's cameras see AprilTags and publish their poses (noise, latency, dropout).
 
 Output message: :class:`TagObservation` ``(t, camera, tag_id, T_camera_tag)``: the pose of
 a tag's frame (:mod:`taskc.run.tags`: z out of the face) in the *OpenCV camera frame*
@@ -8,9 +8,10 @@ taken. It is published ``latency_s`` later.
 Two sources with that output, named as such wherever they are used:
 
 * :class:`RenderedVision`: each camera's image is rendered by PyBullet's TinyRenderer at
-  the camera's rate, with the tags textured where the spec puts them, and a real detector
-  (pupil-apriltags) finds them. Its errors are those of rendering + detection (a
-  pose-dependent bias, mm at 0.5 m), plus the noise settings when any.
+  the camera's rate, with the tags textured where the spec puts them; a real detector
+  (pupil-apriltags) finds their corners and OpenCV's square-PnP gives their poses. Its
+  errors are those of rendering + detection (a pose-dependent bias, mm at 0.5 m), plus the
+  noise settings when any.
 * :class:`OracleVision`: the true pose from the simulation, for every tag the camera could
   see (inside the image, facing the camera, at least ``min_tag_pixels`` wide, not
   occluded: rays from the camera to the tag's centre and corners reach it), plus the
@@ -41,23 +42,26 @@ import weakref
 from collections import deque
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 import pinocchio as pin
 import pybullet
 
 from taskc.run.sim import Simulation, SimulationError
-from taskc.run.tags import FAMILY, TagDecals, TagPlacement, tag_placements
+from taskc.run.tags import BLACK_BITS, FAMILY, IMAGE_BITS, TagDecals, TagPlacement, tag_placements
 from taskc.spec.models import Camera
 
 #: OpenGL camera axes in OpenCV camera axes (x right; y up vs down; z backwards vs forwards).
 GL_FROM_CV = pin.SE3(np.diag([1.0, -1.0, -1.0]), np.zeros(3))
 #: The detector's tag frame (x right, y down, z into the tag) in the spec's (z out of the face).
+#: Its corners, in the order pupil-apriltags gives them, are (-s/2, s/2), (s/2, s/2),
+#: (s/2, -s/2), (-s/2, -s/2) in that frame (x, y), for a black square of edge s.
 DETECTOR_TAG_FROM_SPEC = pin.SE3(np.diag([1.0, -1.0, -1.0]), np.zeros(3))
 
 
 @dataclass(frozen=True)
 class TagObservation:
-    """Tag ``tag_id`` seen by ``camera`` (its world frame name, ``<robot>/<camera>``) in an image taken at ``t``.
+    """Tag ``tag_id`` seen by ``camera`` (frame ``<robot>/<camera>``) in an image taken at ``t``.
 
     ``T_camera_tag``: the tag frame in the OpenCV camera frame (z forward, x right, y down).
     """
@@ -89,19 +93,27 @@ class VisionNoise:
     seed: int = 0
 
     def __post_init__(self):
-        for name in ("position_sigma_m", "angle_sigma_rad", "bias_position_sigma_m", "bias_angle_sigma_rad",
-                     "depth_px", "latency_s"):
+        for name in (
+            "position_sigma_m",
+            "angle_sigma_rad",
+            "bias_position_sigma_m",
+            "bias_angle_sigma_rad",
+            "depth_px",
+            "latency_s",
+        ):
             if not getattr(self, name) >= 0:
                 raise SimulationError(f"VisionNoise.{name} must be >= 0, got {getattr(self, name)}")
         if not self.bias_time_s > 0:
             raise SimulationError(f"VisionNoise.bias_time_s must be > 0, got {self.bias_time_s}")
         if not 0 <= self.dropout <= 1:
-            raise SimulationError(f"VisionNoise.dropout is a probability in [0, 1], got {self.dropout}")
+            raise SimulationError(
+                f"VisionNoise.dropout is a probability in [0, 1], got {self.dropout}"
+            )
 
 
 @dataclass(frozen=True)
 class CameraModel:
-    """A spec camera: its world frame name, intrinsics, rate and clipping, and extrinsic error ``E``."""
+    """A spec camera: its world frame, intrinsics, rate, clipping, and extrinsic error ``E``."""
 
     frame: str
     spec: Camera
@@ -113,15 +125,25 @@ class CameraModel:
         return np.array([[i.fx, 0.0, i.cx], [0.0, i.fy, i.cy], [0.0, 0.0, 1.0]])
 
 
-def spec_cameras(sim: Simulation, extrinsic_errors: dict[str, pin.SE3] | None = None) -> list[CameraModel]:
+def spec_cameras(
+    sim: Simulation, extrinsic_errors: dict[str, pin.SE3] | None = None
+) -> list[CameraModel]:
     """Every camera of the spec, with ``extrinsic_errors`` (by camera frame name) where given."""
     errors = dict(extrinsic_errors or {})
-    cameras = [CameraModel(f"{robot.name}/{robot.camera.name}", robot.camera,
-                           errors.pop(f"{robot.name}/{robot.camera.name}", pin.SE3.Identity()))
-               for robot in sim.world.spec.robots if robot.camera is not None]
+    cameras = [
+        CameraModel(
+            f"{robot.name}/{robot.camera.name}",
+            robot.camera,
+            errors.pop(f"{robot.name}/{robot.camera.name}", pin.SE3.Identity()),
+        )
+        for robot in sim.world.spec.robots
+        if robot.camera is not None
+    ]
     if errors:
-        raise SimulationError(f"extrinsic errors name unknown cameras: {', '.join(sorted(errors))} "
-                              f"(cameras: {', '.join(c.frame for c in cameras) or 'none'})")
+        raise SimulationError(
+            f"extrinsic errors name unknown cameras: {', '.join(sorted(errors))} "
+            f"(cameras: {', '.join(c.frame for c in cameras) or 'none'})"
+        )
     return cameras
 
 
@@ -139,17 +161,19 @@ def projection_matrix(camera: Camera) -> list[float]:
     """
     i, near, far = camera.intrinsics, camera.near, camera.far
     width, height = i.width, i.height
-    matrix = np.array([
-        [2 * i.fx / width, 0.0, -2 * (i.cx - width / 2 - 0.5) / width, 0.0],
-        [0.0, 2 * i.fy / height, 2 * (i.cy - height / 2 + 0.5) / height, 0.0],
-        [0.0, 0.0, -(far + near) / (far - near), -2 * far * near / (far - near)],
-        [0.0, 0.0, -1.0, 0.0],
-    ])
+    matrix = np.array(
+        [
+            [2 * i.fx / width, 0.0, -2 * (i.cx - width / 2 - 0.5) / width, 0.0],
+            [0.0, 2 * i.fy / height, 2 * (i.cy - height / 2 + 0.5) / height, 0.0],
+            [0.0, 0.0, -(far + near) / (far - near), -2 * far * near / (far - near)],
+            [0.0, 0.0, -1.0, 0.0],
+        ]
+    )
     return matrix.flatten(order="F").tolist()
 
 
 class _NoiseModel:
-    """The errors of :class:`VisionNoise` for one camera: its random stream and a bias state per tag."""
+    """The errors of :class:`VisionNoise` for one camera: a random stream, a bias state per tag."""
 
     def __init__(self, noise: VisionNoise, camera_index: int):
         self.noise = noise
@@ -161,47 +185,62 @@ class _NoiseModel:
 
     def _sigmas(self, bias: bool) -> np.ndarray:
         noise = self.noise
-        position, angle = ((noise.bias_position_sigma_m, noise.bias_angle_sigma_rad) if bias
-                           else (noise.position_sigma_m, noise.angle_sigma_rad))
+        position, angle = (
+            (noise.bias_position_sigma_m, noise.bias_angle_sigma_rad)
+            if bias
+            else (noise.position_sigma_m, noise.angle_sigma_rad)
+        )
         return np.repeat([position, angle / math.sqrt(3.0)], 3)
 
     def _bias(self, tag_id: int, t: float) -> np.ndarray:
-        """The Gauss-Markov bias of ``tag_id`` at ``t`` (first use: a draw from its stationary law)."""
+        """The Gauss-Markov bias of ``tag_id`` at ``t`` (first: a draw of its stationary law)."""
         sigma = self._sigmas(bias=True)
         previous = self.bias.get(tag_id)
         if previous is None:
             value = sigma * self.rng.standard_normal(6)
         else:
             decay = math.exp(-(t - previous[0]) / self.noise.bias_time_s)
-            value = decay * previous[1] + math.sqrt(1.0 - decay * decay) * sigma * self.rng.standard_normal(6)
+            value = decay * previous[1] + math.sqrt(
+                1.0 - decay * decay
+            ) * sigma * self.rng.standard_normal(6)
         self.bias[tag_id] = (t, value)
         return value
 
-    def perturb(self, t: float, tag_id: int, T_camera_tag: pin.SE3, size: float, fx: float) -> pin.SE3:
+    def perturb(
+        self, t: float, tag_id: int, T_camera_tag: pin.SE3, size: float, fx: float
+    ) -> pin.SE3:
         noise = self.noise
         error = self._bias(tag_id, t) + self._sigmas(bias=False) * self.rng.standard_normal(6)
         position = T_camera_tag.translation + error[:3] + np.asarray(noise.bias_position_m)
         if noise.depth_px > 0:
             depth = T_camera_tag.translation[2]
             position[2] += noise.depth_px * depth * depth / (fx * size) * self.rng.standard_normal()
-        rotation = pin.exp3(error[3:]) @ pin.exp3(np.asarray(noise.bias_rotation)) @ T_camera_tag.rotation
+        rotation = (
+            pin.exp3(error[3:]) @ pin.exp3(np.asarray(noise.bias_rotation)) @ T_camera_tag.rotation
+        )
         return pin.SE3(rotation, position)
 
 
 class _Vision:
     """What both sources share: the cameras' schedule, noise, dropout and latency queue."""
 
-    def __init__(self, sim: Simulation, noise: VisionNoise | None = None,
-                 extrinsic_errors: dict[str, pin.SE3] | None = None):
+    def __init__(
+        self,
+        sim: Simulation,
+        noise: VisionNoise | None = None,
+        extrinsic_errors: dict[str, pin.SE3] | None = None,
+    ):
         self.sim = sim
         self.cameras = spec_cameras(sim, extrinsic_errors)
-        self.placements: dict[int, TagPlacement] = {p.tag_id: p for p in tag_placements(sim.world.spec)}
+        self.placements: dict[int, TagPlacement] = {
+            p.tag_id: p for p in tag_placements(sim.world.spec)
+        }
         self._next_frame = [0] * len(self.cameras)  # index n of each camera's next image
         self._pending: deque[tuple[float, TagObservation]] = deque()
         self.set_noise(noise or VisionNoise())
 
     def set_noise(self, noise: VisionNoise) -> None:
-        """Change the noise settings from now on (a new seed restarts the random streams and biases)."""
+        """Change the noise settings from now on (a new seed restarts random streams and biases)."""
         models = getattr(self, "_noise_models", None)
         if models is None or noise.seed != self.noise.seed:
             models = [_NoiseModel(noise, k) for k in range(len(self.cameras))]
@@ -231,8 +270,12 @@ class _Vision:
                 continue
             for tag_id, T_camera_tag in self._measure(camera):
                 placement = self.placements[tag_id]
-                noisy = noise_model.perturb(t, tag_id, T_camera_tag, placement.size, camera.spec.intrinsics.fx)
-                self._pending.append((t + self.noise.latency_s, TagObservation(t, camera.frame, tag_id, noisy)))
+                noisy = noise_model.perturb(
+                    t, tag_id, T_camera_tag, placement.size, camera.spec.intrinsics.fx
+                )
+                self._pending.append(
+                    (t + self.noise.latency_s, TagObservation(t, camera.frame, tag_id, noisy))
+                )
         published = []
         while self._pending and self._pending[0][0] <= t + 1e-12:
             published.append(self._pending.popleft()[1])
@@ -242,8 +285,10 @@ class _Vision:
         raise NotImplementedError
 
     def true_tag_pose(self, camera: CameraModel, tag_id: int) -> pin.SE3:
-        """True ``T_camera_tag`` of ``tag_id`` in ``camera`` now (ground truth, for the oracle and for tests)."""
-        return self.camera_pose(camera).inverse() * self.sim.frame_pose(self.placements[tag_id].frame)
+        """True ``T_camera_tag`` of ``tag_id`` in ``camera`` now (ground truth: oracle, tests)."""
+        return self.camera_pose(camera).inverse() * self.sim.frame_pose(
+            self.placements[tag_id].frame
+        )
 
 
 def _free_detector(detector) -> None:
@@ -262,60 +307,161 @@ def _free_detector(detector) -> None:
     detector.tag_detector_ptr = None
 
 
+@dataclass(frozen=True)
+class Window:
+    """A rectangle of a camera's image: ``width x height`` pixels from column ``x0``, row ``y0``."""
+
+    x0: int
+    y0: int
+    width: int
+    height: int
+
+
+def window_camera(camera: Camera, window: Window) -> Camera:
+    """``camera`` cut to ``window``: the same optics, the principal point moved by its origin."""
+    intrinsics = camera.intrinsics.model_copy(
+        update={
+            "width": window.width,
+            "height": window.height,
+            "cx": camera.intrinsics.cx - window.x0,
+            "cy": camera.intrinsics.cy - window.y0,
+        }
+    )
+    return camera.model_copy(update={"intrinsics": intrinsics})
+
+
 class RenderedVision(_Vision):
-    """Tags detected by pupil-apriltags in images rendered by PyBullet's TinyRenderer (module docstring).
+    """Tags detected by pupil-apriltags in images rendered by PyBullet's TinyRenderer.
 
     ``max_hamming``: bit errors accepted in a decoded tag; ``min_decision_margin``: the
     detector's confidence below which a detection is dropped.
+
+    ``crop`` (default): render and search only the window where a tag can appear, the
+    bounding box of every tag facing the camera (its whole image, quiet zone included) padded
+    by ``crop_margin_px``, and nothing when no tag is in view. The pixels are those of the
+    full image (the window's projection is the same camera's, cut), so the detections are
+    the same at a fraction of the cost: TinyRenderer's time grows with the pixels drawn.
     """
 
-    def __init__(self, sim: Simulation, noise: VisionNoise | None = None,
-                 extrinsic_errors: dict[str, pin.SE3] | None = None,
-                 max_hamming: int = 0, min_decision_margin: float = 20.0):
+    def __init__(
+        self,
+        sim: Simulation,
+        noise: VisionNoise | None = None,
+        extrinsic_errors: dict[str, pin.SE3] | None = None,
+        max_hamming: int = 0,
+        min_decision_margin: float = 20.0,
+        crop: bool = True,
+        crop_margin_px: int = 16,
+    ):
         super().__init__(sim, noise, extrinsic_errors)
         if not self.cameras:
-            raise SimulationError(f"spec `{sim.world.spec.name}` has no camera: rendered vision needs one "
-                                  "(robots[].camera), or use the oracle vision")
+            raise SimulationError(
+                f"spec `{sim.world.spec.name}` has no camera: rendered vision needs one "
+                "(robots[].camera), or use the oracle vision"
+            )
         self.decals = TagDecals(sim.client, list(self.placements.values()))
         import pupil_apriltags
 
         self.detector = pupil_apriltags.Detector(families=FAMILY, nthreads=1, quad_decimate=1.0)
         weakref.finalize(self, _free_detector, self.detector)
         self.max_hamming, self.min_decision_margin = max_hamming, min_decision_margin
-        self._projections = [projection_matrix(c.spec) for c in self.cameras]
+        self.crop, self.crop_margin_px = crop, crop_margin_px
 
-    def render(self, camera: CameraModel) -> np.ndarray:
-        """The camera's grey image now (``H x W`` uint8), tags in place."""
+    def render(self, camera: CameraModel, window: Window | None = None) -> np.ndarray:
+        """The grey image now (``H x W`` uint8; ``window`` only if given), tags in place."""
         self.decals.place(self.sim.frame_pose)
-        intrinsics = camera.spec.intrinsics
+        spec = camera.spec if window is None else window_camera(camera.spec, window)
+        width, height = spec.intrinsics.width, spec.intrinsics.height
         _, _, rgba, _, _ = pybullet.getCameraImage(
-            intrinsics.width, intrinsics.height, view_matrix(self.camera_pose(camera)),
-            self._projections[self.cameras.index(camera)], renderer=pybullet.ER_TINY_RENDERER,
-            flags=pybullet.ER_NO_SEGMENTATION_MASK, shadow=0, physicsClientId=self.sim.client)
-        rgb = np.reshape(rgba, (intrinsics.height, intrinsics.width, 4))[:, :, :3].astype(np.float32)
+            width,
+            height,
+            view_matrix(self.camera_pose(camera)),
+            projection_matrix(spec),
+            renderer=pybullet.ER_TINY_RENDERER,
+            flags=pybullet.ER_NO_SEGMENTATION_MASK,
+            shadow=0,
+            physicsClientId=self.sim.client,
+        )
+        rgb = np.reshape(rgba, (height, width, 4))[:, :, :3].astype(np.float32)
         return (rgb @ np.array([0.299, 0.587, 0.114], dtype=np.float32)).astype(np.uint8)
 
-    def detect(self, camera: CameraModel, image: np.ndarray) -> list[tuple[int, pin.SE3]]:
-        """Known tags found in ``image``: ``(tag_id, T_camera_tag)`` (spec tag frame, OpenCV camera frame).
+    def tag_window(self, camera: CameraModel) -> Window | None:
+        """The window of the image where tags facing the camera appear (padded); None if none.
 
-        The detector estimates each pose for a tag of edge 1; the translation scales with the
-        true edge (the pose problem is invariant to scale), so one call serves every size.
+        A tag partly behind the camera's near plane gives the whole image.
         """
-        i = camera.spec.intrinsics
-        found = []
-        for detection in self.detector.detect(image, estimate_tag_pose=True,
-                                              camera_params=(i.fx, i.fy, i.cx, i.cy), tag_size=1.0):
-            placement = self.placements.get(detection.tag_id)
-            if placement is None or detection.hamming > self.max_hamming \
-                    or detection.decision_margin < self.min_decision_margin:
+        i, near = camera.spec.intrinsics, camera.spec.near
+        T_camera_world = self.camera_pose(camera).inverse()
+        low, high = np.array([np.inf, np.inf]), np.array([-np.inf, -np.inf])
+        for placement in self.placements.values():
+            T_camera_tag = T_camera_world * self.sim.frame_pose(placement.frame)
+            if T_camera_tag.rotation[:, 2] @ T_camera_tag.translation >= 0:
+                continue  # seen from behind
+            half = placement.size * IMAGE_BITS / BLACK_BITS / 2
+            corners = np.array(
+                [[-half, -half, 0.0], [half, -half, 0.0], [half, half, 0.0], [-half, half, 0.0]]
+            )
+            points = corners @ T_camera_tag.rotation.T + T_camera_tag.translation
+            if np.all(points[:, 2] <= near):
                 continue
-            T_camera_detector = pin.SE3(np.asarray(detection.pose_R),
-                                        placement.size * np.asarray(detection.pose_t).reshape(3))
+            if np.any(points[:, 2] <= near):
+                return Window(0, 0, i.width, i.height)
+            pixels = points @ camera.K.T
+            pixels = pixels[:, :2] / pixels[:, 2:]
+            low, high = np.minimum(low, pixels.min(axis=0)), np.maximum(high, pixels.max(axis=0))
+        margin = self.crop_margin_px
+        x0, y0 = max(math.floor(low[0]) - margin, 0), max(math.floor(low[1]) - margin, 0)
+        x1 = min(math.ceil(high[0]) + margin, i.width) if np.isfinite(high[0]) else -1
+        y1 = min(math.ceil(high[1]) + margin, i.height) if np.isfinite(high[1]) else -1
+        if x1 <= x0 or y1 <= y0:
+            return None
+        return Window(x0, y0, x1 - x0, y1 - y0)
+
+    def detect(
+        self, camera: CameraModel, image: np.ndarray, window: Window | None = None
+    ) -> list[tuple[int, pin.SE3]]:
+        """Known tags found in ``image`` (the ``window`` if given): ``(tag_id, T_camera_tag)``.
+
+        Poses are of the spec's tag frame in the OpenCV camera frame. pupil-apriltags finds
+        the corners; the pose is OpenCV's IPPE for squares (both solutions of the planar
+        ambiguity, the better reprojection kept) refined by Levenberg-Marquardt on the
+        reprojection error. (pupil-apriltags' own pose estimate prints to standard output
+        when it meets the ambiguity, which would corrupt a run's JSON output.)
+        """
+        K = (
+            camera
+            if window is None
+            else CameraModel(camera.frame, window_camera(camera.spec, window))
+        ).K
+        found = []
+        for detection in self.detector.detect(image, estimate_tag_pose=False):
+            placement = self.placements.get(detection.tag_id)
+            if (
+                placement is None
+                or detection.hamming > self.max_hamming
+                or detection.decision_margin < self.min_decision_margin
+            ):
+                continue
+            corners = np.asarray(detection.corners, dtype=np.float64)
+            half = placement.size / 2
+            square = np.array(
+                [[-half, half, 0.0], [half, half, 0.0], [half, -half, 0.0], [-half, -half, 0.0]]
+            )
+            ok, rvec, tvec = cv2.solvePnP(square, corners, K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)
+            if not ok:
+                continue
+            rvec, tvec = cv2.solvePnPRefineLM(square, corners, K, None, rvec, tvec)
+            T_camera_detector = pin.SE3(cv2.Rodrigues(rvec)[0], tvec.reshape(3))
             found.append((detection.tag_id, T_camera_detector * DETECTOR_TAG_FROM_SPEC))
         return found
 
     def _measure(self, camera: CameraModel) -> list[tuple[int, pin.SE3]]:
-        return self.detect(camera, self.render(camera))
+        if not self.crop:
+            return self.detect(camera, self.render(camera))
+        window = self.tag_window(camera)
+        if window is None:
+            return []
+        return self.detect(camera, self.render(camera, window), window)
 
 
 class OracleVision(_Vision):
@@ -326,12 +472,21 @@ class OracleVision(_Vision):
     its shortest projected edge at least ``min_tag_pixels`` long, and not occluded.
     """
 
-    def __init__(self, sim: Simulation, noise: VisionNoise | None = None,
-                 extrinsic_errors: dict[str, pin.SE3] | None = None,
-                 min_tag_pixels: float = 15.0, max_view_angle_rad: float = math.radians(75.0),
-                 margin_px: float = 2.0):
+    def __init__(
+        self,
+        sim: Simulation,
+        noise: VisionNoise | None = None,
+        extrinsic_errors: dict[str, pin.SE3] | None = None,
+        min_tag_pixels: float = 15.0,
+        max_view_angle_rad: float = math.radians(75.0),
+        margin_px: float = 2.0,
+    ):
         super().__init__(sim, noise, extrinsic_errors)
-        self.min_tag_pixels, self.max_view_angle_rad, self.margin_px = min_tag_pixels, max_view_angle_rad, margin_px
+        self.min_tag_pixels, self.max_view_angle_rad, self.margin_px = (
+            min_tag_pixels,
+            max_view_angle_rad,
+            margin_px,
+        )
 
     def _measure(self, camera: CameraModel) -> list[tuple[int, pin.SE3]]:
         T_world_camera = self.camera_pose(camera)
@@ -343,10 +498,14 @@ class OracleVision(_Vision):
                 seen.append((tag_id, T_camera_tag))
         return seen
 
-    def visible(self, camera: CameraModel, T_world_camera: pin.SE3, T_camera_tag: pin.SE3, size: float) -> bool:
-        """Whether a tag of edge ``size`` at ``T_camera_tag`` would be detected (see the class docstring)."""
+    def visible(
+        self, camera: CameraModel, T_world_camera: pin.SE3, T_camera_tag: pin.SE3, size: float
+    ) -> bool:
+        """Whether a tag of edge ``size`` at ``T_camera_tag`` is detected (class docstring)."""
         half = size / 2
-        corners = np.array([[-half, -half, 0.0], [half, -half, 0.0], [half, half, 0.0], [-half, half, 0.0]])
+        corners = np.array(
+            [[-half, -half, 0.0], [half, -half, 0.0], [half, half, 0.0], [-half, half, 0.0]]
+        )
         points = corners @ T_camera_tag.rotation.T + T_camera_tag.translation
         spec = camera.spec
         if np.any(points[:, 2] < spec.near) or np.any(points[:, 2] > spec.far):
@@ -357,27 +516,35 @@ class OracleVision(_Vision):
         pixels = points @ camera.K.T
         pixels = pixels[:, :2] / pixels[:, 2:]
         i, margin = spec.intrinsics, self.margin_px
-        if np.any(pixels < margin) or np.any(pixels[:, 0] > i.width - 1 - margin) \
-                or np.any(pixels[:, 1] > i.height - 1 - margin):
+        if (
+            np.any(pixels < margin)
+            or np.any(pixels[:, 0] > i.width - 1 - margin)
+            or np.any(pixels[:, 1] > i.height - 1 - margin)
+        ):
             return False
         edges = np.linalg.norm(pixels - np.roll(pixels, 1, axis=0), axis=1)
         if edges.min() < self.min_tag_pixels:
             return False
         return self._unoccluded(T_world_camera, T_camera_tag, corners)
 
-    def _unoccluded(self, T_world_camera: pin.SE3, T_camera_tag: pin.SE3, corners: np.ndarray) -> bool:
+    def _unoccluded(
+        self, T_world_camera: pin.SE3, T_camera_tag: pin.SE3, corners: np.ndarray
+    ) -> bool:
         """Rays from the camera to the tag's centre and (slightly inset) corners reach them.
 
         A ray may only hit something within 1 mm of its target (the face the tag lies on).
         """
         T_world_tag = T_world_camera * T_camera_tag
-        targets = np.vstack([np.zeros(3), 0.9 * corners]) @ T_world_tag.rotation.T + T_world_tag.translation
+        targets = (
+            np.vstack([np.zeros(3), 0.9 * corners]) @ T_world_tag.rotation.T
+            + T_world_tag.translation
+        )
         origin = T_world_camera.translation
-        results = pybullet.rayTestBatch([origin.tolist()] * len(targets), targets.tolist(),
-                                        physicsClientId=self.sim.client)
+        results = pybullet.rayTestBatch(
+            [origin.tolist()] * len(targets), targets.tolist(), physicsClientId=self.sim.client
+        )
         for target, (body, _link, fraction, *_rest) in zip(targets, results):
             length = float(np.linalg.norm(target - origin))
             if body >= 0 and fraction < 1.0 - 1e-3 / length:
                 return False
         return True
-

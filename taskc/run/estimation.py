@@ -14,8 +14,8 @@ Every control tick :meth:`Estimator.update` builds the *measured configuration*
   ``T_gripper_object`` (measured when last seen, nominal from the plan otherwise);
 * an object neither held nor seen: its last estimate.
 
-Then, at most every ``projection_period_s`` (and whenever an object was seen), the
-measured configuration is projected (Newton, :class:`taskc.graph.projector.Projector`)
+Then, every ``projection_period_s`` (and when the supervisor asks, at segment entry and
+end), the measured configuration is projected (Newton, :class:`taskc.graph.projector.Projector`)
 onto the constraints of each *candidate* state (the current segment's source and target
 states); the state whose projection lies closest to ``q_measured`` (norm of
 ``pin.difference``) is kept and published with the projected configuration ``q``.
@@ -69,7 +69,7 @@ class Estimator:
     """Measured configuration and graph state from encoders and tag detections (module docstring)."""
 
     def __init__(self, world: World, graph, encoder_q_index: np.ndarray, *, use_vision: bool = True,
-                 projection_period_s: float = 0.02, threshold: float | None = None):
+                 projection_period_s: float = 0.05, threshold: float | None = None):
         self.world = world
         self.graph = graph
         self.use_vision = use_vision
@@ -136,13 +136,15 @@ class Estimator:
 
     # ---------------------------------------------------------------- update
 
-    def update(self, t: float, encoders: np.ndarray, observations: Iterable, candidates: Sequence[str]) -> Estimate:
+    def update(self, t: float, encoders: np.ndarray, observations: Iterable, candidates: Sequence[str],
+               project: bool = False) -> Estimate:
         """One estimation step at time ``t``.
 
         ``encoders``: robot joint positions, at ``encoder_q_index`` in ``q`` (the
         simulation's :attr:`~taskc.run.sim.Simulation.q_index`); ``observations``: tag detections
         (``camera``, ``tag_id``, ``T_camera_tag``) that arrived since the last call;
-        ``candidates``: the graph states the run may be in.
+        ``candidates``: the graph states the run may be in; ``project``: project now, whatever
+        the time since the last projection (segment entry and end).
         """
         world = self.world
         q = self.q_measured
@@ -152,7 +154,7 @@ class Estimator:
         for obj, (gripper, T_gripper_object) in self.held.items():
             world.set_object_pose(q, obj, data.oMf[world.grippers[gripper].frame_id] * T_gripper_object)
         seen = self._apply_observations(t, q, list(observations)) if self.use_vision else ()
-        if seen or t - self._last_projection_t >= self.projection_period_s:
+        if project or t - self._last_projection_t >= self.projection_period_s:
             self._project(q, candidates)
             self._last_projection_t = t
         ages = {name: t - self.last_seen[name] if name in self.last_seen else np.inf for name in world.objects}

@@ -214,7 +214,7 @@ class Supervisor:
             return False
         if not self._gripper_actions(index, segment.gripper_actions.at_end, candidates):
             return False
-        self._tick_estimate([segment.target_state, segment.source_state])
+        self._tick_estimate([segment.target_state, segment.source_state], project=True)
         log.state_reached = self.estimate.state
         log.t_end = self.sim.time
         log.ok = True
@@ -226,12 +226,13 @@ class Supervisor:
         positions = self.measurement.positions
         return {name: {joint: float(positions[k]) for k, joint in rows} for name, rows in self.robot_rows.items()}
 
-    def _tick_estimate(self, candidates: list[str]) -> float:
+    def _tick_estimate(self, candidates: list[str], project: bool = False) -> float:
         """Poll vision, read the encoders, update the estimate; returns the wall time of the update alone."""
         observations = self.vision(self.sim.time) if self.use_vision else []
         self.measurement = self.sim.measure()
         started = time.perf_counter()
-        self.estimate = self.estimator.update(self.sim.time, self.measurement.positions, observations, candidates)
+        self.estimate = self.estimator.update(self.sim.time, self.measurement.positions, observations, candidates,
+                                              project)
         return time.perf_counter() - started
 
     def _control_tick(self, controller: SegmentController, k: int, candidates: list[str], log: SegmentLog) -> None:
@@ -321,7 +322,7 @@ class Supervisor:
     # ---------------------------------------------------------------- checks
 
     def _entry_ok(self, index: int, segment: BundleSegment, controller: SegmentController) -> bool:
-        self._tick_estimate([segment.source_state])
+        self._tick_estimate([segment.source_state], project=True)
         reference = controller.reference(0)[self.sim.q_index]
         gap = np.abs(self.measurement.positions - reference)[self._commanded_rows]
         tolerance = segment.entry_condition.q_tolerance

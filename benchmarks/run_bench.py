@@ -13,8 +13,10 @@ For every example spec:
   by TinyRenderer at the spec camera's resolution, whole and cropped to the tag's window
   (what the runtime renders), and searched by pupil-apriltags; printed as median
   milliseconds per frame and the detection's error against the truth.
-* **rendered loop**: physics and control as above with one camera rendered at 10 Hz:
-  the real-time factor the issue asks to be at least 1.
+* **rendered loop**: physics and control as above with the cameras rendered at 10 Hz, at
+  the initial configuration: the real-time factor (the issue asks at least 1 with one
+  camera), rendering whole frames (the cost whatever the view), and rendering the tags'
+  windows only, as the runtime does (nothing is rendered while no tag is in view).
 
 Medians on a noisy 2-core machine: compare figures of one invocation, not across days.
 """
@@ -150,14 +152,16 @@ def main() -> int:
                 for line in render_figures(sim, frames):
                     print(line)
         if any(r.camera for r in world.spec.robots):
-            slow_camera = build_world(
-                load_spec_text(with_camera_rate(path.read_text(), 10.0), path)
-            )
-            with Simulation(slow_camera) as sim:
-                vision = RenderedVision(sim)
-                cameras = len(vision.cameras)
-                factor = hold_loop(sim, seconds, vision.update)
-            print(f"  + {cameras} rendered camera(s) at 10 Hz:  real-time factor {factor:5.2f}")
+            slow_text = with_camera_rate(path.read_text(), 10.0)
+            slow_camera = build_world(load_spec_text(slow_text, path))
+            factors = []
+            for crop in (False, True):
+                with Simulation(slow_camera) as sim:
+                    vision = RenderedVision(sim, crop=crop)
+                    factors.append(hold_loop(sim, seconds, vision.update))
+            print(f"  + {len(vision.cameras)} rendered camera(s) at 10 Hz: real-time factor "
+                  f"{factors[0]:5.2f} rendering whole frames, {factors[1]:5.2f} rendering tag "
+                  "windows (none in view: nothing rendered)")
     return 0
 
 

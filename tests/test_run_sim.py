@@ -154,6 +154,21 @@ def test_fixed_grasp_holds_exactly(world, grasp):
         )  # released, it falls back to the table
 
 
+def test_geared_fingers_close_symmetrically_on_an_off_centre_cube(world, grasp):
+    with Simulation(world) as sim:
+        sim.reset(grasp[0])
+        gripper, cube = sim.frame_pose("panda/gripper"), sim.object_poses()["cube"]
+        offset = 0.01 * gripper.rotation[:, 1]  # along the fingers' closing axis
+        sim.set_object_pose("cube", pin.SE3(cube.rotation, cube.translation + offset))
+        sim.apply(JointCommand(grasp[0][:7], np.zeros(7)))
+        sim.command_gripper("panda/gripper", "close")
+        sim.step(0.6)
+        left, right = sim.measure().positions[7:]
+        assert abs(left - right) < 2e-4  # ungeared, the first finger to touch stays 0.7 mm ahead
+        centred = gripper.inverse() * sim.object_poses()["cube"]
+        assert abs(centred.translation[1]) < 1e-3
+
+
 def test_open_gripper_releases(world, grasp):
     with Simulation(world) as sim:
         lift_and_hold(sim, *grasp, fixed=False)

@@ -42,7 +42,6 @@ from typing import Literal
 import numpy as np
 import pinocchio as pin
 import pybullet
-from typing_extensions import Self
 
 from taskc.run.sim_bodies import (
     FrameAnchor,
@@ -678,7 +677,7 @@ class Simulation:
         if self.client is not None and pybullet.isConnected(self.client):
             pybullet.disconnect(self.client)
 
-    def __enter__(self) -> Self:
+    def __enter__(self) -> Simulation:  # noqa: PYI034 (typing.Self needs Python 3.11)
         return self
 
     def __exit__(self, *exc) -> None:

@@ -261,7 +261,10 @@ def _written(tmp_path, edit) -> str:
             lambda d: d["segments"][0].pop("visual_servoing"),
             "`segments[0].visual_servoing`: Field required",
         ),
-        (lambda d: d["failure"].update(cause="tired"), "`failure.cause`"),
+        (
+            lambda d: d["failure"].update(cause="tired"),
+            "`failure.cause`: unknown failure cause 'tired' (causes: object_dropped,",
+        ),
         (lambda d: d["objects"][0].update(position_error_m=-1.0), "`objects[0].position_error_m`"),
         (lambda d: d["settings"].update(vision="dream"), "`settings.vision`"),
         (

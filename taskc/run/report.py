@@ -38,7 +38,7 @@ from enum import Enum
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import ConfigDict, Field, model_validator
+from pydantic import BeforeValidator, ConfigDict, Field, model_validator
 
 from taskc.artifact_model import ArtifactModel, parse_artifact, schema_text_of
 from taskc.artifacts import check_format, write_atomically
@@ -83,6 +83,21 @@ class FailureCause(str, Enum):
     PLANNING_FAILED = "planning_failed"
 
 
+def _cause_from_text(value: object) -> object:
+    """A cause read from JSON (text) as the :class:`FailureCause` it names; strict reading
+    accepts enum members only."""
+    if isinstance(value, str) and not isinstance(value, FailureCause):
+        try:
+            return FailureCause(value)
+        except ValueError:
+            causes = ", ".join(cause.value for cause in FailureCause)
+            raise ValueError(f"unknown failure cause {value!r} (causes: {causes})") from None
+    return value
+
+
+Cause = Annotated[FailureCause, BeforeValidator(_cause_from_text)]
+
+
 class _ReportModel(ArtifactModel):
     """Report types: artifact models whose floats are finite (a NaN is refused when built)."""
 
@@ -90,11 +105,11 @@ class _ReportModel(ArtifactModel):
 
 
 class Failure(_ReportModel):
-    """Where (plan segment index; null: not within a segment, e.g. the final placement check), why and, in
-    words, what."""
+    """Where (plan segment index; null: outside any segment, e.g. the final placement check),
+    why, and what in words."""
 
     segment: int | None = Field(ge=0)
-    cause: FailureCause
+    cause: Cause
     message: str = Field(min_length=1)
 
 

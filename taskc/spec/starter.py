@@ -16,8 +16,9 @@ is the same for every robot, in the robot's base frame (world = base, z up):
 * the goal also brings the robot back to its ready configuration.
 
 :data:`BUILT_IN` has the robots whose numbers were checked (the ready configurations
-put the gripper frame 0.3-0.35 m above the table, pointing down; every one validates
-and plans, see tests/test_init.py).
+put the gripper frame 0.3-0.5 m above the table, pointing down; every one validates
+and plans, see tests/test_init.py). A robot given by its URDF gets its numbers from
+:func:`taskc.world.reach.starter_for_urdf`.
 """
 
 from __future__ import annotations

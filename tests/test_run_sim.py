@@ -67,6 +67,36 @@ def test_every_world_frame_has_the_same_pose_in_the_simulation(spec):
                 assert np.allclose(pin.SE3ToXYZQUAT(poses[obj])[:3], q[info.q_slice][:3], atol=1e-6)
 
 
+OFFSET_COM_URDF = """<?xml version="1.0"?>
+<robot name="block">
+  <link name="base_link">
+    <inertial>
+      <origin xyz="0.01 -0.02 0.005" rpy="0.3 0 0.2"/>
+      <mass value="0.2"/>
+      <inertia ixx="1e-4" ixy="0" ixz="0" iyy="2e-4" iyz="0" izz="2e-4"/>
+    </inertial>
+    <collision><geometry><box size="0.05 0.05 0.05"/></geometry></collision>
+    <visual><geometry><box size="0.05 0.05 0.05"/></geometry></visual>
+  </link>
+</robot>
+"""
+
+
+def test_urdf_object_frame_is_its_root_link_not_its_centre_of_mass(tmp_path):
+    (tmp_path / "block.urdf").write_text(OFFSET_COM_URDF)
+    text = PICK_PLACE.read_text().replace("    shape: {type: box, size: [0.05, 0.05, 0.05]}\n",
+                                          "    urdf: block.urdf\n")
+    world = build_world(load_spec_text(text, tmp_path / "spec.yaml"))
+    rng = np.random.default_rng(5)
+    with Simulation(world) as sim:
+        for _ in range(3):
+            q = world.random_configuration(rng)
+            position, rotation, name = worst_frame_error(world, sim, q)
+            assert position <= 1e-5 and rotation <= 1e-5, (name, position, rotation)
+            error = pin.log6(sim.object_poses()["cube"].inverse() * world.object_pose(q, "cube"))
+            assert np.linalg.norm(error.vector) < 1e-6
+
+
 def test_layouts_follow_the_world(world):
     with Simulation(world) as sim:
         assert list(sim.joint_names) == [world.q_names[i] for i in world.robot_q["panda"]]

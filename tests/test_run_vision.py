@@ -7,11 +7,19 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+import pybullet
 import pytest
 from run_scenes import looking_down, pregrasp
 
 from taskc.run.sim import JointCommand, Simulation, SimulationError
-from taskc.run.tags import BLACK_BITS, IMAGE_BITS, PIXELS_PER_BIT, tag_image, tag_placements
+from taskc.run.tags import (
+    BLACK_BITS,
+    DECAL_LIFT,
+    IMAGE_BITS,
+    PIXELS_PER_BIT,
+    tag_image,
+    tag_placements,
+)
 from taskc.run.vision import OracleVision, RenderedVision, VisionNoise
 from taskc.spec.loader import load_spec_text
 from taskc.world import build_world
@@ -145,6 +153,29 @@ def test_a_tag_under_the_table_is_hidden_from_both(world):
         T_camera_tag = oracle.true_tag_pose(camera, 0)
         assert oracle.visible(camera, oracle.camera_pose(camera), T_camera_tag, 0.04) is False
         assert rendered.detect(camera, rendered.render(camera)) == []
+
+
+GRIPPER_TAG = ("        tags: [{id: 7, size: 0.03, pose: {position: [0, 0.04, -0.06], "
+               "rpy: [1.5708, 0, 0]}}]\n")
+BODIES = "bodies: [panda_hand, panda_leftfinger, panda_rightfinger]\n"
+
+
+def test_gripper_tag_decal_follows_the_hand():
+    text = PICK_PLACE.read_text().replace(BODIES, BODIES + GRIPPER_TAG, 1)
+    world = build_world(load_spec_text(text, PICK_PLACE))
+    rng = np.random.default_rng(2)
+    with Simulation(world) as sim:
+        vision = RenderedVision(sim)
+        decals = vision.decals
+        (decal,) = [b for p, b in zip(decals.placements, decals.bodies) if p.tag_id == 7]
+        for _ in range(3):
+            q = world.random_configuration(rng)
+            sim.reset(q)
+            vision.decals.place(sim.frame_pose)
+            position, _ = pybullet.getBasePositionAndOrientation(decal, physicsClientId=sim.client)
+            lift = pin.SE3(np.eye(3), np.array([0.0, 0.0, DECAL_LIFT]))
+            expected = world.frame_pose(q, "panda/gripper/tag7") * lift
+            assert np.allclose(position, expected.translation, atol=1e-5)
 
 
 def test_environment_tags_are_detected_where_the_spec_puts_them():

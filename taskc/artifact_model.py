@@ -15,6 +15,11 @@ Array fields hold numpy arrays in memory and lists in JSON:
 * :data:`Matrix` — a 2-D array of finite floats (rows of equal length);
 * :data:`Pose` — a placement as 7 finite floats ``(x, y, z, qx, qy, qz, qw)``, the
   order of ``pin.SE3ToXYZQUAT`` (translation in metres, unit quaternion x-y-z-w).
+
+Pairs (:data:`IntPair`, :data:`NamePair`) are tuples in memory and 2-item arrays in JSON.
+A file is validated strictly (a string or a boolean where a number belongs is refused,
+not converted, as the JSON Schema refuses it); models built in memory are validated as
+usual.
 """
 
 from __future__ import annotations
@@ -43,10 +48,29 @@ class ArtifactModel(BaseModel):
                               populate_by_name=True, allow_inf_nan=False)
 
 
+_JSON_NUMBERS = frozenset({int, float})
+
+
+def _numbers_only(value: Any) -> bool:
+    """Whether the array or (nested) list ``value`` holds numbers only: no boolean, string or null.
+
+    ``np.array(value, dtype=float)`` would convert ``"0.5"`` and ``true`` and turn null into NaN.
+    """
+    if isinstance(value, np.ndarray):
+        return value.dtype.kind in "iuf"
+    if not isinstance(value, (list, tuple)):
+        return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+    if {type(v) for v in value} <= _JSON_NUMBERS:  # the common case, a row read from JSON
+        return True
+    return all(_numbers_only(v) for v in value)
+
+
 def _finite_array(value: Any, ndim: int, width: int | None = None) -> np.ndarray:
     if isinstance(value, (str, bytes, dict)) or np.isscalar(value):
         raise ValueError(f"expected a {'list' if ndim == 1 else 'list of lists'} of numbers, "
                          f"got {type(value).__name__}")
+    if not _numbers_only(value):
+        raise ValueError("holds a value that is not a number (a string, a boolean or null)")
     try:
         array = np.array(value, dtype=float)
     except (TypeError, ValueError):
@@ -84,6 +108,12 @@ Pose = Annotated[
     WithJsonSchema({"type": "array", "items": {"type": "number"}, "minItems": 7, "maxItems": 7,
                     "description": "x, y, z (m), qx, qy, qz, qw"}),
 ]
+def _tuple_from_list(value: Any) -> Any:
+    return tuple(value) if isinstance(value, list) else value
+
+
+IntPair = Annotated[tuple[int, int], BeforeValidator(_tuple_from_list)]
+NamePair = Annotated[tuple[str, str], BeforeValidator(_tuple_from_list)]
 PoseSeries = Annotated[
     np.ndarray,
     BeforeValidator(lambda v: _finite_array(v, 2, 7)),
@@ -109,10 +139,13 @@ def field_path(location: tuple) -> str:
 def parse_artifact(model: type[ArtifactModel], document: Any, path: str | Path, what: str, remedy: str):
     """``model`` validated from the JSON ``document`` read from ``path``; :class:`ArtifactError` if malformed.
 
-    The message names the file, the first few offending fields and ``remedy``.
+    Validation is strict: a string or a boolean where a number belongs (``"0.5"``, ``true``;
+    the JSON Schema refuses them too) and a float where an integer belongs (``2.0``) are
+    refused, not converted. The message names the file, the first few offending fields and
+    ``remedy``.
     """
     try:
-        return model.model_validate(document)
+        return model.model_validate(document, strict=True)
     except ValidationError as error:
         problems = []
         for issue in error.errors()[:3]:

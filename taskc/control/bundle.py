@@ -37,7 +37,14 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field
 
-from taskc.artifact_model import ArtifactModel, Pose, parse_artifact, schema_text_of
+from taskc.artifact_model import (
+    ArtifactModel,
+    IntPair,
+    NamePair,
+    Pose,
+    parse_artifact,
+    schema_text_of,
+)
 from taskc.artifacts import check_format
 from taskc.errors import ArtifactError, describe_os_error
 from taskc.graph.graph import TRANSITION_KINDS
@@ -177,8 +184,8 @@ class SegmentRoles(ArtifactModel):
     surface: str | None
     object_surface: str | None
     second_gripper: str | None
-    held_at_start: list[tuple[str, str]]
-    held_at_end: list[tuple[str, str]]
+    held_at_start: list[NamePair]
+    held_at_end: list[NamePair]
 
 
 class TemplateRef(ArtifactModel):
@@ -346,7 +353,7 @@ class ObjectDescription(ArtifactModel):
     """An object: its free-flyer's slice of ``q`` and its tags."""
 
     name: str
-    q_slice: tuple[int, int]
+    q_slice: IntPair
     tags: list[TagDescription]
 
     @property

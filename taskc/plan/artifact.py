@@ -33,7 +33,14 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from taskc.artifact_model import ArtifactModel, Matrix, Vector, parse_artifact, schema_text_of
+from taskc.artifact_model import (
+    ArtifactModel,
+    IntPair,
+    Matrix,
+    Vector,
+    parse_artifact,
+    schema_text_of,
+)
 from taskc.artifacts import check_format, write_atomically
 from taskc.errors import ArtifactError
 from taskc.graph.graph import TRANSITION_KINDS
@@ -109,7 +116,7 @@ class PlanSegment(ArtifactModel):
     t_start: float
     t_end: float
     duration_s: float
-    pieces: list[tuple[int, int]]
+    pieces: list[IntPair]
     times: Vector
     q: Matrix
     v: Matrix
@@ -255,6 +262,9 @@ def read_json_artifact(path: Path, what: str, remedy: str) -> Any:
     except json.JSONDecodeError as error:
         raise ArtifactError(f"{path}: not JSON, truncated or corrupted ({error.msg} at line {error.lineno} "
                             f"column {error.colno}); {remedy}") from None
+    except RecursionError:
+        raise ArtifactError(f"{path}: arrays or objects nested too deeply (taskc never writes that: the file "
+                            f"is corrupted); {remedy}") from None
 
 
 def read_plan(path: str | Path) -> Plan:

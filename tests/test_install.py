@@ -99,3 +99,13 @@ def test_installed_taskc_checks_its_packaged_schemas(installed):
 
     refused = _taskc(installed, "schema")
     assert refused.returncode == 2 and "-o DIR" in refused.stderr
+
+
+def test_a_checkout_reads_and_writes_the_package_data_of_its_source_tree():
+    from taskc.data import checkout_root, schemas_dir, specs_dir, templates_dir
+
+    assert checkout_root() == ROOT
+    for name, directory in (("schemas", schemas_dir()), ("specs", specs_dir()),
+                            ("templates", templates_dir())):
+        assert directory == ROOT / "taskc" / "data" / name
+        assert (ROOT / name).is_symlink() and (ROOT / name).resolve() == directory

@@ -109,6 +109,11 @@ def bench(
         if json_output:
             print_json(out)
             return
+        if out["median_time_s"] is None:
+            console.print(f"{out['runs']} runs: none succeeded; time in projection {out['share_projection']:.0%}, "
+                          f"collision checking {out['share_collision']:.0%} (`taskc plan` on one seed reports "
+                          "why)", highlight=False)
+            return
         console.print(
             f"{out['runs']} runs: success {out['success_rate']:.0%}, median {out['median_time_s'] * 1e3:.0f} ms, "
             f"p90 {out['p90_time_s'] * 1e3:.0f} ms, median nodes {out['median_nodes']:.0f}, "

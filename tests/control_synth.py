@@ -17,13 +17,21 @@ from taskc.world import World
 from taskc.world.world import v_names
 
 
-def ik(world: World, q0: np.ndarray, frame: str, target: pin.SE3, iterations: int = 200) -> np.ndarray:
-    """Damped least squares on the robot's active joints to put ``frame`` at ``target``."""
+def robot_velocity_indices(world: World, robot: str) -> np.ndarray:
+    """Indices in v of ``robot``'s joints that are not locked."""
+    model = world.model
+    joints = [j for j in range(1, model.njoints) if model.names[j].startswith(f"{robot}/")]
+    indices = np.array([model.idx_vs[j] + k for j in joints for k in range(model.nvs[j])], dtype=int)
+    return indices[world.active_v[indices]]
+
+
+def ik(world: World, q0: np.ndarray, frame: str, target: pin.SE3, iterations: int = 200,
+       robot: str | None = None) -> np.ndarray:
+    """Damped least squares on the joints of ``robot`` (default: the first) to put ``frame`` at ``target``."""
     model, data = world.model, world.data
     frame_id = model.getFrameId(frame)
     q = q0.copy()
-    active = np.where(world.active_v)[0]
-    active = active[active < 7]
+    active = robot_velocity_indices(world, robot or world.spec.robots[0].name)
     for _ in range(iterations):
         pin.framesForwardKinematics(model, data, q)
         error = pin.log6(data.oMf[frame_id].actInv(target)).vector

@@ -78,6 +78,8 @@ from taskc.world import World
 GRASP_TOLERANCE = 2e-3
 #: Distance (m) under which an object surface is taken to lie on a support surface.
 CONTACT_TOLERANCE = 5e-3
+#: Largest joint gap (rad or m) to the segment's first reference that a runtime accepts at entry.
+ENTRY_JOINT_TOLERANCE = 0.25
 
 
 # --------------------------------------------------------------------------- plan input
@@ -329,9 +331,10 @@ class _Compiler:
             omitted_tasks=omitted,
             gripper_actions=self.gripper_actions(template, roles),
             entry_condition=EntryCondition(
-                state=seg.source_state, q_tolerance=1e-2,
-                description="the estimated configuration is in the source state, within q_tolerance (rad or m) "
-                            "of the reference at t = 0"),
+                state=seg.source_state, q_tolerance=ENTRY_JOINT_TOLERANCE,
+                description="the estimated configuration is in the source state and every commanded joint "
+                            "within q_tolerance (rad or m) of the reference at t = 0 (closed-loop corrections "
+                            "move the robot off the plan by less; more means the previous segment failed)"),
             end_condition=EndCondition(
                 state=seg.target_state, after_s=seg.duration, position_tolerance=1e-3, orientation_tolerance=1e-2,
                 description="t >= after_s and every hard/scaled task error below tolerance"),

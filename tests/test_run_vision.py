@@ -124,7 +124,7 @@ def test_oracle_and_rendering_agree_on_visibility(world):
             sim.reset(pregrasp(world, distance))
             seen = [tag for tag, _ in rendered.detect(camera, rendered.render(camera))]
             assert (
-                [tag for tag, _ in oracle._measure(camera)]
+                [tag for tag, _ in oracle.observe(camera)]
                 == seen
                 == ([0] if distance < 0.1 else [])
             )
@@ -135,12 +135,12 @@ def test_oracle_does_not_see_a_tag_turned_away(world):
         sim.reset(looking_down(world, 0.3, 0.0))
         oracle = OracleVision(sim)
         (camera,) = oracle.cameras
-        assert [tag for tag, _ in oracle._measure(camera)] == [0]
+        assert [tag for tag, _ in oracle.observe(camera)] == [0]
         cube = sim.object_poses()["cube"]
         sim.set_object_pose(
             "cube", pin.SE3(pin.rpy.rpyToMatrix(math.pi, 0.0, 0.0), cube.translation)
         )
-        assert oracle._measure(camera) == []
+        assert oracle.observe(camera) == []
 
 
 def test_a_tag_under_the_table_is_hidden_from_both(world):
@@ -239,6 +239,15 @@ def test_oracle_bias_drifts_slowly_with_its_time_constant(world):
     assert lag_one == pytest.approx(math.exp(-1.0 / (rate * 0.25)), abs=0.06)
     assert positions[:, :2].std() == pytest.approx(0.003, rel=0.35)
     assert positions[:, 2].mean() == pytest.approx(0.01, abs=0.003)  # the constant bias
+
+
+def test_oracle_depth_noise_grows_with_the_square_of_the_distance(world):
+    observations, truths, _ = run_oracle(world, VisionNoise(depth_px=0.5, seed=7), 10.0)
+    positions, _ = errors_in_camera_axes(observations, truths)
+    depth = truths[0].translation[2]
+    expected = 0.5 * depth**2 / (600.0 * 0.04)  # depth_px z² / (fx s)
+    assert positions[:, 2].std() == pytest.approx(expected, rel=0.15)
+    assert np.all(np.abs(positions[:, :2]) < 1e-9)  # along the optical axis only
 
 
 def test_oracle_dropout_rate_is_as_set(world):

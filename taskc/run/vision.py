@@ -237,16 +237,16 @@ class _Vision:
         }
         self._next_frame = [0] * len(self.cameras)  # index n of each camera's next image
         self._pending: deque[tuple[float, TagObservation]] = deque()
-        self.set_noise(noise or VisionNoise())
+        self.noise = noise or VisionNoise()
+        self._noise_models = [_NoiseModel(self.noise, k) for k in range(len(self.cameras))]
 
     def set_noise(self, noise: VisionNoise) -> None:
         """Change the noise settings from now on (a new seed restarts random streams and biases)."""
-        models = getattr(self, "_noise_models", None)
-        if models is None or noise.seed != self.noise.seed:
-            models = [_NoiseModel(noise, k) for k in range(len(self.cameras))]
-        for model in models:
+        if noise.seed != self.noise.seed:
+            self._noise_models = [_NoiseModel(noise, k) for k in range(len(self.cameras))]
+        for model in self._noise_models:
             model.noise = noise
-        self.noise, self._noise_models = noise, models
+        self.noise = noise
 
     def camera_pose(self, camera: CameraModel) -> pin.SE3:
         """True ``T_world_camera`` (extrinsic error included)."""
@@ -268,7 +268,7 @@ class _Vision:
             noise_model = self._noise_models[k]
             if noise_model.drop_image():
                 continue
-            for tag_id, T_camera_tag in self._measure(camera):
+            for tag_id, T_camera_tag in self.observe(camera):
                 placement = self.placements[tag_id]
                 noisy = noise_model.perturb(
                     t, tag_id, T_camera_tag, placement.size, camera.spec.intrinsics.fx
@@ -281,7 +281,8 @@ class _Vision:
             published.append(self._pending.popleft()[1])
         return published
 
-    def _measure(self, camera: CameraModel) -> list[tuple[int, pin.SE3]]:
+    def observe(self, camera: CameraModel) -> list[tuple[int, pin.SE3]]:
+        """The tags ``camera`` sees now, ``(tag_id, T_camera_tag)``, without noise or latency."""
         raise NotImplementedError
 
     def true_tag_pose(self, camera: CameraModel, tag_id: int) -> pin.SE3:
@@ -455,7 +456,8 @@ class RenderedVision(_Vision):
             found.append((detection.tag_id, T_camera_detector * DETECTOR_TAG_FROM_SPEC))
         return found
 
-    def _measure(self, camera: CameraModel) -> list[tuple[int, pin.SE3]]:
+    def observe(self, camera: CameraModel) -> list[tuple[int, pin.SE3]]:
+        """The tags detected in ``camera``'s image now (see the class docstring for ``crop``)."""
         if not self.crop:
             return self.detect(camera, self.render(camera))
         window = self.tag_window(camera)
@@ -488,7 +490,8 @@ class OracleVision(_Vision):
             margin_px,
         )
 
-    def _measure(self, camera: CameraModel) -> list[tuple[int, pin.SE3]]:
+    def observe(self, camera: CameraModel) -> list[tuple[int, pin.SE3]]:
+        """The true poses of the tags ``camera`` could see now (see :meth:`visible`)."""
         T_world_camera = self.camera_pose(camera)
         seen = []
         for tag_id, placement in self.placements.items():

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import sys
 import threading
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -39,34 +40,27 @@ def _plan_bytes(world, graph, spec: Path, out: Path, seed: int) -> bytes:
 def test_two_planners_on_one_world_in_two_threads_plan_as_one_after_the_other(name, tmp_path):
     spec = SPECS / f"{name}.yaml"
     world = build_world(spec)
-    graphs = [build_graph(world) for _ in SEEDS]  # built here: graph building writes the world's own data
+    # built here, one per planner: graph building writes the world's own data
+    graphs = [build_graph(world) for _ in SEEDS]
 
-    in_sequence = [_plan_bytes(world, graphs[i], spec, tmp_path / f"sequence-{seed}.json", seed)
-                   for i, seed in enumerate(SEEDS)]
+    in_sequence = [_plan_bytes(world, graph, spec, tmp_path / f"sequence-{seed}.json", seed)
+                   for graph, seed in zip(graphs, SEEDS, strict=True)]
 
     start = threading.Barrier(len(SEEDS))
-    in_threads: list[bytes | BaseException | None] = [None] * len(SEEDS)
 
-    def run(i: int, seed: int) -> None:
-        try:
-            start.wait()
-            in_threads[i] = _plan_bytes(world, graphs[i], spec, tmp_path / f"thread-{seed}.json", seed)
-        except BaseException as error:  # reported below, in the test's thread
-            in_threads[i] = error
+    def run(graph, seed: int) -> bytes:
+        start.wait()
+        return _plan_bytes(world, graph, spec, tmp_path / f"thread-{seed}.json", seed)
 
     interval = sys.getswitchinterval()
     sys.setswitchinterval(1e-5)
     try:
-        threads = [threading.Thread(target=run, args=(i, seed)) for i, seed in enumerate(SEEDS)]
-        for thread in threads:
-            thread.start()
-        for thread in threads:
-            thread.join()
+        with ThreadPoolExecutor(max_workers=len(SEEDS)) as pool:
+            futures = [pool.submit(run, graph, seed)
+                       for graph, seed in zip(graphs, SEEDS, strict=True)]
+            in_threads = [future.result() for future in futures]  # a planner's error is raised here
     finally:
         sys.setswitchinterval(interval)
 
-    for seed, result in zip(SEEDS, in_threads):
-        if isinstance(result, BaseException):
-            raise AssertionError(f"seed {seed} failed in its thread") from result
     assert in_sequence[0] != in_sequence[1]  # two different plans, so that a mix-up shows
     assert in_threads == in_sequence

@@ -44,22 +44,26 @@ def test_the_test_session_caches_in_a_temporary_directory(pick_place_world):
 
 def test_key_changes_with_every_input(panda, tmp_path):
     assembled, own, urdf = panda
-    key = self_pair_cache_key(assembled, "panda", own, urdf)
-    assert key == self_pair_cache_key(assembled, "panda", list(own), urdf)  # a pure function
+    def key_of(own=own, urdf=urdf, **settings):
+        return self_pair_cache_key(assembled, "panda", own, urdf, **settings)
+
+    key = key_of()
+    assert key == key_of(own=list(own))  # a pure function
     others = {
-        "samples": self_pair_cache_key(assembled, "panda", own, urdf, samples=SELF_PAIR_SAMPLES + 1),
-        "seed": self_pair_cache_key(assembled, "panda", own, urdf, seed=SELF_PAIR_SEED + 1),
-        "threshold": self_pair_cache_key(assembled, "panda", own, urdf, always=ALWAYS_COLLIDING_FRACTION - 0.05),
-        "urdf": self_pair_cache_key(assembled, "panda", own, urdf.replace("<robot", "<!-- edited -->\n<robot", 1)),
-        "pairs": self_pair_cache_key(assembled, "panda", own[:-1], urdf),
+        "samples": key_of(samples=SELF_PAIR_SAMPLES + 1),
+        "seed": key_of(seed=SELF_PAIR_SEED + 1),
+        "threshold": key_of(always=ALWAYS_COLLIDING_FRACTION - 0.05),
+        "urdf": key_of(urdf=urdf.replace("<robot", "<!-- edited -->\n<robot", 1)),
+        "pairs": key_of(own=own[:-1]),
     }
     # a collision mesh whose content changes (same URDF text): point one geometry to an edited copy
-    geometry = next(g for g in assembled.collision.geometryObjects
-                    if assembled.ownership[g.name] == Ownership("robot", "panda") and os.path.isfile(g.meshPath))
+    panda_geometries = [g for g in assembled.collision.geometryObjects
+                        if assembled.ownership[g.name] == Ownership("robot", "panda")]
+    geometry = next(g for g in panda_geometries if os.path.isfile(g.meshPath))
     edited = tmp_path / Path(geometry.meshPath).name
     edited.write_bytes(Path(geometry.meshPath).read_bytes() + b"\n# edited\n")
     geometry.meshPath = str(edited)
-    others["mesh"] = self_pair_cache_key(assembled, "panda", own, urdf)
+    others["mesh"] = key_of()
     assert all(other != key for other in others.values()), others
     assert len(set(others.values())) == len(others)
 

@@ -34,7 +34,8 @@ from taskc.world import World
 
 
 class PlanningContext:
-    """Scratch data, per-world constants and caches of one planning or checking run (module docstring)."""
+    """Scratch data, per-world constants and caches of one planning or checking run (see the
+    module docstring)."""
 
     def __init__(self, world: World):
         self.world = world

@@ -92,7 +92,8 @@ class ManipulationRRT:
     """
 
     def __init__(self, world, graph, seed: int | None = None, timeout_s: float | None = None,
-                 max_iterations: int | None = None, progress=None, context: PlanningContext | None = None):
+                 max_iterations: int | None = None, progress=None,
+                 context: PlanningContext | None = None):
         if context is not None and context.world is not world:
             raise ValueError("the planning context was built for another world")
         settings = world.spec.planner
@@ -102,7 +103,8 @@ class ManipulationRRT:
         self.settings = settings
         self.seed = settings.seed if seed is None else int(seed)
         self.timeout_s = settings.timeout_s if timeout_s is None else float(timeout_s)
-        self.max_iterations = settings.max_iterations if max_iterations is None else int(max_iterations)
+        self.max_iterations = settings.max_iterations if max_iterations is None \
+            else int(max_iterations)
         self.threshold = settings.error_threshold
         self.rng = np.random.default_rng(self.seed)
         self.validator = PathValidator(self.context, settings.validation_step)
@@ -121,7 +123,8 @@ class ManipulationRRT:
         self._grasped = {name: grasped_objects(world, s) for name, s in graph.states.items()}
         # robot joints of every node, for nearest queries
         self._robot_q = np.zeros((0, int(self.robot_q_mask.sum())))
-        self.validator.prepare([self._grasped[t.containing_state] for t in graph.transitions.values()])
+        self.validator.prepare([self._grasped[t.containing_state]
+                                for t in graph.transitions.values()])
         self._moves = self._explorable_moves()
         self._reverse = self._reverse_transitions()
         self._goal_objects = world.goal_object_poses()
@@ -148,8 +151,10 @@ class ManipulationRRT:
                 out[t.name] = t.name
                 continue
             for u in self.graph.transitions.values():
-                if (u.source == t.target and u.target == t.source and u.containing_state == t.containing_state
-                        and [c.name for c in u.leaf_constraints] == [c.name for c in t.leaf_constraints]):
+                if (u.source == t.target and u.target == t.source
+                        and u.containing_state == t.containing_state
+                        and [c.name for c in u.leaf_constraints]
+                        == [c.name for c in t.leaf_constraints]):
                     out[t.name] = u.name
                     break
         return out
@@ -163,7 +168,7 @@ class ManipulationRRT:
     def _add_node(self, q: np.ndarray, state: str, tree: int) -> Node:
         node = Node(len(self.nodes), q, [state], tree)
         self.nodes.append(node)
-        if len(self.nodes) > len(self._robot_q):  # grow the (nodes x robot joints) array geometrically
+        if len(self.nodes) > len(self._robot_q):  # grow the (nodes x joints) array geometrically
             grown = np.zeros((2 * len(self._robot_q) + 16, self._robot_q.shape[1]))
             grown[:len(self.nodes) - 1] = self._robot_q[:len(self.nodes) - 1]
             self._robot_q = grown
@@ -210,7 +215,8 @@ class ManipulationRRT:
             if self._goal_fixes_robots:
                 raise
         if not self._goal_fixes_robots:
-            for _ in range(200):  # a few more goal configurations: random robot postures with the goal objects
+            # a few more goal configurations: random robot postures with the goal objects
+            for _ in range(200):
                 if len(goals) >= 3:
                     break
                 candidate = self.world.random_configuration(self.rng)
@@ -250,8 +256,9 @@ class ManipulationRRT:
         stats.transition(transition.name).tried += 1
         target_state = self.graph.states[transition.target]
         rhs = transition.leaf_of(q0)
-        target_leaf = self._leaf(transition, q0,
-                                 [(c, None) for c in target_state.constraints] + transition.split_leaf(rhs))
+        target_constraints = [(c, None) for c in target_state.constraints] + \
+            transition.split_leaf(rhs)
+        target_leaf = self._leaf(transition, q0, target_constraints)
         start = time.perf_counter()
         q_target = None
         for guess in guesses:
@@ -276,7 +283,8 @@ class ManipulationRRT:
         path = interpolate(leaf, q0, q_target, self.validator.step, self.metric)
         stats.time_projection_s += time.perf_counter() - start
         if not path.ok:
-            stats.failure(transition.name, "path-projection" if path.reason == "projection" else path.reason)
+            reason = "path-projection" if path.reason == "projection" else path.reason
+            stats.failure(transition.name, reason)
             return None, path.reason
         start = time.perf_counter()
         collides = self.validator.path_collision(path.qs, leaf.follow)
@@ -293,13 +301,16 @@ class ManipulationRRT:
         q = node.q
         for i, name in enumerate(move):
             transition = self.graph.transitions[name]
-            if i == len(move) - 1 and i > 0 and self._residual(transition.target, q) < self.threshold:
-                current.states.append(transition.target)  # the last waypoint is already in the final state
+            last = i == len(move) - 1 and i > 0
+            if last and self._residual(transition.target, q) < self.threshold:
+                # the last waypoint is already in the final state
+                current.states.append(transition.target)
                 self.stats.reached_states.add(transition.target)
                 break
             if i == 0:
                 near = q.copy()
-                near[self.robot_q_mask] += self.rng.normal(scale=0.05, size=int(self.robot_q_mask.sum()))
+                near[self.robot_q_mask] += self.rng.normal(scale=0.05,
+                                                           size=int(self.robot_q_mask.sum()))
                 guesses = [near, q_rand] if self.rng.random() < 0.7 else [q_rand, near]
             else:
                 guesses = [q, q_rand]
@@ -330,8 +341,10 @@ class ManipulationRRT:
         for state in a.states:
             for transition in self.graph.transitions_from(state):
                 # b must have been reached in the target state (not merely satisfy it): a connection
-                # never skips a waypoint (e.g. a descent onto the table straight into a grasp-placement)
-                if transition.target not in b.states or self._residual(transition.target, b.q) >= self.threshold:
+                # never skips a waypoint (e.g. a descent onto the table straight into a
+                # grasp-placement)
+                if transition.target not in b.states \
+                        or self._residual(transition.target, b.q) >= self.threshold:
                     continue
                 if not self._leaf_equal(transition, a.q, b.q):
                     continue
@@ -351,7 +364,8 @@ class ManipulationRRT:
                 collides = self.validator.path_collision(path.qs, leaf.follow)
                 self.stats.time_collision_s += time.perf_counter() - start
                 if collides:
-                    self.stats.failure(transition.name, "collision", self.validator.last_collision_pairs)
+                    self.stats.failure(transition.name, "collision",
+                                       self.validator.last_collision_pairs)
                     continue
                 self.stats.transition(transition.name).succeeded += 1
                 self.stats.connections_made += 1
@@ -390,12 +404,13 @@ class ManipulationRRT:
         for tree in range(len(self.parent)):
             members = [n for n in self.nodes if n.tree == tree]
             states = sorted({n.states[0] for n in members})
-            entry = {"tree": tree, "from": "initial configuration" if tree == 0 else "goal configuration",
+            entry = {"tree": tree,
+                     "from": "initial configuration" if tree == 0 else "goal configuration",
                      "nodes": len(members), "states": states}
             if tree > 0 and len(members) <= 1:
-                entry["hint"] = ("this goal tree never left the goal configuration: every move out of it failed "
-                                 "(see the transitions out of the goal state above); the goal placement may be "
-                                 "out of the grippers' reach or blocked")
+                entry["hint"] = ("this goal tree never left the goal configuration: every move out "
+                                 "of it failed (see the transitions out of the goal state above); "
+                                 "the goal placement may be out of the grippers' reach or blocked")
             report.append(entry)
         return report
 
@@ -404,7 +419,8 @@ class ManipulationRRT:
     def solve(self) -> PlanResult:
         start_time = time.perf_counter()
         graph = self.graph
-        q_init = self._project_on_state(self.world.initial_configuration(), graph.initial_state, "initial")
+        q_init = self._project_on_state(self.world.initial_configuration(), graph.initial_state,
+                                        "initial")
         root = self._add_node(q_init, graph.initial_state, 0)
         self.parent.append(0)
         goal_roots = []
@@ -418,7 +434,8 @@ class ManipulationRRT:
             if self.stats.iterations >= self.max_iterations:
                 return self._failure(f"no path after {self.max_iterations} iterations", start_time)
             if time.perf_counter() - start_time > self.timeout_s:
-                return self._failure(f"no path within the timeout of {self.timeout_s:g} s", start_time)
+                return self._failure(f"no path within the timeout of {self.timeout_s:g} s",
+                                     start_time)
             self.stats.iterations += 1
             if self.progress is not None:
                 self.progress(self.stats)
@@ -460,7 +477,8 @@ class ManipulationRRT:
         initial tree reaches no goal (a goal tree's root, or a node :meth:`_is_goal` accepts)."""
         init_tree = self._find(root.tree)
         targets = {g.id for g in goal_roots if self._find(g.tree) == init_tree}
-        targets |= {n.id for n in self.nodes if self._find(n.tree) == init_tree and self._is_goal(n)}
+        targets |= {n.id for n in self.nodes
+                    if self._find(n.tree) == init_tree and self._is_goal(n)}
         if not targets:
             return None
         previous = {root.id: None}
@@ -497,7 +515,8 @@ class ManipulationRRT:
             if edge.source != from_node:
                 reverse = self._reverse.get(edge.transition)
                 if reverse is None:
-                    raise PlanningError(f"transition `{edge.transition}` has no reverse; cannot use it backwards")
+                    raise PlanningError(f"transition `{edge.transition}` has no reverse; "
+                                        "cannot use it backwards")
                 piece = piece.reversed(reverse)
             pieces.append(piece)
         return pieces

@@ -35,7 +35,8 @@ from taskc.world import World
 
 
 def grasped_objects(world: World, state) -> dict[str, str]:
-    """``{object: gripper}`` of the grasps of a graph state (first gripper listed wins for an object)."""
+    """``{object: gripper}`` of the grasps of a graph state (the first gripper listed wins for an
+    object)."""
     out: dict[str, str] = {}
     grasps = getattr(state, "grasps", None) or ()
     if isinstance(grasps, dict):
@@ -65,8 +66,9 @@ class PathResult:
 class Leaf:
     """One leaf of one transition (see the module docstring)."""
 
-    def __init__(self, context: PlanningContext, transition, q0: np.ndarray, grasped: dict[str, str],
-                 threshold: float = 1e-4, max_iterations: int = 40, constraints=None):
+    def __init__(self, context: PlanningContext, transition, q0: np.ndarray,
+                 grasped: dict[str, str], threshold: float = 1e-4, max_iterations: int = 40,
+                 constraints=None):
         world = context.world
         self.world = world
         self.transition = transition
@@ -121,9 +123,11 @@ class Leaf:
         if hasattr(constraint, "frame_a") and hasattr(constraint, "frame_b"):
             a, b = self._frame_owner(constraint.frame_a), self._frame_owner(constraint.frame_b)
             for first, second in ((a, b), (b, a)):
-                if first[0] == "gripper" and second[0] == "object" and self.grasped.get(second[1]) == first[1]:
+                if first[0] == "gripper" and second[0] == "object" \
+                        and self.grasped.get(second[1]) == first[1]:
                     return True
-            return all(o[0] in ("env",) or (o[0] == "object" and o[1] not in self.grasped) for o in (a, b))
+            return all(o[0] == "env" or (o[0] == "object" and o[1] not in self.grasped)
+                       for o in (a, b))
         placement = getattr(constraint, "placement", constraint)
         if hasattr(placement, "object") and hasattr(placement, "pairs"):
             if placement.object in self.grasped:
@@ -189,12 +193,14 @@ class Leaf:
                     break
                 step *= 0.5
             else:
-                return q, False  # no descent along the Newton direction: stuck (a local minimum, a limit)
+                # no descent along the Newton direction: stuck (a local minimum, a limit)
+                return q, False
             q, norm, e, J = candidate, new_norm, new_e, new_J
         return q, norm < self.threshold
 
     def _stack(self, q):
-        """(error norm, stacked error, effective Jacobian) of the constraints Newton must solve, at ``q``."""
+        """(error norm, stacked error, effective Jacobian) of the constraints Newton must solve,
+        at ``q``."""
         data = self.data
         update_kinematics(self.model, data, q)
         items = self._newton_items
@@ -219,7 +225,8 @@ class Leaf:
 
     def point(self, qa: np.ndarray, qb: np.ndarray, s: float, offset: np.ndarray | None = None
               ) -> tuple[np.ndarray, bool]:
-        """The path's configuration at parameter ``s``: interpolated, objects following, projected if needed.
+        """The path's configuration at parameter ``s``: interpolated, objects following,
+        projected if needed.
 
         ``offset`` (a velocity-space correction, e.g. the previous point's projection minus its
         interpolation) warm-starts the projection.
@@ -232,8 +239,10 @@ class Leaf:
         return self.project(q)
 
 
-def interpolate(leaf: Leaf, qa: np.ndarray, qb: np.ndarray, step: float, metric, max_refine: int = 5) -> PathResult:
-    """Configurations of the projected straight path ``qa -> qb`` on ``leaf``, at most ``step`` apart.
+def interpolate(leaf: Leaf, qa: np.ndarray, qb: np.ndarray, step: float, metric,
+                max_refine: int = 5) -> PathResult:
+    """Configurations of the projected straight path ``qa -> qb`` on ``leaf``, at most ``step``
+    apart.
 
     A leaf that needs no projection gives just ``[qa, qb]``: the path is the straight
     line (objects following), validated continuously and timed from its two ends.
@@ -241,7 +250,8 @@ def interpolate(leaf: Leaf, qa: np.ndarray, qb: np.ndarray, step: float, metric,
     the polyline is continuous; the spacing only serves the continuity test and timing).
     """
     if not leaf.needs_projection:
-        return PathResult(True, [np.array(qa, dtype=float), np.array(qb, dtype=float)], [0.0, 1.0], "", 0)
+        ends = [np.array(qa, dtype=float), np.array(qb, dtype=float)]
+        return PathResult(True, ends, [0.0, 1.0], "", 0)
     step = step * PROJECTED_SPACING
     distance = metric.distance(qa, qb)
     n = max(1, math.ceil(distance / step))
@@ -249,7 +259,7 @@ def interpolate(leaf: Leaf, qa: np.ndarray, qb: np.ndarray, step: float, metric,
     ss = [0.0]
     projections = 0
     model = leaf.model
-    offset = None  # correction of the last projected point: a first-order warm start for the next one
+    offset = None  # the last projected point's correction: a first-order warm start for the next
     for k in range(1, n + 1):
         target_s = k / n
         pending = [target_s]

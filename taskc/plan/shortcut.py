@@ -25,7 +25,8 @@ from taskc.plan.path import interpolate
 
 
 def _straight_piece(planner, transition, leaf, qa, qb) -> Piece | None:
-    """The straight piece ``qa -> qb`` on ``leaf`` of ``transition`` when it is continuous and collision-free."""
+    """The straight piece ``qa -> qb`` on ``leaf`` of ``transition`` when it is continuous and
+    collision-free."""
     path = interpolate(leaf, qa, qb, planner.validator.step, planner.metric)
     if not path.ok:
         return None
@@ -36,7 +37,8 @@ def _straight_piece(planner, transition, leaf, qa, qb) -> Piece | None:
 
 
 def _direct(planner, qa, state_a: str, qb, state_b: str) -> Piece | None:
-    """A valid straight piece ``qa -> qb`` on a transition from ``state_a`` to ``state_b``, if any."""
+    """A valid straight piece ``qa -> qb`` on a transition from ``state_a`` to ``state_b``, if
+    any."""
     graph, threshold = planner.graph, planner.threshold
     if planner._residual(state_b, qb) >= threshold:
         return None
@@ -53,13 +55,15 @@ def _direct(planner, qa, state_a: str, qb, state_b: str) -> Piece | None:
 
 
 def skip_detours(planner, pieces: list[Piece]) -> tuple[list[Piece], int]:
-    """Replace pieces ``i..j-1`` by one direct piece when valid (longest jumps first); returns (pieces, skips)."""
+    """Replace pieces ``i..j-1`` by one direct piece when valid (longest jumps first); returns
+    (pieces, skips)."""
     graph = planner.graph
     pieces = list(pieces)
     skips = 0
     i = 0
     while i < len(pieces) - 1:
-        state_i = graph.initial_state if i == 0 else graph.transitions[pieces[i - 1].transition].target
+        state_i = graph.initial_state if i == 0 else \
+            graph.transitions[pieces[i - 1].transition].target
         qa = pieces[i].qs[0]
         for j in range(len(pieces), i + 1, -1):
             state_j = graph.transitions[pieces[j - 1].transition].target
@@ -82,8 +86,9 @@ def shortcut(planner, pieces: list[Piece], iterations: int) -> tuple[list[Piece]
     out: list[Piece] = []
     runs: list[list[Piece]] = []
     for piece in pieces:
+        transition = planner.graph.transitions[piece.transition]
         if runs and runs[-1][-1].transition == piece.transition and \
-                planner._leaf_equal(planner.graph.transitions[piece.transition], runs[-1][0].qs[0], piece.qs[0]):
+                planner._leaf_equal(transition, runs[-1][0].qs[0], piece.qs[0]):
             runs[-1].append(piece)
         else:
             runs.append([piece])

@@ -98,7 +98,8 @@ class TimedPiece:
 
 def _tangents(model, qs, ss):
     """dq/ds (in v coordinates) at each dense point: averaged neighbouring chords."""
-    chords = [pin.difference(model, qs[k], qs[k + 1]) / max(ss[k + 1] - ss[k], 1e-12) for k in range(len(qs) - 1)]
+    chords = [pin.difference(model, qs[k], qs[k + 1]) / max(ss[k + 1] - ss[k], 1e-12)
+              for k in range(len(qs) - 1)]
     if not chords:
         return [np.zeros(model.nv)]
     tangents = [chords[0]]
@@ -108,8 +109,8 @@ def _tangents(model, qs, ss):
     return tangents
 
 
-def time_piece(world: World, leaf, qs: list[np.ndarray], ss: list[float], vmax: np.ndarray, amax: np.ndarray,
-               max_dt: float = 0.01) -> TimedPiece:
+def time_piece(world: World, leaf, qs: list[np.ndarray], ss: list[float], vmax: np.ndarray,
+               amax: np.ndarray, max_dt: float = 0.01) -> TimedPiece:
     """Time one piece (dense points ``qs`` at parameters ``ss`` on ``leaf``) rest to rest."""
     model = world.model
     ss = np.asarray(ss, dtype=float)
@@ -150,9 +151,10 @@ def _sample(world, leaf, qs, ss, tangents, profile: Profile, max_dt: float) -> T
     model = world.model
     T = profile.duration
     n = max(1, math.ceil(T / max_dt - 1e-9))
-    candidates = sorted([k * T / n for k in range(n + 1)] + [t for t in profile.switch_times() if 0 < t < T])
-    # Merge times closer than 1 ns (a triangle profile's two switches coincide; a switch may fall on the
-    # grid): the plan file rounds times to 12 decimals, where near-equal samples would collide.
+    switches = [t for t in profile.switch_times() if 0 < t < T]
+    candidates = sorted([k * T / n for k in range(n + 1)] + switches)
+    # Merge times closer than 1 ns (a triangle profile's two switches coincide; a switch may fall on
+    # the grid): the plan file rounds times to 12 decimals, where near-equal samples would collide.
     times = [candidates[0]]
     for t in candidates[1:]:
         if t - times[-1] > 1e-9:
@@ -181,7 +183,7 @@ def _sample(world, leaf, qs, ss, tangents, profile: Profile, max_dt: float) -> T
         out_q[i] = q
         tangent = (1 - alpha) * tangents[k] + alpha * tangents[k + 1]
         out_v[i] = sdot * tangent
-    # objects' velocities (and any coordinate the tangent misses) from central differences of the samples
+    # objects' velocities (and coordinates the tangent misses): central differences of the samples
     objects = [info.v_slice for info in world.objects.values()]
     for i in range(1, len(times) - 1):
         dt = times[i + 1] - times[i - 1]

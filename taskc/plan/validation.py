@@ -29,7 +29,8 @@ if TYPE_CHECKING:
     from taskc.plan.context import PlanningContext
 
 
-#: The grasps of a leaf as a hashable key: sorted ``(object, gripper)`` pairs; None: every pair active.
+#: The grasps of a leaf as a hashable key: sorted ``(object, gripper)`` pairs; None: every pair
+#: active.
 GraspKey = tuple[tuple[str, str], ...] | None
 
 
@@ -56,20 +57,22 @@ class MotionMetric:
         model, cm = world.model, world.collision_model
         nv = model.nv
         object_joints = {info.joint_id for info in world.objects.values()}
-        # reach[j]: max distance from joint j's origin to a point of a geometry carried by j (through
-        # its descendants), computed from the constant link offsets (configuration independent).
+        # reach[j]: max distance from joint j's origin to a point of a geometry carried by j
+        # (through its descendants), from the constant link offsets (configuration independent).
         reach = np.zeros(model.njoints)
         geometry_reach = {}
         for g in cm.geometryObjects:
             offset, radius = _geometry_radius(g)
             geometry_reach.setdefault(g.parentJoint, 0.0)
-            geometry_reach[g.parentJoint] = max(
-                geometry_reach[g.parentJoint], float(np.linalg.norm(g.placement.translation)) + offset + radius)
+            origin = float(np.linalg.norm(g.placement.translation))
+            geometry_reach[g.parentJoint] = max(geometry_reach[g.parentJoint],
+                                                origin + offset + radius)
         # largest object a gripper may hold: its bounding radius about any of its handles
         object_radius = 0.0
         for handle in world.handles.values():
             info = world.objects[handle.object]
-            handle_offset = float(np.linalg.norm(model.frames[handle.frame_id].placement.translation))
+            handle_frame = model.frames[handle.frame_id]
+            handle_offset = float(np.linalg.norm(handle_frame.placement.translation))
             for gi in info.geometries:
                 offset, radius = _geometry_radius(cm.geometryObjects[gi])
                 object_radius = max(object_radius, handle_offset + offset + radius)
@@ -77,15 +80,16 @@ class MotionMetric:
         for gripper in world.grippers.values():
             frame = model.frames[gripper.frame_id]
             joint = frame.parentJoint
-            gripper_reach[joint] = max(gripper_reach.get(joint, 0.0),
-                                       float(np.linalg.norm(frame.placement.translation)) + object_radius)
+            frame_offset = float(np.linalg.norm(frame.placement.translation))
+            gripper_reach[joint] = max(gripper_reach.get(joint, 0.0), frame_offset + object_radius)
         for j in range(model.njoints - 1, 0, -1):
             if j in object_joints:
                 continue
             own = max(geometry_reach.get(j, 0.0), gripper_reach.get(j, 0.0))
-            children = [c for c in range(j + 1, model.njoints) if model.parents[c] == j and c not in object_joints]
-            through = max([float(np.linalg.norm(model.jointPlacements[c].translation)) + reach[c] for c in children],
-                          default=0.0)
+            children = [c for c in range(j + 1, model.njoints)
+                        if model.parents[c] == j and c not in object_joints]
+            through = max([float(np.linalg.norm(model.jointPlacements[c].translation)) + reach[c]
+                           for c in children], default=0.0)
             reach[j] = max(own, through)
         weights = np.zeros(nv)
         for j in range(1, model.njoints):
@@ -93,7 +97,8 @@ class MotionMetric:
                 continue
             start, count = model.idx_vs[j], model.nvs[j]
             shortname = model.joints[j].shortname()
-            prismatic = "Prismatic" in shortname or re.fullmatch(r"JointModelP[XYZ]", shortname) is not None
+            prismatic = "Prismatic" in shortname \
+                or re.fullmatch(r"JointModelP[XYZ]", shortname) is not None
             weights[start:start + count] = 1.0 if prismatic else max(reach[j], 1e-3)
         weights[~world.active_v] = 0.0
         self.weights = weights
@@ -104,7 +109,8 @@ class MotionMetric:
 
 
 class PathValidator:
-    """Collision checks for the planner: counts checks and time, knows which pairs a leaf makes constant.
+    """Collision checks for the planner: counts checks and time, knows which pairs a leaf makes
+    constant.
 
     Its geometry data is its own (which pairs are active is part of it); the metric, the
     sphere model and the motion bounds come from the run's ``context``.
@@ -125,12 +131,12 @@ class PathValidator:
         self._active_key = None
         cm = self.cm
         object_joints = {info.joint_id: name for name, info in world.objects.items()}
-        self._pair_joints = []
-        for pair in cm.collisionPairs:
-            ja, jb = cm.geometryObjects[pair.first].parentJoint, cm.geometryObjects[pair.second].parentJoint
-            self._pair_joints.append((ja, jb))
+        geometries = cm.geometryObjects
+        self._pair_joints = [(geometries[p.first].parentJoint, geometries[p.second].parentJoint)
+                             for p in cm.collisionPairs]
         self._object_joints = object_joints
-        # rigid body of each joint: its nearest ancestor whose coordinates move (locked joints are rigid)
+        # rigid body of each joint: its nearest ancestor whose coordinates move (locked joints are
+        # rigid)
         model = world.model
         locked_joints = set()
         for index in world.locked_q:
@@ -143,8 +149,8 @@ class PathValidator:
         self._active = np.ones(len(self._pair_joints), dtype=bool)
         self.pair_evaluations = 0
         self._end_cache: dict = {}
-        # pairs of two primitive convex shapes: coal's exact distance costs about a collision test there
-        # (~2 us) and is up to twice coal's collision ``distance_lower_bound``
+        # pairs of two primitive convex shapes: coal's exact distance costs about a collision test
+        # there (~2 us) and is up to twice coal's collision ``distance_lower_bound``
         primitive = [type(g.geometry).__name__ in _PRIMITIVES for g in cm.geometryObjects]
         self._exact = [primitive[p.first] and primitive[p.second] for p in cm.collisionPairs]
         self._exact_array = np.array(self._exact, dtype=bool)
@@ -195,24 +201,27 @@ class PathValidator:
         pin.computeCollisions(self.cm, self.gdata, False)
         names = self.cm.geometryObjects
         return [(names[p.first].name, names[p.second].name)
-                for k, (p, r) in enumerate(zip(self.cm.collisionPairs, self.gdata.collisionResults))
+                for k, (p, r) in enumerate(zip(self.cm.collisionPairs, self.gdata.collisionResults,
+                                               strict=True))
                 if self.gdata.activeCollisionPairs[k] and r.isCollision()]
 
-    # ---------------------------------------------------------------- continuous validation (planner)
+    # ---------------------------------------------------------------- continuous (planner)
 
     def _motion_matrix(self) -> np.ndarray:
         """Motion bounds of the active leaf's pairs (:meth:`PlanningContext.motion_matrix`)."""
         return self.context.motion_matrix(self._active_key, self._active)
 
     def prepare(self, leaf_keys) -> None:
-        """Build the sphere model and the motion bounds of the given leaves now (setup, not search)."""
+        """Build the sphere model and the motion bounds of the given leaves now (setup, not
+        search)."""
         for grasped in leaf_keys:
             self.use_leaf(grasped)
             self._motion_matrix()
         self.use_leaf(None)
 
     def _lower_bounds(self, q: np.ndarray, idx: np.ndarray, need=None) -> np.ndarray | None:
-        """Distance lower bounds of the pairs ``idx`` at ``q`` (aligned with ``idx``; None: one collides).
+        """Distance lower bounds of the pairs ``idx`` at ``q`` (aligned with ``idx``; None: one
+        collides).
 
         Spheres first (all pairs, vectorized) when many pairs are asked, then coal
         (``computeCollision``: exact collision test + its ``distance_lower_bound``) for
@@ -221,9 +230,13 @@ class PathValidator:
         self.checks += 1
         if len(idx) > _SPHERES_FROM:
             lb = self.context.sphere_bounds.lower_bounds(q).take(idx)
-            # coal where the spheres prove nothing, and for primitive pairs whose exact distance may cover
-            # what the spheres do not (elsewhere coal's collision bound is rarely better than the spheres')
-            weak = lb <= 0.0 if need is None else (lb <= 0.0) | ((lb < need) & self._exact_array.take(idx))
+            # coal where the spheres prove nothing, and for primitive pairs whose exact distance
+            # may cover what the spheres do not (elsewhere coal's collision bound is rarely better
+            # than the spheres')
+            if need is None:
+                weak = lb <= 0.0
+            else:
+                weak = (lb <= 0.0) | ((lb < need) & self._exact_array.take(idx))
             refine = np.flatnonzero(weak)
         else:
             lb = np.full(len(idx), -np.inf)
@@ -242,7 +255,8 @@ class PathValidator:
         return lb
 
     def _end_bounds(self, q: np.ndarray, idx: np.ndarray) -> np.ndarray | None:
-        """:meth:`_lower_bounds` of every active pair at a node or target (the last few are cached)."""
+        """:meth:`_lower_bounds` of every active pair at a node or target (the last few are
+        cached)."""
         key = (q.tobytes(), self._active_key)
         cache = self._end_cache
         if key in cache:
@@ -254,7 +268,8 @@ class PathValidator:
         return lb
 
     def is_free_fast(self, q: np.ndarray) -> bool:
-        """Same answer as :meth:`is_free` on the active pairs (spheres prove most pairs free, coal the rest)."""
+        """Same answer as :meth:`is_free` on the active pairs (spheres prove most pairs free,
+        coal the rest)."""
         return self._end_bounds(q, np.flatnonzero(self._active)) is not None
 
     def path_collision(self, qs: list[np.ndarray], follow=None) -> bool:
@@ -316,7 +331,7 @@ class PathValidator:
         if bound_m is None:
             return None
         cumulative, segment = motion.per_pair()
-        last = motion.n - 1  # :meth:`_PolylineMotion.locate`, inline: this loop is the planner's hottest
+        last = motion.n - 1  # :meth:`_PolylineMotion.locate` inline (the planner's hottest loop)
         ka, km, kb = min(int(piece.ta), last), min(int(tm), last), min(int(piece.tb), last)
         fa, fm, fb = piece.ta - ka, tm - km, piece.tb - kb
         left, right = ([], [], []), ([], [], [])
@@ -354,12 +369,13 @@ class PathValidator:
             return None
         step = self.step
         children = []
-        for ta, tb, bound_a, bound_b, length in ((piece.ta, tm, piece.bound_a, bound_m, left_length),
-                                                  (tm, piece.tb, bound_m, piece.bound_b, right_length)):
+        halves = ((piece.ta, tm, piece.bound_a, bound_m, left_length),
+                  (tm, piece.tb, bound_m, piece.bound_b, right_length))
+        for ta, tb, bound_a, bound_b, length in halves:
             keep = np.flatnonzero((bound_a + bound_b < length) & (length > step))
             if len(keep):
-                children.append(_Piece.of(ta, tb, pairs.take(keep), bound_a.take(keep), bound_b.take(keep),
-                                          selected=True))
+                children.append(_Piece.of(ta, tb, pairs.take(keep), bound_a.take(keep),
+                                          bound_b.take(keep), selected=True))
         return children
 
     def _name_collision(self, k: int) -> None:
@@ -444,7 +460,8 @@ class _PolylineMotion:
         else:
             dq = np.abs(np.array([pin.difference(model, qs[k], qs[k + 1]) for k in range(n)]))
         self.segment = dq @ motion_matrix  # (n, pairs)
-        self.cumulative = np.vstack([np.zeros((1, self.segment.shape[1])), np.cumsum(self.segment, axis=0)])
+        start = np.zeros((1, self.segment.shape[1]))
+        self.cumulative = np.vstack([start, np.cumsum(self.segment, axis=0)])
         self.total = self.cumulative[n]
         self._per_pair = None
 

@@ -46,8 +46,10 @@ _CACHE_FORMAT = 2
 
 def cache_dir() -> Path:
     """Where computed self pairs are cached: ``$TASKC_CACHE_DIR/collision-pairs``, by default
-    under ``~/.cache/taskc`` (the test suite points ``TASKC_CACHE_DIR`` to a temporary directory)."""
-    root = os.environ.get("TASKC_CACHE_DIR") or os.path.join(os.path.expanduser("~"), ".cache", "taskc")
+    under ``~/.cache/taskc`` (the test suite points ``TASKC_CACHE_DIR`` to a temporary
+    directory)."""
+    default = os.path.join(os.path.expanduser("~"), ".cache", "taskc")
+    root = os.environ.get("TASKC_CACHE_DIR") or default
     return Path(root) / "collision-pairs"
 
 
@@ -64,7 +66,8 @@ def candidate_pairs(assembled: AssembledModel) -> list[tuple[int, int]]:
             ja, jb = geoms[a].parentJoint, geoms[b].parentJoint
             if ja == jb:
                 continue
-            owner_a, owner_b = assembled.ownership[geoms[a].name], assembled.ownership[geoms[b].name]
+            owner_a = assembled.ownership[geoms[a].name]
+            owner_b = assembled.ownership[geoms[b].name]
             same_robot = owner_a.kind == "robot" and owner_a == owner_b
             if same_robot and (model.parents[ja] == jb or model.parents[jb] == ja):
                 continue
@@ -111,12 +114,13 @@ class _SelfPairSampler:
         names = self.assembled.collision.geometryObjects
         return {
             (names[a].name, names[b].name)
-            for (a, b), count in zip(self.pairs, counts)
+            for (a, b), count in zip(self.pairs, counts, strict=True)
             if count == 0 or count >= always * samples
         }
 
 
-def select_pairs(assembled: AssembledModel, srdf_paths: dict[str, Path | None], urdf_texts: dict[str, str]):
+def select_pairs(assembled: AssembledModel, srdf_paths: dict[str, Path | None],
+                 urdf_texts: dict[str, str]):
     """The collision pairs kept, and a report of why others were dropped.
 
     Returns ``(pairs, report)`` where ``report`` maps a reason to its count.
@@ -133,8 +137,8 @@ def select_pairs(assembled: AssembledModel, srdf_paths: dict[str, Path | None], 
             disabled_links = srdf_disabled_links(srdf)
             drop = {
                 (a, b) for a, b in own
-                if frozenset((_link_name(model, geoms[a])[len(prefix):], _link_name(model, geoms[b])[len(prefix):]))
-                in disabled_links
+                if frozenset((_link_name(model, geoms[a])[len(prefix):],
+                              _link_name(model, geoms[b])[len(prefix):])) in disabled_links
             }
             report["srdf"] += len(drop)
         else:
@@ -146,8 +150,9 @@ def select_pairs(assembled: AssembledModel, srdf_paths: dict[str, Path | None], 
     return pairs, report
 
 
-def self_pair_cache_key(assembled: AssembledModel, robot: str, own: list[tuple[int, int]], urdf_text: str,
-                        samples: int = SELF_PAIR_SAMPLES, seed: int = SELF_PAIR_SEED,
+def self_pair_cache_key(assembled: AssembledModel, robot: str, own: list[tuple[int, int]],
+                        urdf_text: str, samples: int = SELF_PAIR_SAMPLES,
+                        seed: int = SELF_PAIR_SEED,
                         always: float = ALWAYS_COLLIDING_FRACTION) -> str:
     """Key of the cached self pairs of ``robot``: a hash of everything that decides them.
 
@@ -163,7 +168,8 @@ def self_pair_cache_key(assembled: AssembledModel, robot: str, own: list[tuple[i
         if assembled.ownership[g.name] != owner:
             continue
         path = Path(g.meshPath) if g.meshPath else None
-        content = hashlib.sha256(path.read_bytes()).hexdigest() if path is not None and path.is_file() else ""
+        readable = path is not None and path.is_file()
+        content = hashlib.sha256(path.read_bytes()).hexdigest() if readable else ""
         meshes.append([g.name, content, [float(x) for x in g.meshScale]])
     description = {
         "format": _CACHE_FORMAT,

@@ -161,7 +161,7 @@ def main() -> int:
                     factors.append(hold_loop(sim, seconds, vision.update))
             print(f"  + {len(vision.cameras)} rendered camera(s) at 10 Hz: real-time factor "
                   f"{factors[0]:5.2f} rendering whole frames, {factors[1]:5.2f} rendering tag "
-                  "windows (none in view: nothing rendered)")
+                  "windows only (no tag in view: no rendering)")
     return 0
 
 

@@ -224,6 +224,12 @@ def test_joint_offsets_shift_the_simulated_joints(world):
         Simulation(world, SimSettings(joint_offsets={"panda/joint9": 0.1}))
 
 
+def test_gui_without_a_display_is_refused_not_fatal(world, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    with pytest.raises(SimulationError, match="needs a display"):
+        Simulation(world, SimSettings(gui=True))
+
+
 def test_blow_up_is_reported_with_the_body(world):
     with Simulation(world, SimSettings(max_object_speed=1.0)) as sim:
         T = sim.object_poses()["cube"]

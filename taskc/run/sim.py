@@ -36,6 +36,7 @@ A blow-up (a NaN, or a joint or object velocity beyond the settings' bounds) rai
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -227,6 +228,10 @@ class Simulation:
         self.world = world
         self.settings = settings or SimSettings()
         self.physics_dt = 1.0 / self.settings.physics_hz
+        if self.settings.gui and not os.environ.get("DISPLAY"):
+            # PyBullet's GUI without an X display ends the whole process instead of failing.
+            raise SimulationError("the simulation GUI needs a display (DISPLAY is not set); "
+                                  "run without --gui, or under X (e.g. `xvfb-run`)")
         self.client = pybullet.connect(pybullet.GUI if self.settings.gui else pybullet.DIRECT)
         self._steps = 0
         try:

@@ -208,6 +208,19 @@ def test_open_gripper_releases(world, grasp):
         assert sim.object_poses()["cube"].translation[2] < 0.03
 
 
+def test_same_commands_same_physics(world, grasp):
+    """Two simulations fed the same commands agree to the last bit (seeded runs reproduce)."""
+    finals = []
+    for _ in range(2):
+        with Simulation(world) as sim:
+            sim.reset(grasp[0])
+            sim.apply(JointCommand(grasp[1][:7], np.zeros(7)))
+            sim.command_gripper("panda/gripper", "close")
+            sim.step(0.3)
+            finals.append((sim.measure().positions, pin.SE3ToXYZQUAT(sim.object_poses()["cube"])))
+    assert np.array_equal(finals[0][0], finals[1][0]) and np.array_equal(finals[0][1], finals[1][1])
+
+
 def test_joint_offsets_shift_the_simulated_joints(world):
     settings = SimSettings(joint_offsets={"panda/panda_joint1": 0.05})
     with Simulation(world, settings) as sim, Simulation(world) as true_sim:

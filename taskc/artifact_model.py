@@ -108,6 +108,16 @@ Pose = Annotated[
     WithJsonSchema({"type": "array", "items": {"type": "number"}, "minItems": 7, "maxItems": 7,
                     "description": "x, y, z (m), qx, qy, qz, qw"}),
 ]
+def _refuse_bool(value: Any) -> Any:
+    if isinstance(value, bool):  # a ValueError, the error pydantic reports as invalid input
+        raise ValueError(f"expected an integer, got {str(value).lower()}")  # noqa: TRY004
+    return value
+
+
+#: On an integer ``Literal``: pydantic takes ``true`` for 1 there, even when strict.
+NotBool = BeforeValidator(_refuse_bool)
+
+
 def _tuple_from_list(value: Any) -> Any:
     return tuple(value) if isinstance(value, list) else value
 

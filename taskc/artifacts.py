@@ -48,7 +48,7 @@ def check_format(document, path: str | Path, expected_format: str, expected_vers
     if not isinstance(document, dict) or document.get("format") != expected_format:
         found = document.get("format") if isinstance(document, dict) else type(document).__name__
         raise ArtifactError(f"{path}: not a taskc {what} (format {found!r}, expected {expected_format!r})")
-    if document.get("version") != expected_version:
+    if document.get("version") != expected_version or isinstance(document.get("version"), bool):
         raise ArtifactError(f"{path}: {what} version {document.get('version')!r} is not supported by this taskc "
                             f"(reads version {expected_version}); {remedy}")
     return document

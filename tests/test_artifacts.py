@@ -441,3 +441,15 @@ def test_deeply_nested_json_is_an_artifact_error(tmp_path, bundle_copy):
     assert "nested too deeply" in _refusal(read_plan, path, path)
     (bundle_copy / MANIFEST).write_text(deep.replace("taskc-plan", "taskc-bundle"))
     assert "nested too deeply" in _refusal(load_bundle, bundle_copy, bundle_copy / MANIFEST)
+
+
+def test_a_boolean_is_not_an_integer_literal(plan_document, manifest_document, tmp_path, bundle_copy):
+    """pydantic takes ``true`` for the literal 1 even when strict; the schema does not, nor may the readers."""
+    path = tmp_path / "plan.json"
+    path.write_text(json.dumps(_edited(plan_document, _set("version", True))))
+    assert "plan file version True is not supported" in _refusal(read_plan, path, path)
+    document = _edited(manifest_document, _set("segments", 0, "tasks", 0, "level", True))
+    assert not BUNDLE_SCHEMA.is_valid(document)
+    (bundle_copy / MANIFEST).write_text(json.dumps(document))
+    message = _refusal(load_bundle, bundle_copy, bundle_copy / MANIFEST)
+    assert "`segments[0].tasks[0].fixed_base.level`: expected an integer, got true" in message, message

@@ -41,6 +41,7 @@ from taskc.artifact_model import (
     ArtifactModel,
     IntPair,
     NamePair,
+    NotBool,
     Pose,
     parse_artifact,
     schema_text_of,
@@ -126,7 +127,7 @@ class VisionDecision(ArtifactModel):
 
 class _TaskBase(ArtifactModel):
     name: str
-    level: Literal[1, 2, 3]
+    level: Annotated[Literal[1, 2, 3], NotBool]
     priority: Priority
     weight: float
     gain: float | None = Field(description="error decay rate (1/s); null: dead-beat")

@@ -74,9 +74,11 @@ def _slabs(half: np.ndarray, count: int) -> list[tuple[np.ndarray, float]]:
 
 
 def geometry_spheres(geometry, mesh_spheres: int = 8):
-    """(kind, spheres [(centre, radius)] in the geometry frame, solid parameters) of a coal geometry."""
+    """(kind, spheres [(centre, radius)] in the geometry frame, solid parameters) of a coal
+    geometry."""
     name = type(geometry).__name__
-    swept = float(geometry.getSweptSphereRadius()) if hasattr(geometry, "getSweptSphereRadius") else 0.0
+    swept = float(geometry.getSweptSphereRadius()) \
+        if hasattr(geometry, "getSweptSphereRadius") else 0.0
     if name == "Box":
         half = np.asarray(geometry.halfSide, dtype=float)
         count = int(min(8, max(1, math.ceil(half.max() / max(half.min(), 1e-9) - 1e-9))))
@@ -85,16 +87,16 @@ def geometry_spheres(geometry, mesh_spheres: int = 8):
     if name == "Cylinder":
         r, hl = float(geometry.radius), float(geometry.halfLength)
         count = int(min(8, max(1, math.ceil(hl / max(r, 1e-9) - 1e-9))))
-        spheres = [(np.array([0.0, 0.0, -hl + (2 * k + 1) * hl / count]), math.hypot(r, hl / count) + swept)
-                   for k in range(count)]
+        spheres = [(np.array([0.0, 0.0, -hl + (2 * k + 1) * hl / count]),
+                    math.hypot(r, hl / count) + swept) for k in range(count)]
         return "cylinder", spheres, np.array([r + swept, hl + swept])
     if name == "Sphere":
         return "spheres", [(np.zeros(3), float(geometry.radius) + swept)], None
     if name == "Capsule":
         r, hl = float(geometry.radius), float(geometry.halfLength)
         count = int(min(8, max(1, math.ceil(hl / max(r, 1e-9)))))
-        return "spheres", [(np.array([0.0, 0.0, -hl + (2 * k + 1) * hl / count]), r + hl / count + swept)
-                           for k in range(count)], None
+        return "spheres", [(np.array([0.0, 0.0, -hl + (2 * k + 1) * hl / count]),
+                            r + hl / count + swept) for k in range(count)], None
     if name.startswith("BVHModel") and geometry.num_tris > 0:
         vertices = np.asarray(geometry.vertices(), dtype=float)
         tris = np.array([[int(t[0]), int(t[1]), int(t[2])] for t in
@@ -117,11 +119,19 @@ class SphereBounds:
         model, cm = world.model, world.collision_model
         self.model = model
         self.data = model.createData()
-        n_geoms = len(cm.geometryObjects)
         self.geom_joint = np.array([g.parentJoint for g in cm.geometryObjects], dtype=int)
         self.geom_placement = np.array([g.placement.homogeneous for g in cm.geometryObjects])
+        kinds, solids = self._cover(cm.geometryObjects, mesh_spheres)
+        self.pairs = [(int(p.first), int(p.second)) for p in cm.collisionPairs]
+        self.n_pairs = len(self.pairs)
+        self._pair_entries(kinds, solids)
+        self._evaluation_layout()
+
+    def _cover(self, geometries, mesh_spheres: int) -> tuple[list[str], list]:
+        """Cover every geometry by spheres (:func:`geometry_spheres`); returns each geometry's
+        kind and solid parameters. A geometry's radius is about its parent joint's origin."""
         kinds, solids, sphere_geom, centres, radii, geom_radius = [], [], [], [], [], []
-        for gi, g in enumerate(cm.geometryObjects):
+        for gi, g in enumerate(geometries):
             kind, spheres, solid = geometry_spheres(g.geometry, mesh_spheres)
             kinds.append(kind)
             solids.append(solid)
@@ -132,43 +142,50 @@ class SphereBounds:
                 radii.append(r)
                 reach = max(reach, float(np.linalg.norm(g.placement.act(c))) + r)
             geom_radius.append(reach if spheres else math.inf)
-        self.kinds = kinds
-        self.geom_radius = np.array(geom_radius)  # about the parent joint's origin
+        self.geom_radius = np.array(geom_radius)
         self.sphere_geom = np.array(sphere_geom, dtype=int)
         self.sphere_centre = np.array(centres).reshape(-1, 3)
         self.sphere_radius = np.array(radii)
-        self._spheres_of = [np.flatnonzero(self.sphere_geom == gi) for gi in range(n_geoms)]
-        self.pairs = [(int(p.first), int(p.second)) for p in cm.collisionPairs]
-        self.n_pairs = len(self.pairs)
-        # entries: (sphere, sphere) / (sphere, solid geometry), grouped by pair and by kind
+        self._spheres_of = [np.flatnonzero(self.sphere_geom == gi) for gi in range(len(geometries))]
+        return kinds, solids
+
+    def _solid_and_other(self, a: int, b: int, kinds: list[str]) -> tuple[int, int] | None:
+        """(the primitive side, the other side) of pair ``(a, b)`` when a side is a box or a
+        cylinder (of two, the one reaching farther beyond its origin), None otherwise."""
+        if kinds[a] in _ANALYTIC and kinds[b] in _ANALYTIC:
+            extent_a = self.geom_radius[a] - np.linalg.norm(self.geom_placement[a][:3, 3])
+            extent_b = self.geom_radius[b] - np.linalg.norm(self.geom_placement[b][:3, 3])
+            return (a, b) if extent_a >= extent_b else (b, a)
+        if kinds[a] in _ANALYTIC:
+            return a, b
+        if kinds[b] in _ANALYTIC:
+            return b, a
+        return None
+
+    def _pair_entries(self, kinds: list[str], solids: list) -> None:
+        """The entries of each pair: (sphere, sphere), or (sphere, box) / (sphere, cylinder) when
+        a side is a primitive solid; grouped by kind, contiguous per pair. A pair with a geometry
+        of unknown kind has none (its bound stays -inf)."""
         ss_a, ss_b, ss_pair = [], [], []
         sb_s, sb_g, sb_pair = [], [], []
         sc_s, sc_g, sc_pair = [], [], []
-        self.unknown = np.zeros(self.n_pairs, dtype=bool)
         for k, (a, b) in enumerate(self.pairs):
             if kinds[a] == "unknown" or kinds[b] == "unknown":
-                self.unknown[k] = True
                 continue
-            solid = None
-            if kinds[a] in _ANALYTIC and kinds[b] in _ANALYTIC:
-                solid, other = (a, b) if self.geom_radius[a] - np.linalg.norm(self.geom_placement[a][:3, 3]) >= \
-                    self.geom_radius[b] - np.linalg.norm(self.geom_placement[b][:3, 3]) else (b, a)
-            elif kinds[a] in _ANALYTIC:
-                solid, other = a, b
-            elif kinds[b] in _ANALYTIC:
-                solid, other = b, a
-            if solid is None:
+            sides = self._solid_and_other(a, b, kinds)
+            if sides is None:
                 for sa in self._spheres_of[a]:
                     for sb in self._spheres_of[b]:
                         ss_a.append(sa)
                         ss_b.append(sb)
                         ss_pair.append(k)
-            else:
-                target = (sb_s, sb_g, sb_pair) if kinds[solid] == "box" else (sc_s, sc_g, sc_pair)
-                for s in self._spheres_of[other]:
-                    target[0].append(s)
-                    target[1].append(solid)
-                    target[2].append(k)
+                continue
+            solid, other = sides
+            target = (sb_s, sb_g, sb_pair) if kinds[solid] == "box" else (sc_s, sc_g, sc_pair)
+            for sphere in self._spheres_of[other]:
+                target[0].append(sphere)
+                target[1].append(solid)
+                target[2].append(k)
         self.ss_a, self.ss_b = np.array(ss_a, dtype=int), np.array(ss_b, dtype=int)
         self.sb_s, self.sb_g = np.array(sb_s, dtype=int), np.array(sb_g, dtype=int)
         self.sc_s, self.sc_g = np.array(sc_s, dtype=int), np.array(sc_g, dtype=int)
@@ -178,25 +195,35 @@ class SphereBounds:
         self.ss_sum_r = self.sphere_radius[self.ss_a] + self.sphere_radius[self.ss_b]
         entry_pair = np.array(ss_pair + sb_pair + sc_pair, dtype=int)
         # entries are contiguous per pair within each kind and each pair has one kind
-        starts = np.flatnonzero(np.r_[True, entry_pair[1:] != entry_pair[:-1]]) if len(entry_pair) else np.zeros(0, int)
-        self._starts = starts
-        self._start_pair = entry_pair[starts] if len(entry_pair) else np.zeros(0, int)
-        # evaluation layout: spheres in their joint's frame (homogeneous), solids' placements
+        if len(entry_pair):
+            self._starts = np.flatnonzero(np.r_[True, entry_pair[1:] != entry_pair[:-1]])
+            self._start_pair = entry_pair[self._starts]
+        else:
+            self._starts = self._start_pair = np.zeros(0, int)
+
+    def _evaluation_layout(self) -> None:
+        """Index arrays of :meth:`lower_bounds`: spheres in their joint's frame (homogeneous),
+        the solids' placements, flat gather indices."""
         self._joints = [int(j) for j in np.unique(self.geom_joint)]
         slot = {j: i for i, j in enumerate(self._joints)}
-        self._sphere_slot = np.array([slot[int(self.geom_joint[g])] for g in self.sphere_geom], dtype=int)
-        local = np.einsum("sij,sj->si", self.geom_placement[self.sphere_geom][:, :3, :3], self.sphere_centre) \
-            + self.geom_placement[self.sphere_geom][:, :3, 3] if len(self.sphere_geom) else np.zeros((0, 3))
+        self._sphere_slot = np.array([slot[int(self.geom_joint[g])] for g in self.sphere_geom],
+                                     dtype=int)
+        if len(self.sphere_geom):
+            placements = self.geom_placement[self.sphere_geom]
+            local = np.einsum("sij,sj->si", placements[:, :3, :3], self.sphere_centre) \
+                + placements[:, :3, 3]
+        else:
+            local = np.zeros((0, 3))
         self._c_h = np.hstack([local, np.ones((len(local), 1))])
         solids = sorted(set(self.sb_g.tolist()) | set(self.sc_g.tolist()))
         solid_index = {g: i for i, g in enumerate(solids)}
         self._solid_slot = np.array([slot[int(self.geom_joint[g])] for g in solids], dtype=int)
         self._solid_placement = self.geom_placement[solids] if solids else np.zeros((0, 4, 4))
         n_spheres = len(self.sphere_geom)
-        # solid entries (boxes then cylinders): index into the spheres expressed in every solid's frame
-        solid_of = [solid_index[g] for g in self.sb_g.tolist()] + [solid_index[g] for g in self.sc_g.tolist()]
+        # solid entries (boxes then cylinders): the solid and the sphere of each
+        solid_of = [solid_index[g] for g in self.sb_g.tolist()] + \
+            [solid_index[g] for g in self.sc_g.tolist()]
         spheres = self.sb_s.tolist() + self.sc_s.tolist()
-        self._solid_flat = np.array([i * n_spheres + s for i, s in zip(solid_of, spheres)], dtype=int)
         n_box = len(self.sb_s)
         self._is_cyl = np.r_[np.zeros(n_box, bool), np.ones(len(self.sc_s), bool)]
         half = np.zeros((3, len(spheres)))
@@ -206,15 +233,14 @@ class SphereBounds:
         half[2, n_box:] = self.cyl_half
         self._solid_half = half
         self._solid_r = self.sphere_radius[np.array(spheres, dtype=int)] if spheres else np.zeros(0)
-        self._universe = 0 in slot
-        # flat gather indices: sphere centres from one (3 x joints, spheres) product, and sphere coordinates
-        # in the solids' frames from one (3 x solids, spheres) product
+        # flat gather indices: sphere centres from one (3 x joints, spheres) product, and sphere
+        # coordinates in the solids' frames from one (3 x solids, spheres) product
         axes = np.arange(3)[:, None]
-        self._centre_flat = ((3 * self._sphere_slot[None, :] + axes) * n_spheres + np.arange(n_spheres)[None, :])
+        self._centre_flat = (3 * self._sphere_slot[None, :] + axes) * n_spheres \
+            + np.arange(n_spheres)[None, :]
         entry_solid = np.array(solid_of, dtype=int)
         entry_sphere = np.array(spheres, dtype=int)
         self._solid_flat3 = (3 * entry_solid[None, :] + axes) * n_spheres + entry_sphere[None, :]
-        self._n_solids = len(solids)
 
     # ---------------------------------------------------------------- evaluation
 
@@ -224,20 +250,23 @@ class SphereBounds:
         return np.array([oMi[j].homogeneous for j in self._joints])
 
     def lower_bounds(self, q: np.ndarray) -> np.ndarray:
-        """Per pair, a lower bound of its distance at ``q`` (-inf for geometries without spheres)."""
+        """Per pair, a lower bound of its distance at ``q`` (-inf for geometries without
+        spheres)."""
         H = self._joint_placements(q)
-        # sphere centres: all joints' (3 x 4) blocks times all local centres, then each sphere's own block
-        # (``take`` rather than fancy indexing: several times faster on these small arrays)
+        # sphere centres: all joints' (3 x 4) blocks times all local centres, then each sphere's
+        # own block (``take`` rather than fancy indexing: several times faster on these small
+        # arrays)
         C = (H[:, :3, :].reshape(-1, 4) @ self._c_h.T).take(self._centre_flat)  # (3, spheres)
         parts = []
         if len(self.ss_a):
             diff = C.take(self.ss_a, axis=1) - C.take(self.ss_b, axis=1)
             parts.append(np.sqrt(np.einsum("ie,ie->e", diff, diff)) - self.ss_sum_r)
-        if len(self._solid_flat):
+        if len(self._solid_r):
             S = H.take(self._solid_slot, axis=0) @ self._solid_placement
             Rt = S[:, :3, :3].transpose(0, 2, 1)  # world -> solid frame
             shift = np.einsum("nij,nj->ni", Rt, S[:, :3, 3]).reshape(-1, 1)
-            P = Rt.reshape(-1, 3) @ C - shift  # (3 x solids, spheres): every centre in every solid's frame
+            # (3 x solids, spheres): every centre in every solid's frame
+            P = Rt.reshape(-1, 3) @ C - shift
             p = np.abs(P.take(self._solid_flat3))
             p[0] = np.where(self._is_cyl, np.sqrt(p[0] ** 2 + p[1] ** 2), p[0])
             out = np.maximum(p - self._solid_half, 0.0)
@@ -252,9 +281,9 @@ class SphereBounds:
     def _axis_radius(self, g: int, j: int) -> float:
         """Largest distance from joint ``j``'s rotation axis to geometry ``g`` (on joint ``j``); the
         origin radius when the joint is not a revolute joint about a known axis."""
-        axes = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0),
-                "JointModelRUBX": (1.0, 0.0, 0.0), "JointModelRUBY": (0.0, 1.0, 0.0),
-                "JointModelRUBZ": (0.0, 0.0, 1.0)}
+        axes = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
+                "JointModelRZ": (0.0, 0.0, 1.0), "JointModelRUBX": (1.0, 0.0, 0.0),
+                "JointModelRUBY": (0.0, 1.0, 0.0), "JointModelRUBZ": (0.0, 0.0, 1.0)}
         axis = axes.get(self.model.joints[j].shortname())
         spheres = self._spheres_of[g]
         if axis is None or not len(spheres):
@@ -264,64 +293,78 @@ class SphereBounds:
         perp = c - np.outer(c @ e, e)
         return float(np.max(np.linalg.norm(perp, axis=1) + self.sphere_radius[spheres]))
 
+    def _object_radii(self) -> dict[str, float]:
+        """Per graspable object, its bounding radius about any of its handles."""
+        radii: dict[str, float] = {}
+        for handle in self.world.handles.values():
+            info = self.world.objects[handle.object]
+            offset = float(np.linalg.norm(self.model.frames[handle.frame_id].placement.translation))
+            reach = max((self.geom_radius[g] for g in info.geometries), default=0.0)
+            radii[handle.object] = max(radii.get(handle.object, 0.0), offset + reach)
+        return radii
+
+    def _body(self, g: int, grasped: dict[str, str], object_joint: dict[int, str],
+              object_radius: dict[str, float]) -> tuple[int, float, float] | None:
+        """(joint geometry ``g`` moves with, radius about its origin, radius about its axis), or
+        None when it does not move (an obstacle, an object not grasped)."""
+        j = int(self.geom_joint[g])
+        if j in object_joint:
+            name = object_joint[j]
+            if name not in grasped:
+                return None
+            frame = self.model.frames[self.world.grippers[grasped[name]].frame_id]
+            radius = float(np.linalg.norm(frame.placement.translation)) + object_radius.get(
+                name, self.geom_radius[g])
+            return frame.parentJoint, radius, radius
+        if j == 0:
+            return None
+        return j, float(self.geom_radius[g]), self._axis_radius(g, j)
+
+    def _column(self, body, object_joint: dict[int, str]) -> dict[int, float]:
+        """{joint i: reach from i to the body} over the robot ancestors of the body's joint."""
+        if body is None:
+            return {}
+        model = self.model
+        j, radius, axis_radius = body
+        out = {}
+        length = 0.0
+        own = True
+        while j != 0:
+            if j not in object_joint:
+                # a revolute joint moves its own body's points by |dq| times their distance to its
+                # axis
+                out[j] = axis_radius if own else length + radius
+            own = False
+            length += float(np.linalg.norm(model.jointPlacements[j].translation))
+            j = model.parents[j]
+        return out
+
+    def _is_revolute(self, j: int) -> bool:
+        shortname = self.model.joints[j].shortname()
+        return "Revolute" in shortname or shortname.startswith("JointModelR")
+
     def motion_matrix(self, grasped: dict[str, str] | None, active_pairs: np.ndarray) -> np.ndarray:
-        """(nv, n_pairs): bound of the relative displacement of each pair's bodies per unit |dq_i|."""
+        """(nv, n_pairs): bound of the relative displacement of each pair's bodies per unit
+        |dq_i|."""
         world, model = self.world, self.model
         object_joint = {info.joint_id: name for name, info in world.objects.items()}
         grasped = grasped or {}
-        object_radius = {}
-        for handle in world.handles.values():
-            info = world.objects[handle.object]
-            offset = float(np.linalg.norm(model.frames[handle.frame_id].placement.translation))
-            reach = max((self.geom_radius[g] for g in info.geometries), default=0.0)
-            object_radius[handle.object] = max(object_radius.get(handle.object, 0.0), offset + reach)
-
-        def body(g):
-            """(joint the geometry moves with, radius about its origin, radius about its axis), or None."""
-            j = int(self.geom_joint[g])
-            if j in object_joint:
-                name = object_joint[j]
-                if name not in grasped:
-                    return None
-                frame = model.frames[world.grippers[grasped[name]].frame_id]
-                radius = float(np.linalg.norm(frame.placement.translation)) + object_radius.get(
-                    name, self.geom_radius[g])
-                return frame.parentJoint, radius, radius
-            if j == 0:
-                return None
-            return j, float(self.geom_radius[g]), self._axis_radius(g, j)
-
-        def column(b):
-            """{joint i: reach from i to the body} over the robot ancestors of the body's joint."""
-            if b is None:
-                return {}
-            j, radius, axis_radius = b
-            out = {}
-            length = 0.0
-            own = True
-            while j != 0:
-                if j not in object_joint:
-                    # a revolute joint moves its own body's points by |dq| times their distance to its axis
-                    out[j] = axis_radius if own else length + radius
-                own = False
-                length += float(np.linalg.norm(model.jointPlacements[j].translation))
-                j = model.parents[j]
-            return out
-
+        object_radius = self._object_radii()
         M = np.zeros((model.nv, self.n_pairs))
-        cache = {}
+        columns: dict[int, dict[int, float]] = {}
         for k, (a, b) in enumerate(self.pairs):
             if not active_pairs[k]:
                 continue
-            ca = cache.setdefault(a, column(body(a)))
-            cb = cache.setdefault(b, column(body(b)))
+            for g in (a, b):
+                if g not in columns:
+                    columns[g] = self._column(self._body(g, grasped, object_joint, object_radius),
+                                              object_joint)
+            ca, cb = columns[a], columns[b]
             for own, other in ((ca, cb), (cb, ca)):
                 for j, reach in own.items():
                     if j in other:
                         continue
                     start, count = model.idx_vs[j], model.nvs[j]
-                    shortname = model.joints[j].shortname()
-                    revolute = "Revolute" in shortname or shortname.startswith("JointModelR")
-                    M[start:start + count, k] += reach if revolute else max(reach, 1.0)
+                    M[start:start + count, k] += reach if self._is_revolute(j) else max(reach, 1.0)
         M[~world.active_v] = 0.0
         return M

@@ -102,7 +102,6 @@ class MotionMetric:
             weights[start:start + count] = 1.0 if prismatic else max(reach[j], 1e-3)
         weights[~world.active_v] = 0.0
         self.weights = weights
-        self.reach = reach
 
     def distance(self, qa: np.ndarray, qb: np.ndarray) -> float:
         return float(self.weights @ np.abs(pin.difference(self.world.model, qa, qb)))

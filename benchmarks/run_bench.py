@@ -16,7 +16,8 @@ For every example spec:
 * **rendered loop**: physics and control as above with the cameras rendered at 10 Hz, at
   the initial configuration: the real-time factor (the issue asks at least 1 with one
   camera), rendering whole frames (the cost whatever the view), and rendering the tags'
-  windows only, as the runtime does (nothing is rendered while no tag is in view).
+  windows only, as the runtime does (nothing is rendered while no tag is in view); and
+  with the first tagged object held (fixed grasp) at its first handle, its tag in view.
 
 Medians on a noisy 2-core machine: compare figures of one invocation, not across days.
 """
@@ -112,6 +113,46 @@ def render_figures(sim, frames: int) -> list[str]:
     return lines
 
 
+def hold_object_in_view(sim) -> str | None:
+    """Attach the first tagged object, at its first handle, to the first camera robot's gripper."""
+    world = sim.world
+    robot = next(r for r in world.spec.robots if r.camera is not None)
+    obj = next((o for o in world.spec.objects if o.tags and o.handles), None)
+    if obj is None or not robot.grippers:
+        return None
+    q = world.initial_configuration()
+    handle = world.frame_pose(q, f"{obj.name}/{obj.handles[0].name}")
+    gripper = f"{robot.name}/{robot.grippers[0].name}"
+    T_handle_object = handle.actInv(world.object_pose(q, obj.name))
+    sim.set_object_pose(obj.name, sim.frame_pose(gripper) * T_handle_object)
+    sim.attach(gripper, obj.name)
+    return f"{obj.name} held by {gripper}"
+
+
+def rendered_loop_figures(world, seconds: float) -> str:
+    """Real-time factors of the hold loop, cameras rendered: whole, windows, an object held."""
+    from taskc.run.sim import SimSettings, Simulation
+    from taskc.run.vision import RenderedVision
+
+    factors = []
+    for crop in (False, True):
+        with Simulation(world) as sim:
+            vision = RenderedVision(sim, crop=crop)
+            factors.append(hold_loop(sim, seconds, vision.update))
+    text = (f"  + {len(vision.cameras)} rendered camera(s) at 10 Hz: real-time factor "
+            f"{factors[0]:5.2f} rendering whole frames, {factors[1]:5.2f} rendering tag windows "
+            "only (no tag in view: no rendering)")
+    with Simulation(world, SimSettings(grasp_mode="fixed")) as sim:
+        held = hold_object_in_view(sim)
+        if held is None:
+            return text
+        vision = RenderedVision(sim)
+        seen = []
+        factor = hold_loop(sim, seconds, lambda: seen.extend(vision.update()))
+    return (text + f"\n  + the same, {held}: real-time factor {factor:5.2f}, "
+            f"{len(seen)} detections in {seconds:g} s")
+
+
 def with_camera_rate(text: str, rate_hz: float) -> str:
     """The spec text with every camera at ``rate_hz`` (written after its intrinsics)."""
     lines = []
@@ -124,7 +165,7 @@ def with_camera_rate(text: str, rate_hz: float) -> str:
 
 def main() -> int:
     from taskc.run.sim import Simulation
-    from taskc.run.vision import OracleVision, RenderedVision
+    from taskc.run.vision import OracleVision
     from taskc.spec.loader import load_spec_text
     from taskc.world import build_world
 
@@ -153,15 +194,7 @@ def main() -> int:
                     print(line)
         if any(r.camera for r in world.spec.robots):
             slow_text = with_camera_rate(path.read_text(), 10.0)
-            slow_camera = build_world(load_spec_text(slow_text, path))
-            factors = []
-            for crop in (False, True):
-                with Simulation(slow_camera) as sim:
-                    vision = RenderedVision(sim, crop=crop)
-                    factors.append(hold_loop(sim, seconds, vision.update))
-            print(f"  + {len(vision.cameras)} rendered camera(s) at 10 Hz: real-time factor "
-                  f"{factors[0]:5.2f} rendering whole frames, {factors[1]:5.2f} rendering tag "
-                  "windows only (no tag in view: no rendering)")
+            print(rendered_loop_figures(build_world(load_spec_text(slow_text, path)), seconds))
     return 0
 
 

@@ -11,7 +11,7 @@ import pybullet
 import pytest
 from run_scenes import looking_down, pregrasp
 
-from taskc.run.sim import JointCommand, Simulation, SimulationError
+from taskc.run.sim import JointCommand, SimSettings, Simulation, SimulationError
 from taskc.run.tags import (
     BLACK_BITS,
     DECAL_LIFT,
@@ -128,6 +128,20 @@ def test_oracle_and_rendering_agree_on_visibility(world):
                 == seen
                 == ([0] if distance < 0.1 else [])
             )
+
+
+def test_both_see_the_tag_of_the_cube_held_in_the_gripper(world):
+    """The wrist camera looks past its own hand, whose collision hull wraps the camera."""
+    q = world.initial_configuration()
+    T_handle_cube = world.frame_pose(q, "cube/top_x").actInv(world.object_pose(q, "cube"))
+    with Simulation(world, SimSettings(grasp_mode="fixed")) as sim:
+        sim.set_object_pose("cube", sim.frame_pose("panda/gripper") * T_handle_cube)
+        sim.attach("panda/gripper", "cube")
+        rendered, oracle = RenderedVision(sim), OracleVision(sim)
+        (camera,) = oracle.cameras
+        ((tag, T_camera_tag),) = rendered.observe(camera)
+        assert tag == 0 and [t for t, _ in oracle.observe(camera)] == [0]
+        assert pose_error(T_camera_tag, oracle.true_tag_pose(camera, 0))[0] < 2e-3
 
 
 def test_oracle_does_not_see_a_tag_turned_away(world):

@@ -528,26 +528,30 @@ class OracleVision(_Vision):
         edges = np.linalg.norm(pixels - np.roll(pixels, 1, axis=0), axis=1)
         if edges.min() < self.min_tag_pixels:
             return False
-        return self._unoccluded(T_world_camera, T_camera_tag, corners)
+        return self._unoccluded(camera, T_world_camera, T_camera_tag, corners)
 
     def _unoccluded(
-        self, T_world_camera: pin.SE3, T_camera_tag: pin.SE3, corners: np.ndarray
+        self, camera: CameraModel, T_world_camera: pin.SE3, T_camera_tag: pin.SE3,
+        corners: np.ndarray,
     ) -> bool:
-        """Rays from the camera to the tag's centre and (slightly inset) corners reach them.
+        """Nothing lies between the camera and the tag's centre and (slightly inset) corners.
 
-        A ray may only hit something within 1 mm of its target (the face the tag lies on).
+        Rays go from each point, lifted 1 mm off the tag's face towards the camera, to the
+        camera: the first thing a ray meets hides the point, unless it is the link the camera
+        is mounted on (the camera looks out of it, but its collision hull, which rays meet,
+        is coarser than its shape and may wrap the camera).
         """
+        anchor = self.sim.anchors[camera.frame]
         T_world_tag = T_world_camera * T_camera_tag
-        targets = (
+        points = (
             np.vstack([np.zeros(3), 0.9 * corners]) @ T_world_tag.rotation.T
             + T_world_tag.translation
         )
         origin = T_world_camera.translation
+        towards = (origin - points) / np.linalg.norm(origin - points, axis=1, keepdims=True)
+        starts = points + 1e-3 * towards
         results = pybullet.rayTestBatch(
-            [origin.tolist()] * len(targets), targets.tolist(), physicsClientId=self.sim.client
+            starts.tolist(), [origin.tolist()] * len(starts), physicsClientId=self.sim.client
         )
-        for target, (body, _link, fraction, *_rest) in zip(targets, results):
-            length = float(np.linalg.norm(target - origin))
-            if body >= 0 and fraction < 1.0 - 1e-3 / length:
-                return False
-        return True
+        return all(body < 0 or (body, link) == (anchor.body, anchor.link)
+                   for body, link, *_rest in results)

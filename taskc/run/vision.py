@@ -461,9 +461,13 @@ class RenderedVision(_Vision):
         if not self.crop:
             return self.detect(camera, self.render(camera))
         window = self.tag_window(camera)
-        if window is None:
-            return []
-        return self.detect(camera, self.render(camera, window), window)
+        if window is None or min(window.width, window.height) < MIN_DETECTION_WINDOW_PX:
+            return []  # nothing a detector can decode (and pupil-apriltags crashes on slivers of images)
+        return self.detect(camera, np.ascontiguousarray(self.render(camera, window)), window)
+
+
+#: Smallest image window handed to the detector (px): a tag narrower than this is not decoded.
+MIN_DETECTION_WINDOW_PX = 16
 
 
 class OracleVision(_Vision):

@@ -25,9 +25,11 @@ robots:
       name: wrist_camera
       link: panda_hand
       # 5 cm off the hand axis, looking along the approach direction, tilted 0.6 rad towards the
-      # fingers so that a tag on the grasped face stays in view from pregrasp to grasp.
+      # fingers so that a tag on the grasped face stays in view from pregrasp to grasp. Wide angle
+      # (fx 300 px: 94 deg across): the tag stays in the image when the cube lies centimetres
+      # from where the spec says (a 600 px lens loses it, and visual servoing with it).
       pose: {position: [0.05, 0, 0.03], rpy: [0.6, 0, -1.5707963267948966]}
-      intrinsics: {width: 640, height: 480, fx: 600, fy: 600, cx: 320.5, cy: 239.5}
+      intrinsics: {width: 640, height: 480, fx: 300, fy: 300, cx: 320.5, cy: 239.5}
 
 objects:
   - name: cube

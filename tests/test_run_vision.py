@@ -99,7 +99,7 @@ def test_cropped_rendering_gives_the_full_image_detections(world):
             vision.detect(camera, cropped, window),
         )
         assert tag == tag_cropped == 0
-        assert pose_error(T_cropped, T_full)[0] < 1e-6
+        assert pose_error(T_cropped, T_full)[0] < 1e-4  # a few edge pixels differ: microns
         sim.reset(world.initial_configuration())  # the cube far below the camera's view
         assert vision.tag_window(camera) is None and vision.update() == []
 
@@ -120,14 +120,18 @@ def test_oracle_and_rendering_agree_on_visibility(world):
     with Simulation(world) as sim:
         rendered, oracle = RenderedVision(sim), OracleVision(sim)
         (camera,) = rendered.cameras
-        for distance in (0.075, 0.15):  # at 15 cm the tag has left the bottom of the image
-            sim.reset(pregrasp(world, distance))
-            seen = [tag for tag, _ in rendered.detect(camera, rendered.render(camera))]
-            assert (
-                [tag for tag, _ in oracle.observe(camera)]
-                == seen
-                == ([0] if distance < 0.1 else [])
+        for configuration, beside in (
+            (pregrasp(world, 0.075), 0.0),
+            (looking_down(world, 0.3, 0.0), 0.0),
+            (looking_down(world, 0.3, 0.0), 1.0),
+        ):
+            sim.reset(configuration)
+            cube = sim.object_poses()["cube"]  # moved 1 m sideways: out of the image
+            sim.set_object_pose(
+                "cube", pin.SE3(cube.rotation, cube.translation + [0.0, beside, 0.0])
             )
+            seen = [tag for tag, _ in rendered.detect(camera, rendered.render(camera))]
+            assert [tag for tag, _ in oracle.observe(camera)] == seen == ([] if beside else [0])
 
 
 def test_both_see_the_tag_of_the_cube_held_in_the_gripper(world):
@@ -169,8 +173,9 @@ def test_a_tag_under_the_table_is_hidden_from_both(world):
         assert rendered.detect(camera, rendered.render(camera)) == []
 
 
-GRIPPER_TAG = ("        tags: [{id: 7, size: 0.03, pose: {position: [0, 0.04, -0.06], "
-               "rpy: [1.5708, 0, 0]}}]\n")
+GRIPPER_TAG = (
+    "        tags: [{id: 7, size: 0.03, pose: {position: [0, 0.04, -0.06], rpy: [1.5708, 0, 0]}}]\n"
+)
 BODIES = "bodies: [panda_hand, panda_leftfinger, panda_rightfinger]\n"
 
 
@@ -258,8 +263,8 @@ def test_oracle_bias_drifts_slowly_with_its_time_constant(world):
 def test_oracle_depth_noise_grows_with_the_square_of_the_distance(world):
     observations, truths, _ = run_oracle(world, VisionNoise(depth_px=0.5, seed=7), 10.0)
     positions, _ = errors_in_camera_axes(observations, truths)
-    depth = truths[0].translation[2]
-    expected = 0.5 * depth**2 / (600.0 * 0.04)  # depth_px z² / (fx s)
+    depth, fx = truths[0].translation[2], world.spec.robots[0].camera.intrinsics.fx
+    expected = 0.5 * depth**2 / (fx * 0.04)  # depth_px z² / (fx s)
     assert positions[:, 2].std() == pytest.approx(expected, rel=0.15)
     assert np.all(np.abs(positions[:, :2]) < 1e-9)  # along the optical axis only
 

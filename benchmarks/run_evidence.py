@@ -70,8 +70,9 @@ def nominal(seeds, directory, out):
             report = run(bundle_for(spec, seed, directory), seed)
             successes += report.success
             errors += [o.position_error_m for o in report.objects if o.position_error_m is not None]
-            print(f"  {spec} seed {seed}: {'ok' if report.success else report.failure.cause.value} "
-                  f"{', '.join(f'{o.name} {o.position_error_m * 1e3:.2f} mm / {np.degrees(o.angle_error_rad):.2f} deg' for o in report.objects)}",
+            errors_text = ", ".join(f"{o.name} {o.position_error_m * 1e3:.2f} mm / "
+                                    f"{np.degrees(o.angle_error_rad):.2f} deg" for o in report.objects)
+            print(f"  {spec} seed {seed}: {'ok' if report.success else report.failure.cause.value} {errors_text}",
                   flush=True)
         out[f"nominal/{spec}"] = {"success": successes, "runs": len(seeds),
                                   "position_error_median_m": statistics.median(errors)}

@@ -46,7 +46,9 @@ EXAMPLES = sorted(p.stem for p in SPECS.glob("*.yaml"))
 
 @pytest.fixture(scope="session")
 def real_plans(tmp_path_factory):
-    """spec name -> (world, graph, :class:`~taskc.plan.artifact.Plan`), planned once per session, seed 0 (None: no plan)."""
+    """spec name -> (world, graph, :class:`~taskc.plan.artifact.Plan`), planned once per session, seed 0.
+
+    None: no plan."""
     from taskc.graph import build_graph
     from taskc.plan.planner import plan_spec
     from taskc.world import build_world

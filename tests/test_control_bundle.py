@@ -69,7 +69,7 @@ def test_manifest_matches_schema(bundle_dir):
 def test_references_sampled_at_control_rate(compiled, synth_plan):
     rate = compiled.manifest.control.rate_hz
     assert len(compiled.segments) == len(synth_plan.segments)
-    for segment, plan_segment in zip(compiled.segments, synth_plan.segments):
+    for segment, plan_segment in zip(compiled.segments, synth_plan.segments, strict=False):
         arrays = compiled.arrays[segment.data]
         t = arrays["t"]
         assert t[-1] == pytest.approx(plan_segment.duration_s)

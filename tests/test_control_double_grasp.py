@@ -209,7 +209,7 @@ def test_frozen_relative_pose_follows_a_straying_arm(double_grasp, with_task):
     leader = task.robot
     robot = build_placo_robot(manifest, leader)
     qs = arrays["q"]
-    robot.set_joints(dict(zip(robot.joints, qs[0][world.robot_q[leader]])))
+    robot.set_joints(dict(zip(robot.joints, qs[0][world.robot_q[leader]], strict=False)))
     pose = world_pose_function(world)
     stack = SegmentStack(robot, segment, arrays, manifest)
     stack.start(qs[0], pose)

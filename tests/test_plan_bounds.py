@@ -43,7 +43,7 @@ def test_sphere_bounds_never_exceed_the_distance(world):
         pin.updateGeometryPlacements(world.model, data, cm, gdata, q)
         pin.computeDistances(cm, gdata)
         pin.computeCollisions(cm, gdata, False)
-        for k, (d, c) in enumerate(zip(gdata.distanceResults, gdata.collisionResults)):
+        for k, (d, c) in enumerate(zip(gdata.distanceResults, gdata.collisionResults, strict=False)):
             if c.isCollision():
                 assert lb[k] <= 0.0
             else:

@@ -73,7 +73,7 @@ def nominal_run(pick_place_bundle, tmp_path_factory):
 
 def _check_command(sim, command) -> None:
     world = sim.world
-    for name, position, velocity in zip(sim.commanded_joints, command.positions, command.velocities):
+    for name, position, velocity in zip(sim.commanded_joints, command.positions, command.velocities, strict=False):
         joint = world.model.getJointId(name)
         q_index, v_index = world.model.idx_qs[joint], world.model.idx_vs[joint]
         assert np.isfinite(position) and np.isfinite(velocity), name
@@ -169,7 +169,8 @@ def test_bad_inputs_give_one_clear_message(pick_place_bundle, tmp_path):
     (altered / "manifest.json").write_text(json.dumps(manifest))
     with pytest.raises(ArtifactError, match="changed since the bundle was compiled"):
         run_bundle(altered, RunOptions(vision="oracle"), tmp_path / "x")
-    wrong_key = _faults(tmp_path, "version: 1\nfaults:\n  - {type: object_pose_error, object: cube, offest_m: [0, 0, 0]}\n")
+    wrong_key = _faults(tmp_path,
+                        "version: 1\nfaults:\n  - {type: object_pose_error, object: cube, offest_m: [0, 0, 0]}\n")
     with pytest.raises(SpecError, match=r"faults.yaml:3:\d+: .*offest_m.*did you mean `offset_m`"):
         run_bundle(pick_place_bundle, RunOptions(vision="oracle", faults_file=wrong_key), tmp_path / "x")
     assert not (tmp_path / "x").exists()  # nothing written half
@@ -186,19 +187,16 @@ def test_render_vision_needs_a_camera(tmp_path, pick_place_spec):
     yaml = YAML()
     document = yaml.load(pick_place_spec.read_text())
     del document["robots"][0]["camera"]
-    spec = pick_place_spec.parent / ".camera_less_test.yaml"
-    try:
-        with open(spec, "w") as stream:
-            yaml.dump(document, stream)
-        world = build_world(spec)
-        graph = build_graph(world)
-        outcome = plan_world(world, graph, spec, tmp_path / "plan.json", seed=0)
-        assert outcome.success
-        bundle = write_bundle(compile_bundle(outcome.plan, graph, world=world), tmp_path / "bundle")
-        with pytest.raises(RunError, match="has no camera.*--vision oracle"):
-            run_bundle(bundle, RunOptions(vision="render"), tmp_path / "run")
-    finally:
-        spec.unlink(missing_ok=True)
+    spec = tmp_path / "camera_less.yaml"  # its models come from pybullet_data: no relative path to keep
+    with open(spec, "w") as stream:
+        yaml.dump(document, stream)
+    world = build_world(spec)
+    graph = build_graph(world)
+    outcome = plan_world(world, graph, spec, tmp_path / "plan.json", seed=0)
+    assert outcome.success
+    bundle = write_bundle(compile_bundle(outcome.plan, graph, world=world), tmp_path / "bundle")
+    with pytest.raises(RunError, match="has no camera.*--vision oracle"):
+        run_bundle(bundle, RunOptions(vision="render"), tmp_path / "run")
 
 
 @pytest.mark.slow

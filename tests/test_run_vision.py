@@ -186,7 +186,7 @@ def test_gripper_tag_decal_follows_the_hand():
     with Simulation(world) as sim:
         vision = RenderedVision(sim)
         decals = vision.decals
-        (decal,) = [b for p, b in zip(decals.placements, decals.bodies) if p.tag_id == 7]
+        (decal,) = [b for p, b in zip(decals.placements, decals.bodies, strict=False) if p.tag_id == 7]
         for _ in range(3):
             q = world.random_configuration(rng)
             sim.reset(q)
@@ -227,10 +227,10 @@ def run_oracle(world, noise: VisionNoise, seconds: float):
 
 def errors_in_camera_axes(observations, truths) -> tuple[np.ndarray, np.ndarray]:
     positions = np.array(
-        [o.T_camera_tag.translation - t.translation for o, t in zip(observations, truths)]
+        [o.T_camera_tag.translation - t.translation for o, t in zip(observations, truths, strict=False)]
     )
     rotations = np.array(
-        [pin.log3(o.T_camera_tag.rotation @ t.rotation.T) for o, t in zip(observations, truths)]
+        [pin.log3(o.T_camera_tag.rotation @ t.rotation.T) for o, t in zip(observations, truths, strict=False)]
     )
     return positions, rotations
 

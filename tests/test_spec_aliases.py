@@ -32,7 +32,7 @@ def test_the_alias_past_the_budget_is_refused_where_it_is_written():
 @pytest.mark.timeout(30)  # a guard: before the budget, this expanded 9^8 lists and never ended
 def test_a_billion_laughs_is_refused_without_expanding():
     lines = ["a: &a [lol, lol, lol, lol, lol, lol, lol, lol, lol]"]
-    for previous, name in zip("abcdefgh", "bcdefghi"):
+    for previous, name in zip("abcdefgh", "bcdefghi", strict=False):
         lines.append(f"{name}: &{name} [" + ", ".join([f"*{previous}"] * 9) + "]")
     (issue,) = parse_yaml("\n".join(lines) + "\n", "bomb.yaml").issues
     # the aliases of b, c and d add 9*10 + 9*91 + 9*820 = 8289 nodes; e's first `*d`, 7381 more

@@ -73,8 +73,8 @@ def inspect_bundle(path: Path, json_output: bool = False) -> None:
 def compile_command(
     plan: Annotated[Path, typer.Argument(help="A plan file (taskc-plan v1) from `taskc plan`.")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Bundle directory to write (replaced atomically).")],
-    templates: Annotated[Path | None, typer.Option("--templates", help="Template directory overriding the built-in "
-                                                                         "ones (kinds it lacks stay built-in).")] = None,
+    templates: Annotated[Path | None, typer.Option(
+        "--templates", help="Template directory overriding the built-in ones (kinds it lacks stay built-in).")] = None,
     replay: Annotated[bool, typer.Option("--replay", help="Replay the bundle open loop in PlaCo and report the "
                                                           "error against the plan.")] = False,
     json_output: Annotated[bool, typer.Option("--json", help="Print a JSON summary.")] = False,

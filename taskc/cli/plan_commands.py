@@ -15,7 +15,8 @@ def plan(
     spec: Annotated[Path, typer.Argument(help="The spec file.")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Plan file to write.")] = Path("plan.json"),
     seed: Annotated[int | None, typer.Option(help="Random seed (default: planner.seed of the spec).")] = None,
-    timeout: Annotated[float | None, typer.Option(help="Search timeout in seconds (default: planner.timeout_s).")] = None,
+    timeout: Annotated[float | None, typer.Option(
+        help="Search timeout in seconds (default: planner.timeout_s).")] = None,
     json_output: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ):
     """Plan a manipulation path (Manipulation RRT, shortcut, timing) and write the plan file."""
@@ -60,14 +61,16 @@ def plan(
         console.print(f"search {result['plan_time_s'] * 1e3:.0f} ms ({result['iterations']} iterations, "
                       f"{result['nodes']} nodes, {result['collision_checks']} collision checks), "
                       f"graph {result['graph_time_s'] * 1e3:.0f} ms, shortcut+timing "
-                      f"{result['optimize_time_s'] * 1e3:.0f} ms; arm path {outcome.metrics['arm_path_length_rad']:.2f} rad",
+                      f"{result['optimize_time_s'] * 1e3:.0f} ms; arm path "
+                      f"{outcome.metrics['arm_path_length_rad']:.2f} rad",
                       highlight=False)
 
 
 @app.command()
 def check(
     plan_file: Annotated[Path, typer.Argument(help="A plan file written by `taskc plan`.")],
-    fine_step: Annotated[float | None, typer.Option(help="Collision resolution (default: validation_step / 2).")] = None,
+    fine_step: Annotated[float | None, typer.Option(
+        help="Collision resolution (default: validation_step / 2).")] = None,
     json_output: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ):
     """Re-validate a plan: collisions at fine resolution, constraints, leaves, limits. Exit 1 on violations."""

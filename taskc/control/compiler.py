@@ -246,7 +246,7 @@ def resample(world: World, times: np.ndarray, qs: np.ndarray, at: np.ndarray) ->
     alpha = np.clip(np.where(span > 0, (at - times[index]) / np.where(span > 0, span, 1), 0.0), 0.0, 1.0)
     out = np.empty((len(at), qs.shape[1]))
     model = world.model
-    for k, (i, a) in enumerate(zip(index, alpha)):
+    for k, (i, a) in enumerate(zip(index, alpha, strict=False)):
         out[k] = qs[i] if a == 0 else (qs[i + 1] if a == 1 else pin.interpolate(model, qs[i], qs[i + 1], float(a)))
     return out
 

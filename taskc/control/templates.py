@@ -65,7 +65,8 @@ class VisionOptions(_Strict):
     min_visible_fraction: float = Field(
         default=1.0, gt=0, le=1,
         description="Fraction of the segment's samples at which every needed tag must be predicted visible.")
-    min_tag_pixels: float = Field(default=15.0, ge=0, description="Smallest tag edge in the image (px) counted as visible.")
+    min_tag_pixels: float = Field(default=15.0, ge=0,
+                                  description="Smallest tag edge in the image (px) counted as visible.")
 
 
 class FallbackOptions(_Strict):
@@ -92,7 +93,8 @@ class TaskTemplate(_Strict):
     level: Literal[1, 2, 3] = Field(description="Paper level: 1 system, 2 transition task, 3 posture.")
     priority: Literal["hard", "scaled", "soft"] = Field(description="PlaCo priority.")
     weight: float = Field(default=1.0, gt=0, description="Weight among soft tasks (PlaCo `configure`).")
-    orientation_weight: float = Field(default=1.0, gt=0, description="Relative pose tasks: weight of the rotation part.")
+    orientation_weight: float = Field(default=1.0, gt=0,
+                                      description="Relative pose tasks: weight of the rotation part.")
     gain: float | None = Field(
         default=None, gt=0,
         description="Convergence rate (1/s) of the task error; absent: dead-beat (the error is closed in one tick).")
@@ -265,7 +267,8 @@ def load_templates(directory: str | Path | None = None) -> TemplateSet:
                 continue
             if template.kind in templates:
                 issues.append(SpecIssue(str(path), None, None, "kind",
-                                        f"a second template of kind `{template.kind}` (first: {sources[template.kind]})"))
+                                        f"a second template of kind `{template.kind}` "
+                                        f"(first: {sources[template.kind]})"))
                 continue
             templates[template.kind] = template
             sources[template.kind] = path

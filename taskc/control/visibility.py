@@ -280,10 +280,8 @@ def _worst(values: np.ndarray, limit: float) -> float:
 
 def _frame_with_z(z: np.ndarray) -> np.ndarray:
     """A rotation whose third column is the unit vector ``z``."""
-    if abs(z[0]) < 0.9:  # x = e_x × z
-        x = np.array([0.0, -z[2], z[1]])
-    else:  # x = e_y × z
-        x = np.array([z[2], 0.0, -z[0]])
+    # x = e_x × z, or e_y × z when z is close to e_x
+    x = np.array([0.0, -z[2], z[1]]) if abs(z[0]) < 0.9 else np.array([z[2], 0.0, -z[0]])
     x /= np.linalg.norm(x)
     y = np.array([z[1] * x[2] - z[2] * x[1], z[2] * x[0] - z[0] * x[2], z[0] * x[1] - z[1] * x[0]])
     return np.column_stack([x, y, z])

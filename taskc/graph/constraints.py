@@ -207,7 +207,7 @@ class _SurfacePair:
         self.polygon = polygon
         self.edge_normals = normals
         self.edge_offsets = np.einsum("ij,ij->i", normals, polygon)
-        self._edges = [(float(n[0]), float(n[1]), float(c)) for n, c in zip(normals, self.edge_offsets)]
+        self._edges = [(float(n[0]), float(n[1]), float(c)) for n, c in zip(normals, self.edge_offsets, strict=False)]
 
     def relative(self, model, data):
         """``M = T_world_e^{-1} T_world_o · FLIP`` and the body-twist Jacobian of ``M`` (6, nv).

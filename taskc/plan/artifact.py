@@ -175,7 +175,7 @@ class Plan(ArtifactModel):
         times: list[float] = []
         qs: list[np.ndarray] = []
         for segment in self.segments:
-            for t, q in zip(segment.times, segment.q):
+            for t, q in zip(segment.times, segment.q, strict=False):
                 if times and t <= times[-1]:
                     continue
                 times.append(float(t))

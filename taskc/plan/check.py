@@ -91,86 +91,102 @@ class PlanChecker:
     # ---------------------------------------------------------------- per segment
 
     def _segment(self, segment: PlanSegment, previous_end) -> None:
-        world, model = self.world, self.world.model
-        index = segment.index
-        name = segment.transition
+        """Every check of one segment: junction, end collisions, each sample, each interval."""
+        index, name = segment.index, segment.transition
         if name not in self.graph.transitions:
             self.add("transition", index, None, f"unknown transition `{name}`")
             return
         transition = self.graph.transitions[name]
-        times, qs, vs = segment.times, segment.q, segment.v
+        times, qs = segment.times, segment.q
         if np.any(np.diff(times) <= 0):
             self.add("time", index, None, "sample times are not increasing")
             return
         if previous_end is not None:
-            q_end, t_end, state = previous_end
-            if abs(times[0] - t_end) > 1e-9:
-                self.add("continuity", index, times[0], f"starts at {times[0]:.6f}s, previous ended at {t_end:.6f}s")
-            gap = float(np.linalg.norm(pin.difference(model, q_end, qs[0])))
-            if gap > 1e-9:
-                self.add("continuity", index, times[0], f"starts {gap:.3g} away from where the previous segment ended")
-            for s in (state, transition.source):
-                residual = self.graph.states[s].residual(qs[0])
-                if residual >= self.threshold:
-                    self.add("junction", index, times[0], f"junction not in state `{s}` (error {residual:.3g})")
-        grasped = self._grasped(world, self.graph.states[transition.containing_state])
-        rhs = transition.leaf_of(qs[0])
-        constraints = transition.constraints_with_rhs(rhs)
+            self._junction(index, transition, times[0], qs[0], previous_end)
+        grasped = self._grasped(self.world, self.graph.states[transition.containing_state])
+        constraints = transition.constraints_with_rhs(transition.leaf_of(qs[0]))
         leaf = self._Leaf(self.context, transition, qs[0], grasped, self.threshold, constraints=constraints)
-        data = model.createData()
-        pin.framesForwardKinematics(model, data, qs[0])
-        reference = {}
-        for obj, info in world.objects.items():
-            pose = pin.XYZQUATToSE3(qs[0][info.q_slice])
-            if obj in grasped:
-                frame = world.grippers[grasped[obj]].frame_id
-                reference[obj] = (frame, data.oMf[frame].actInv(pose))
-            else:
-                reference[obj] = (None, pose)
+        data = self.world.model.createData()
+        reference = self._object_references(data, qs[0], grasped)
         self.validator.use_leaf(None)
         for k in (0, len(qs) - 1):
             if not self.validator.is_free(qs[k]):
                 pairs = ", ".join(f"{a} / {b}" for a, b in self.validator.colliding_pairs(qs[k]))
                 self.add("collision", index, times[k], f"in collision: {pairs}")
         for k in range(len(qs)):
-            q, t = qs[k], float(times[k])
-            self.samples += 1
-            residual = leaf.residual(q)
-            if residual > self.threshold:
-                self.add("constraint", index, t, f"constraints of `{name}` violated (error {residual:.3g} > "
-                         f"{self.threshold:g})")
-            pin.framesForwardKinematics(model, data, q)
-            for obj, (frame, ref) in reference.items():
-                pose = pin.XYZQUATToSE3(q[world.objects[obj].q_slice])
-                current = pose if frame is None else data.oMf[frame].actInv(pose)
-                drift = float(np.linalg.norm(pin.log6(ref.actInv(current)).vector))
-                if drift > self.threshold:
-                    what = f"moved in its gripper `{grasped[obj]}`" if frame is not None else "moved while not grasped"
-                    self.add("leaf", index, t, f"object `{obj}` {what} by {drift:.3g}")
-            if not world.within_limits(q, 1e-9):
-                self.add("joint-limit", index, t, "configuration outside the joint limits")
-            over = np.abs(vs[k]) > self.vmax * (1 + 1e-6) + 1e-9
-            if over.any():
-                i = int(np.flatnonzero(over)[0])
-                self.add("velocity", index, t, f"{self.plan.v_names[i]}: |v| "
-                         f"{abs(vs[k][i]):.4g} > {self.vmax[i]:.4g}")
-        limited = np.isfinite(self.amax)
+            self._sample(index, name, leaf, data, reference, grasped, float(times[k]), qs[k], segment.v[k])
         for k in range(len(qs) - 1):
-            dt = times[k + 1] - times[k]
-            acc = (vs[k + 1] - vs[k]) / dt
-            over = np.abs(acc) > self.amax * (1 + 1e-3) + 1e-6
-            if over.any():
-                i = int(np.flatnonzero(over)[0])
-                self.add("acceleration", index, float(times[k]), f"{self.plan.v_names[i]}: "
-                         f"|a| {abs(acc[i]):.4g} > {self.amax[i]:.4g}")
-            mean = pin.difference(model, qs[k], qs[k + 1]) / dt
-            expected = 0.5 * (vs[k] + vs[k + 1])
-            mismatch = np.abs(mean - expected)[limited]
-            tolerance = 0.05 * self.vmax[limited] + 1e-3
-            if np.any(mismatch > tolerance):
-                self.add("velocity", index, float(times[k]), "velocities inconsistent with positions "
-                         f"(mismatch {float(mismatch.max()):.3g} rad/s)")
+            self._interval(index, segment, k)
             self._check_between(leaf, grasped, qs[k], qs[k + 1], index, float(times[k]))
+
+    def _junction(self, index: int, transition, t0: float, q0: np.ndarray, previous_end) -> None:
+        """The segment starts where and when the previous ended, in its state and in the transition's source."""
+        q_end, t_end, state = previous_end
+        if abs(t0 - t_end) > 1e-9:
+            self.add("continuity", index, t0, f"starts at {t0:.6f}s, previous ended at {t_end:.6f}s")
+        gap = float(np.linalg.norm(pin.difference(self.world.model, q_end, q0)))
+        if gap > 1e-9:
+            self.add("continuity", index, t0, f"starts {gap:.3g} away from where the previous segment ended")
+        for s in (state, transition.source):
+            residual = self.graph.states[s].residual(q0)
+            if residual >= self.threshold:
+                self.add("junction", index, t0, f"junction not in state `{s}` (error {residual:.3g})")
+
+    def _object_references(self, data, q0: np.ndarray, grasped: dict[str, str]) -> dict:
+        """Per object at ``q0``: ``(gripper frame, T_gripper_object)`` if grasped, else ``(None, T_world_object)``."""
+        world = self.world
+        pin.framesForwardKinematics(world.model, data, q0)
+        reference = {}
+        for obj, info in world.objects.items():
+            pose = pin.XYZQUATToSE3(q0[info.q_slice])
+            if obj in grasped:
+                frame = world.grippers[grasped[obj]].frame_id
+                reference[obj] = (frame, data.oMf[frame].actInv(pose))
+            else:
+                reference[obj] = (None, pose)
+        return reference
+
+    def _sample(self, index, name, leaf, data, reference, grasped, t: float, q: np.ndarray, v: np.ndarray) -> None:
+        """One sample: on the leaf, objects where the leaf keeps them, within position and velocity limits."""
+        world = self.world
+        self.samples += 1
+        residual = leaf.residual(q)
+        if residual > self.threshold:
+            self.add("constraint", index, t, f"constraints of `{name}` violated (error {residual:.3g} > "
+                     f"{self.threshold:g})")
+        pin.framesForwardKinematics(world.model, data, q)
+        for obj, (frame, ref) in reference.items():
+            pose = pin.XYZQUATToSE3(q[world.objects[obj].q_slice])
+            current = pose if frame is None else data.oMf[frame].actInv(pose)
+            drift = float(np.linalg.norm(pin.log6(ref.actInv(current)).vector))
+            if drift > self.threshold:
+                what = f"moved in its gripper `{grasped[obj]}`" if frame is not None else "moved while not grasped"
+                self.add("leaf", index, t, f"object `{obj}` {what} by {drift:.3g}")
+        if not world.within_limits(q, 1e-9):
+            self.add("joint-limit", index, t, "configuration outside the joint limits")
+        over = np.abs(v) > self.vmax * (1 + 1e-6) + 1e-9
+        if over.any():
+            i = int(np.flatnonzero(over)[0])
+            self.add("velocity", index, t, f"{self.plan.v_names[i]}: |v| {abs(v[i]):.4g} > {self.vmax[i]:.4g}")
+
+    def _interval(self, index: int, segment: PlanSegment, k: int) -> None:
+        """From sample ``k`` to ``k + 1``: acceleration within limits, velocities consistent with positions."""
+        times, qs, vs = segment.times, segment.q, segment.v
+        limited = np.isfinite(self.amax)
+        dt = times[k + 1] - times[k]
+        acc = (vs[k + 1] - vs[k]) / dt
+        over = np.abs(acc) > self.amax * (1 + 1e-3) + 1e-6
+        if over.any():
+            i = int(np.flatnonzero(over)[0])
+            self.add("acceleration", index, float(times[k]), f"{self.plan.v_names[i]}: "
+                     f"|a| {abs(acc[i]):.4g} > {self.amax[i]:.4g}")
+        mean = pin.difference(self.world.model, qs[k], qs[k + 1]) / dt
+        expected = 0.5 * (vs[k] + vs[k + 1])
+        mismatch = np.abs(mean - expected)[limited]
+        tolerance = 0.05 * self.vmax[limited] + 1e-3
+        if np.any(mismatch > tolerance):
+            self.add("velocity", index, float(times[k]), "velocities inconsistent with positions "
+                     f"(mismatch {float(mismatch.max()):.3g} rad/s)")
 
     def _check_between(self, leaf, grasped, qa, qb, index, t) -> None:
         distance = self.validator.metric.distance(qa, qb)
@@ -205,9 +221,10 @@ class PlanChecker:
                 self.add("start", 0, 0.0, f"object `{name}` does not start at its initial placement")
         for name, pose in world.goal_object_poses().items():
             error = pin.log6(pose.actInv(world.object_pose(last, name))).vector
-            if np.linalg.norm(error[:3]) > goal.position_tolerance or np.linalg.norm(error[3:]) > goal.orientation_tolerance:
+            linear, angular = float(np.linalg.norm(error[:3])), float(np.linalg.norm(error[3:]))
+            if linear > goal.position_tolerance or angular > goal.orientation_tolerance:
                 self.add("goal", end_index, end_t,
-                         f"object `{name}` ends {np.linalg.norm(error[:3]):.4g} m / {np.linalg.norm(error[3:]):.4g} rad "
+                         f"object `{name}` ends {linear:.4g} m / {angular:.4g} rad "
                          "from its goal")
         for robot, joints in goal.robots.items():
             for joint, value in joints.items():

@@ -56,7 +56,7 @@ def path_metrics(world, pieces, follow_of=None, max_step: float = 0.01) -> dict:
     for piece in pieces:
         follow = follow_of(piece) if follow_of is not None else None
         samples = [piece.qs[0]]
-        for qa, qb in zip(piece.qs[:-1], piece.qs[1:]):
+        for qa, qb in zip(piece.qs[:-1], piece.qs[1:], strict=False):
             n = max(1, int(np.ceil(np.max(np.abs((qb - qa)[robot_q]), initial=0.0) / max_step)))
             for k in range(1, n + 1):
                 q = qb if k == n else pin.interpolate(model, qa, qb, k / n)
@@ -67,7 +67,7 @@ def path_metrics(world, pieces, follow_of=None, max_step: float = 0.01) -> dict:
             if previous is not None:
                 q0, p0 = previous
                 joint += float(np.linalg.norm((q - q0)[robot_q]))
-                tcp += sum(float(np.linalg.norm(a - b)) for a, b in zip(points, p0))
+                tcp += sum(float(np.linalg.norm(a - b)) for a, b in zip(points, p0, strict=False))
                 for name, info in world.objects.items():
                     objects[name] += float(np.linalg.norm(q[info.q_slice][:3] - q0[info.q_slice][:3]))
             previous = (q, points)

@@ -232,10 +232,7 @@ class PathValidator:
             # coal where the spheres prove nothing, and for primitive pairs whose exact distance
             # may cover what the spheres do not (elsewhere coal's collision bound is rarely better
             # than the spheres')
-            if need is None:
-                weak = lb <= 0.0
-            else:
-                weak = (lb <= 0.0) | ((lb < need) & self._exact_array.take(idx))
+            weak = lb <= 0.0 if need is None else (lb <= 0.0) | ((lb < need) & self._exact_array.take(idx))
             refine = np.flatnonzero(weak)
         else:
             lb = np.full(len(idx), -np.inf)

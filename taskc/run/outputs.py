@@ -49,7 +49,7 @@ def plot_errors(directory: Path, log: RunLog) -> dict[str, Path]:
     rows = [(s, name, np.array(values)) for s in log.segments for name, values in s.task_errors.items() if values]
     if rows:
         figure, axes = plt.subplots(len(rows), 2, figsize=(10, 2.6 * len(rows)), squeeze=False)
-        for (segment, name, values), (linear, angular) in zip(rows, axes):
+        for (segment, name, values), (linear, angular) in zip(rows, axes, strict=False):
             t = values[:, 0] - segment.t_start
             what = "visual servoing" if segment.visual_servoing else "kinematic"
             linear.plot(t, values[:, 1] * 1e3, label="measured")

@@ -307,7 +307,7 @@ class SegmentStack:
         currents = [pin.SE3(self.robot.wrapper.get_T_a_b(rel.frame_a, rel.frame_b)) for rel in self.relative]
         self._measure(measured_q, world_pose_of, k)
         self.robot.wrapper.update_kinematics()
-        for rel, current in zip(self.relative, currents):
+        for rel, current in zip(self.relative, currents, strict=False):
             if rel.frozen:
                 target = rel.frozen_value
             else:

@@ -77,7 +77,7 @@ def replay_bundle(bundle: Bundle, world: World) -> ReplayReport:
     report = ReplayReport()
     first = bundle.segment_arrays(0)["q"][0]
     for name, robot in robots.items():
-        robot.set_joints(dict(zip(robot.joints, first[world.robot_q[name]])))
+        robot.set_joints(dict(zip(robot.joints, first[world.robot_q[name]], strict=False)))
 
     def record(errors_p, errors_r, frame, a, b):
         errors_p[frame] = max(errors_p.get(frame, 0.0), float(np.linalg.norm(a.translation - b.translation)))
@@ -105,7 +105,7 @@ def replay_bundle(bundle: Bundle, world: World) -> ReplayReport:
                 if stack.has_scaled:
                     report.min_scale = min(report.min_scale, float(stack.solver.scale))
             target = qs[k + 1]
-            for name, robot in robots.items():
+            for robot in robots.values():
                 for gripper in robot.gripper_links:
                     actual = robot.world_pose(gripper)
                     record(seg_p, seg_r, gripper, actual, pose(gripper, target))

@@ -338,7 +338,8 @@ def run_bundle(bundle_dir: str | Path, options: RunOptions | None = None, out_di
         failure = LogFailure(None, FailureCause.ERROR_BEYOND_BOUND,
                              f"`{worst.name}` ends {worst.position_error_m * 1e3:.1f} mm / "
                              f"{np.degrees(worst.angle_error_rad or 0.0):.1f}° from its goal (tolerance "
-                             f"{options.position_tolerance_m * 1e3:g} mm / {np.degrees(options.angle_tolerance_rad):g}°)")
+                             f"{options.position_tolerance_m * 1e3:g} mm / "
+                             f"{np.degrees(options.angle_tolerance_rad):g}°)")
     ticks = np.asarray(log.tick_wall_s) if log.tick_wall_s else np.zeros(1)
     report = RunReport(
         success=failure is None,

@@ -422,7 +422,7 @@ class Simulation:
         for gripper in list(self._attachments):
             self.detach(gripper)
         positions = q_world[self.q_index]
-        for joint, value in zip(self._joints, positions):
+        for joint, value in zip(self._joints, positions, strict=False):
             pybullet.resetJointState(
                 joint.body, joint.index, value + joint.offset, 0.0, physicsClientId=self.client
             )
@@ -462,7 +462,7 @@ class Simulation:
                 f"gripper `{gripper}`: action must be `open` or `close`, got `{action}`"
             )
         values = info.open if action == "open" else info.closed
-        for k, value in zip(info.joints, values):
+        for k, value in zip(info.joints, values, strict=False):
             self._targets[k], self._target_velocities[k] = value, 0.0
         self._drive_fingers(info)
 

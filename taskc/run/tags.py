@@ -162,7 +162,7 @@ class TagDecals:
     def place(self, frame_pose) -> None:
         """Move every decal onto its tag: ``frame_pose(frame) -> T_world_tag`` (``pin.SE3``)."""
         lift = pin.SE3(np.eye(3), np.array([0.0, 0.0, DECAL_LIFT]))
-        for placement, body in zip(self.placements, self.bodies):
+        for placement, body in zip(self.placements, self.bodies, strict=False):
             xyzquat = pin.SE3ToXYZQUAT(frame_pose(placement.frame) * lift)
             pybullet.resetBasePositionAndOrientation(
                 body, xyzquat[:3].tolist(), xyzquat[3:].tolist(), physicsClientId=self.client

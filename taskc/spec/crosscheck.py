@@ -330,9 +330,9 @@ def check_grasp_rules(spec: Spec, report: Report) -> bool:
                     continue
                 if not any(regex.fullmatch(name) for name in names):
                     listed = ", ".join(names) if names else "none"
+                    form = "<robot>/<gripper>" if what == "gripper" else "<object>/<handle>"
                     report.error(path, f"pattern {pattern!r} matches no {what}",
-                                 f"it must match a whole `{'<robot>/<gripper>' if what == 'gripper' else '<object>/<handle>'}` "
-                                 f"name; {what}s: {listed}")
+                                 f"it must match a whole `{form}` name; {what}s: {listed}")
     return compiled
 
 
@@ -432,7 +432,7 @@ def _out_of_reach(obj, position, reaches: dict, decisions: dict) -> dict[str, tu
 
 def _same_pose(a: Pose, b: Pose, goal) -> bool:
     """Whether poses ``a`` and ``b`` agree within the goal's position and orientation tolerances."""
-    dot = abs(sum(x * y for x, y in zip(a.quaternion(), b.quaternion())))
+    dot = abs(sum(x * y for x, y in zip(a.quaternion(), b.quaternion(), strict=False)))
     angle = 2.0 * math.acos(min(1.0, dot))
     return (math.dist(a.position, b.position) <= goal.position_tolerance
             and angle <= goal.orientation_tolerance)
@@ -483,7 +483,7 @@ def check_obstacle_tags_on_surface(spec: Spec, report: Report) -> None:
             x, y, z, w = tag.pose.quaternion()
             z_axis = (2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y))
             distance, normal = _signed_distance(shape, tag.pose.position)
-            angle = math.acos(max(-1.0, min(1.0, sum(a * b for a, b in zip(z_axis, normal)))))
+            angle = math.acos(max(-1.0, min(1.0, sum(a * b for a, b in zip(z_axis, normal, strict=False)))))
             path = ("environment", "obstacles", i, "tags", j, "pose")
             where = f"tag {tag.id} on obstacle `{obstacle.name}`"
             if abs(distance) > TAG_SURFACE_TOLERANCE:
@@ -513,7 +513,7 @@ def _signed_distance(shape, point) -> tuple[float, tuple[float, float, float]]:
         radial = (px / rho, py / rho, 0.0) if rho > 1e-12 else (1.0, 0.0, 0.0)
         normal = radial if excess[0] > excess[1] else (0.0, 0.0, math.copysign(1.0, pz))
     else:  # box
-        excess = tuple(abs(c) - s / 2 for c, s in zip(point, shape.size))
+        excess = tuple(abs(c) - s / 2 for c, s in zip(point, shape.size, strict=False))
         axis = max(range(3), key=lambda k: excess[k])
         normal = tuple(math.copysign(1.0, point[k]) if k == axis else 0.0 for k in range(3))
     outside = math.sqrt(sum(max(e, 0.0) ** 2 for e in excess))

@@ -97,6 +97,13 @@ def _wording(kind: str, details: dict, root: type[BaseModel], loc: tuple, path: 
         return f"keys here must be names (text), got {show(loc[-2])}", "quote the key"
     if kind in ("union_tag_invalid", "union_tag_not_found"):
         return _union_tag(kind, ctx, root, loc)
+    return (_type_wording(kind, details, got, shape_hint)
+            or _constraint_wording(kind, details, ctx, got, shape_hint)
+            or (f"{details['msg']} (got {got})", None))
+
+
+def _type_wording(kind: str, details: dict, got: str, shape_hint: str | None) -> tuple[str, str | None] | None:
+    """A value of the wrong type (number, integer, boolean, text, list, mapping); None for other kinds."""
     if kind == "finite_number":
         return f"expected a finite number, got {got}", "NaN and infinity are not allowed"
     if kind in ("float_type", "float_parsing"):
@@ -112,6 +119,12 @@ def _wording(kind: str, details: dict, root: type[BaseModel], loc: tuple, path: 
         return f"expected a list, got {got}", shape_hint
     if kind in ("dict_type", "model_type", "model_attributes_type"):
         return f"expected a mapping (`key: value` entries), got {got}", None
+    return None
+
+
+def _constraint_wording(kind: str, details: dict, ctx: dict, got: str,
+                        shape_hint: str | None) -> tuple[str, str | None] | None:
+    """A value of the right type outside its constraint (length, bound, pattern, literal); None otherwise."""
     if kind == "too_short":
         return f"expected at least {ctx.get('min_length')} items, got {ctx.get('actual_length')}", shape_hint
     if kind == "too_long":
@@ -129,7 +142,7 @@ def _wording(kind: str, details: dict, root: type[BaseModel], loc: tuple, path: 
         return f"expected {ctx.get('expected')}, got {got}", None
     if kind in ("value_error", "assertion_error"):
         return str(ctx.get("error", details["msg"])), None
-    return f"{details['msg']} (got {got})", None
+    return None
 
 
 BOUNDS = {

@@ -119,7 +119,10 @@ def _load_urdf(urdf: str, base_dir: Path, package_dirs: list[str], root_joint=No
     path = resolve_path(urdf, base_dir, package_dirs, what="URDF")
     dirs = mesh_package_dirs(path, base_dir, package_dirs)
     try:
-        model = pin.buildModelFromUrdf(str(path)) if root_joint is None else pin.buildModelFromUrdf(str(path), root_joint)
+        if root_joint is None:
+            model = pin.buildModelFromUrdf(str(path))
+        else:
+            model = pin.buildModelFromUrdf(str(path), root_joint)
         collision = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.COLLISION, package_dirs=dirs)
         visual = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL, package_dirs=dirs)
     except (ValueError, RuntimeError, OSError) as error:

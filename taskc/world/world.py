@@ -173,7 +173,8 @@ class World:
 
     def within_limits(self, q: np.ndarray, tolerance: float = 1e-9) -> bool:
         lower, upper, limited = self.model.lowerPositionLimit, self.model.upperPositionLimit, self.limited
-        return bool(np.all(q[limited] >= lower[limited] - tolerance) and np.all(q[limited] <= upper[limited] + tolerance))
+        return bool(np.all(q[limited] >= lower[limited] - tolerance)
+                    and np.all(q[limited] <= upper[limited] + tolerance))
 
     # ------------------------------------------------------------------ collision
 
@@ -196,7 +197,8 @@ class World:
         names = self.collision_model.geometryObjects
         return [
             (names[pair.first].name, names[pair.second].name)
-            for pair, result in zip(self.collision_model.collisionPairs, scratch.collision_data.collisionResults)
+            for pair, result in zip(self.collision_model.collisionPairs, scratch.collision_data.collisionResults,
+                                    strict=True)
             if result.isCollision()
         ]
 

@@ -30,21 +30,23 @@ POSE_ERROR = ("version: 1\nfaults:\n  - {type: object_pose_error, object: cube, 
               "rotation_deg: [0.0, 0.0, 10.0]}\n")
 
 
-def bundle_for(spec: str, seed: int, directory: Path) -> Path:
+def bundle_for(spec: str | Path, seed: int, directory: Path) -> Path:
+    """Plan (``seed``) and compile an example (by name) or a spec file into ``directory``."""
     from taskc.control import compile_bundle, write_bundle
     from taskc.graph import build_graph
     from taskc.plan.artifact import write_plan
     from taskc.plan.planner import plan_world
     from taskc.world import build_world
 
-    world = build_world(SPECS / f"{spec}.yaml")
+    path = spec if isinstance(spec, Path) else SPECS / f"{spec}.yaml"
+    world = build_world(path)
     graph = build_graph(world)
-    plan_path = directory / f"{spec}-{seed}.plan.json"
-    outcome = plan_world(world, graph, SPECS / f"{spec}.yaml", plan_path, seed)
+    plan_path = directory / f"{path.stem}-{seed}.plan.json"
+    outcome = plan_world(world, graph, path, plan_path, seed)
     if not outcome.success:
-        raise RuntimeError(f"{spec} seed {seed}: no plan")
+        raise RuntimeError(f"{path.stem} seed {seed}: no plan")
     write_plan(plan_path, outcome.plan)
-    return write_bundle(compile_bundle(outcome.plan, graph, world=world), directory / f"{spec}-{seed}.bundle")
+    return write_bundle(compile_bundle(outcome.plan, graph, world=world), directory / f"{path.stem}-{seed}.bundle")
 
 
 def run(bundle: Path, seed: int, faults: str | None = None, **options):
@@ -145,12 +147,27 @@ def dropout(seeds, directory, out):
     print(f"vision dropout 50 % during the grasp: {out['dropout']}", flush=True)
 
 
+def ten_hz_spec(directory: Path) -> Path:
+    """The pick-and-place spec with its wrist camera at 10 Hz (the issue's rendered-speed setting)."""
+    from ruamel.yaml import YAML
+
+    yaml = YAML()
+    document = yaml.load((SPECS / "panda_pick_place.yaml").read_text())
+    document["robots"][0]["camera"]["rate_hz"] = 10.0
+    path = directory / "panda_pick_place_10hz.yaml"
+    with open(path, "w") as stream:
+        yaml.dump(document, stream)
+    return path
+
+
 def speed(directory, out):
     bundle = bundle_for("panda_pick_place", 0, directory)
-    for vision in ("oracle", "render"):
+    runs = [("oracle", bundle), ("render", bundle), ("render", bundle_for(ten_hz_spec(directory), 0, directory))]
+    for vision, bundle in runs:
         report = run(bundle, 0, vision=vision)
-        out[f"speed/{vision}"] = {"tick_p50_s": report.timing.tick_p50_s, "tick_p95_s": report.timing.tick_p95_s,
-                                  "real_time_factor": report.timing.real_time_factor}
+        out[f"speed/{vision}/{bundle.name}"] = {"tick_p50_s": report.timing.tick_p50_s,
+                                                "tick_p95_s": report.timing.tick_p95_s,
+                                                "real_time_factor": report.timing.real_time_factor}
         print(f"speed ({vision} vision, camera {report.settings.camera_rates_hz}): tick p50 "
               f"{report.timing.tick_p50_s * 1e3:.3f} ms, p95 {report.timing.tick_p95_s * 1e3:.3f} ms, "
               f"{report.timing.real_time_factor:.2f}x real time", flush=True)

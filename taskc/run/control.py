@@ -99,6 +99,7 @@ class SegmentController:
         # commanded joint "<robot>/<joint>" -> (robot, joint)
         self.command_map = [tuple(name.split("/", 1)) for name in commanded_joints]
         self.servoed = [t for t in self.segment.tasks if isinstance(t, RelativePoseTask)]
+        self._limits: dict[str, dict[str, tuple[float, float]]] = {}
 
     @property
     def ticks(self) -> int:
@@ -110,12 +111,11 @@ class SegmentController:
         A joint pushed a hair past its limit (contact, gravity) would make the hard limit
         constraint infeasible; the solver starts from the nearest admissible value instead.
         """
-        wrapper = self.robots[robot].wrapper
-        out = {}
-        for joint, value in encoders.items():
-            lower, upper = wrapper.get_joint_limits(joint)
-            out[joint] = float(min(max(value, lower), upper))
-        return out
+        limits = self._limits.get(robot)
+        if limits is None:
+            wrapper = self.robots[robot].wrapper
+            limits = self._limits[robot] = {joint: tuple(wrapper.get_joint_limits(joint)) for joint in encoders}
+        return {joint: min(max(value, limits[joint][0]), limits[joint][1]) for joint, value in encoders.items()}
 
     def _set_encoders(self, encoders: dict[str, dict[str, float]]) -> None:
         for name, robot in self.robots.items():

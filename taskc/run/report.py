@@ -147,11 +147,13 @@ class Timing(_ReportModel):
     """Wall-clock figures: control tick (estimation + control) percentiles, speed vs real time."""
 
     ticks: int = Field(ge=0)
-    simulated_s: NonNegative
-    wall_s: NonNegative
+    simulated_s: NonNegative = Field(description="Simulated time of the supervised run (s).")
+    wall_s: NonNegative = Field(description="Wall-clock time of the run, loading the simulation included (s).")
     tick_p50_s: NonNegative
     tick_p95_s: NonNegative
-    real_time_factor: NonNegative = Field(description="Simulated seconds per wall-clock second.")
+    real_time_factor: NonNegative = Field(
+        description="Simulated seconds per wall-clock second of the supervised loop (rendering included, "
+                    "loading the simulation excluded).")
 
 
 class RunSettings(_ReportModel):

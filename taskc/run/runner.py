@@ -321,10 +321,12 @@ def run_bundle(bundle_dir: str | Path, options: RunOptions | None = None, out_di
         supervisor = Supervisor(world, graph, bundle, sim, vision.poll if vision else (lambda t: []),
                                 use_vision=use_vision, settings=options.supervisor,
                                 on_tick=on_tick, on_grasp=_slip_hook(sim, bundle, faults), on_record=on_record)
+        loop_started, simulated_before = time.perf_counter(), sim.time
         log = supervisor.run(progress)
+        loop_wall = time.perf_counter() - loop_started
         wall = time.perf_counter() - started
         objects = _object_reports(world, sim)
-        simulated = sim.time
+        simulated = sim.time - simulated_before
         camera_rates = vision.rates_hz() if vision else {}
     failure = log.failure
     misplaced = [o for o in objects if o.position_error_m is not None
@@ -356,7 +358,7 @@ def run_bundle(bundle_dir: str | Path, options: RunOptions | None = None, out_di
         objects=objects,
         timing=Timing(ticks=len(log.tick_wall_s), simulated_s=simulated, wall_s=wall,
                       tick_p50_s=float(np.percentile(ticks, 50)), tick_p95_s=float(np.percentile(ticks, 95)),
-                      real_time_factor=simulated / wall if wall > 0 else 0.0),
+                      real_time_factor=simulated / loop_wall if loop_wall > 0 else 0.0),
     )
     files: dict[str, Path] = {}
     directory = None

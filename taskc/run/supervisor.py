@@ -22,7 +22,9 @@ Failures, checked every tick: a held object's fingers moving off their grasp ope
 relative-pose task error beyond ``error_bound_m`` / ``error_bound_rad`` after settling
 (``error_beyond_bound``), a simulation blow-up, a non-finite command
 (``limit_violation``), an entry check failing (``entry_check_failed``), a visual-servoing
-task without a measurement for ``vision_timeout_s`` (``vision_lost``). On a failure the robot
+task without a measurement for ``vision_timeout_s`` (``vision_lost``). Task and tracking errors
+are logged every ``error_log_period_s`` (the plots), the true configuration every
+``record_period_s`` (the HTML animation). On a failure the robot
 is commanded to hold its measured joints (zero velocity) and the run stops.
 """
 
@@ -62,6 +64,7 @@ class SupervisorSettings:
     error_bound_rad: float = 0.1
     vision_timeout_s: float = 1.0
     record_period_s: float = 0.04
+    error_log_period_s: float = 0.01
 
 
 @dataclass
@@ -136,6 +139,7 @@ class Supervisor:
                                   if n.split("/", 1)[0] == name] for name in world.robot_q}
         self.plan_robot_q = np.concatenate([world.robot_q[n] for n in world.robot_q])
         self._last_record = -np.inf
+        self._last_error_log = -np.inf
         self.measurement: JointMeasurement = sim.measure()
         self.estimate: Estimate | None = None
 
@@ -245,12 +249,16 @@ class Supervisor:
         self.sim.apply(JointCommand(positions, velocities))
         self.log.commands += 1
         self.log.tick_wall_s.append(estimation_s + time.perf_counter() - started)
-        self._log_task_errors(controller, k, log)
+        logging = self.sim.time - self._last_error_log >= self.settings.error_log_period_s
+        if logging:
+            self._log_task_errors(controller, k, log)
+            self._last_error_log = self.sim.time
         self.sim.step(self.dt)
         self._record()
-        reference = controller.reference(k + 1)
-        error = np.abs(self.measurement.positions - reference[self.sim.q_index])
-        self.log.tracking_error.append((self.sim.time, float(error[self._commanded_rows].max(initial=0.0))))
+        if logging:
+            reference = controller.reference(k + 1)
+            error = np.abs(self.measurement.positions - reference[self.sim.q_index])
+            self.log.tracking_error.append((self.sim.time, float(error[self._commanded_rows].max(initial=0.0))))
 
     @property
     def _commanded_rows(self) -> np.ndarray:

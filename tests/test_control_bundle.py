@@ -147,8 +147,8 @@ def test_write_refuses_to_replace_a_foreign_directory(compiled, tmp_path):
 def test_every_stack_instantiates_in_placo(bundle_dir):
     bundle = load_bundle(bundle_dir)
     robot = build_placo_robot(bundle.manifest, "panda")
-    for segment in bundle.segments:
-        stack = SegmentStack(robot, segment, bundle.arrays[segment.data], bundle.manifest)
+    for index, segment in enumerate(bundle.segments):
+        stack = SegmentStack(robot, segment, bundle.segment_data(index), bundle.manifest)
         types = [t.type for t in stack.tasks]
         assert types[:3] == ["fixed_base", "joint_limits", "velocity_limits"] and types[-1] == "posture"
         assert ("relative_pose" in types) == (segment.kind in ("grasp", "release", "lift", "put"))

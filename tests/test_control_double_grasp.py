@@ -202,16 +202,16 @@ def test_frozen_relative_pose_follows_a_straying_arm(double_grasp, with_task):
 
     world, _, _, _, bundle, loop_index = double_grasp
     manifest, segment = bundle.manifest, bundle.segments[loop_index]
-    arrays = bundle.arrays[segment.data]
+    data = bundle.segment_data(loop_index)
     task = next(t for t in segment.tasks if t.type == "relative_pose")
     if not with_task:
         segment = segment.model_copy(update={"tasks": [t for t in segment.tasks if t.type != "relative_pose"]})
     leader = task.robot
     robot = build_placo_robot(manifest, leader)
-    qs = arrays["q"]
+    qs = data.q
     robot.set_joints(dict(zip(robot.joints, qs[0][world.robot_q[leader]], strict=False)))
     pose = world_pose_function(world)
-    stack = SegmentStack(robot, segment, arrays, manifest)
+    stack = SegmentStack(robot, segment, data, manifest)
     stack.start(qs[0], pose)
     a, b = task.frame_a.name, task.frame_b.name
     frozen = pose(a, qs[0]).actInv(pose(b, qs[0]))

@@ -413,6 +413,32 @@ def bundle_schema_text() -> str:
 
 
 @dataclass(frozen=True)
+class SegmentData:
+    """The arrays of one segment's data file (checked by :func:`load_bundle` against what its tasks read).
+
+    ``t``: the control ticks (s, from the segment's start); ``q``: the planned world
+    configuration at each tick (``q_names`` layout); :meth:`array`: an array a task names
+    (a posture reference, a ``T_a_b`` series, a measured frame's planned world poses).
+    """
+
+    arrays: dict[str, np.ndarray]
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.arrays["t"]
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.arrays["q"]
+
+    def array(self, key: str) -> np.ndarray:
+        return self.arrays[key]
+
+    def names(self) -> list[str]:
+        return sorted(self.arrays)
+
+
+@dataclass(frozen=True)
 class CompiledBundle:
     """What the compiler returns: the manifest (``files`` still empty) and, per data file, its arrays."""
 
@@ -427,6 +453,10 @@ class CompiledBundle:
     def compile_time_s(self) -> float:
         return self.manifest.compile_time_s
 
+    def segment_data(self, index: int) -> SegmentData:
+        """The arrays of segment ``index`` (its position in :attr:`segments`)."""
+        return SegmentData(self.arrays[self.segments[index].data])
+
 
 @dataclass(frozen=True)
 class Bundle:
@@ -440,8 +470,9 @@ class Bundle:
     def segments(self) -> list[BundleSegment]:
         return self.manifest.segments
 
-    def segment_arrays(self, index: int) -> dict[str, np.ndarray]:
-        return self.arrays[self.segments[index].data]
+    def segment_data(self, index: int) -> SegmentData:
+        """The arrays of segment ``index`` (its position in :attr:`segments`)."""
+        return SegmentData(self.arrays[self.segments[index].data])
 
 
 # --------------------------------------------------------------------------- writing

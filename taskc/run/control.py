@@ -90,10 +90,10 @@ class SegmentController:
                  commanded_joints: tuple[str, ...]):
         self.world = world
         self.segment = bundle.segments[index]
-        self.arrays = bundle.segment_arrays(index)
-        self.times = self.arrays["t"]
+        self.data = bundle.segment_data(index)
+        self.times = self.data.t
         self.robots = robots
-        self.stacks = {name: SegmentStack(robot, self.segment, self.arrays, bundle.manifest)
+        self.stacks = {name: SegmentStack(robot, self.segment, self.data, bundle.manifest)
                        for name, robot in robots.items()}
         self.pose = world_pose_function(world)
         # commanded joint "<robot>/<joint>" -> (robot, joint)
@@ -151,4 +151,4 @@ class SegmentController:
 
     def reference(self, k: int) -> np.ndarray:
         """The planned world configuration at tick ``k`` (clamped to the segment)."""
-        return self.arrays["q"][min(k, self.ticks - 1)]
+        return self.data.q[min(k, self.ticks - 1)]

@@ -40,6 +40,7 @@ from taskc.control.bundle import (
     FrameRef,
     PostureTask,
     RelativePoseTask,
+    SegmentData,
     SystemTask,
     Task,
 )
@@ -180,12 +181,11 @@ class SegmentStack:
     ``encoders`` when given (closed loop on the joints).
     """
 
-    def __init__(self, robot: PlacoRobot, segment: BundleSegment, arrays: dict[str, np.ndarray],
-                 manifest: BundleManifest):
+    def __init__(self, robot: PlacoRobot, segment: BundleSegment, data: SegmentData, manifest: BundleManifest):
         self.robot = robot
         self.segment = segment
-        self.arrays = arrays
-        self.times = arrays["t"]
+        self.data = data
+        self.times = data.t
         self.solver = placo.KinematicsSolver(robot.wrapper)
         self.solver.mask_fbase(False)
         self.solver.enable_joint_limits(False)
@@ -220,7 +220,7 @@ class SegmentStack:
                 return
             task = self.solver.add_joints_task()
             joints = entry.reference.joints[name]
-            self.posture_ref = self.arrays[entry.reference.keys[name]]
+            self.posture_ref = self.data.array(entry.reference.keys[name])
             masked = set(entry.masked_joints.get(name, []))
             self.posture_columns = [(i, j) for i, j in enumerate(joints) if j not in masked]
             task.set_joints({j: float(self.posture_ref[0, i]) for i, j in self.posture_columns})
@@ -231,7 +231,7 @@ class SegmentStack:
                 return
             frame_a = self._frame(entry.frame_a)
             frame_b = self._frame(entry.frame_b)
-            reference = self.arrays[entry.reference.key]
+            reference = self.data.array(entry.reference.key)
             task = self.solver.add_relative_frame_task(frame_a, frame_b, xyzquat_to_se3(reference[0]).homogeneous)
             task.configure(entry.name, entry.priority, float(entry.weight), float(entry.orientation_weight))
             self.relative.append(_RelativeTask(entry, task, frame_a, frame_b, reference,
@@ -243,7 +243,7 @@ class SegmentStack:
         if ref.kind == "robot":
             return ref.name
         if ref.kind == "measured":
-            self.measured_frames[ref.name] = self.arrays.get(ref.planned_key) if ref.planned_key else None
+            self.measured_frames[ref.name] = self.data.array(ref.planned_key) if ref.planned_key else None
             return f"measured/{ref.name}"
         return f"held/{ref.gripper}/{ref.name}"
 

@@ -75,7 +75,7 @@ def replay_bundle(bundle: Bundle, world: World) -> ReplayReport:
     robots = {r.name: build_placo_robot(manifest, r.name) for r in manifest.robots}
     pose = world_pose_function(world)
     report = ReplayReport()
-    first = bundle.segment_arrays(0)["q"][0]
+    first = bundle.segment_data(0).q[0]
     for name, robot in robots.items():
         robot.set_joints(dict(zip(robot.joints, first[world.robot_q[name]], strict=False)))
 
@@ -83,14 +83,14 @@ def replay_bundle(bundle: Bundle, world: World) -> ReplayReport:
         errors_p[frame] = max(errors_p.get(frame, 0.0), float(np.linalg.norm(a.translation - b.translation)))
         errors_r[frame] = max(errors_r.get(frame, 0.0), _rotation_error(a, b))
 
-    for segment in bundle.segments:
-        arrays = bundle.arrays[segment.data]
-        qs = arrays["q"]
+    for index, segment in enumerate(bundle.segments):
+        data = bundle.segment_data(index)
+        qs = data.q
         stacks = {}
         for name, robot in robots.items():
             # Masked finger joints follow the plan (the gripper actions of a real run).
             robot.set_joints({j: qs[0][world.joint_q_index(name, j)] for j in robot.finger_joints})
-            stacks[name] = SegmentStack(robot, segment, arrays, manifest)
+            stacks[name] = SegmentStack(robot, segment, data, manifest)
             stacks[name].start(qs[0], pose)
         held = set(segment.roles.held_at_start) & set(segment.roles.held_at_end)
         grasps = {}

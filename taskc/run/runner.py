@@ -308,7 +308,7 @@ def run_bundle(bundle_dir: str | Path, options: RunOptions | None = None, out_di
 
             def on_record(t, q):
                 visualizer.display(q)
-        sim.reset(_true_initial(world, bundle.segment_arrays(0)["q"][0], faults))
+        sim.reset(_true_initial(world, bundle.segment_data(0).q[0], faults))
         _apply_friction_changes(sim, faults)
         vision = VisionFeed(options.vision, sim, faults, options.seed) if use_vision else None
         drop = _drop_hook(sim, bundle, faults)

@@ -152,7 +152,7 @@ class Supervisor:
     # ---------------------------------------------------------------- the run
 
     def run(self, progress: Callable[[int, BundleSegment], None] | None = None) -> RunLog:
-        first = self.bundle.segment_arrays(0)["q"][0]
+        first = self.bundle.segment_data(0).q[0]
         self.estimator.reset(first, self.bundle.segments[0].source_state)
         self.measurement = self.sim.measure()
         self.estimate = self.estimator.update(self.sim.time, self.measurement.positions, [],
@@ -273,7 +273,7 @@ class Supervisor:
         reference_k = min(k, controller.ticks - 1)
         truth = self._true_configuration()
         for task in controller.servoed:
-            target = pin.XYZQUATToSE3(controller.arrays[task.reference.key][reference_k])
+            target = pin.XYZQUATToSE3(controller.data.array(task.reference.key)[reference_k])
             measured = self._relative(task, self.estimate.q_measured)
             true = self._relative(task, truth)
             e_measured = pin.log6(measured.actInv(target)).vector
@@ -304,7 +304,7 @@ class Supervisor:
         truth = self._true_configuration()
         worst = None
         for task in controller.servoed:
-            target = pin.XYZQUATToSE3(controller.arrays[task.reference.key][-1])
+            target = pin.XYZQUATToSE3(controller.data.array(task.reference.key)[-1])
             error = pin.log6(self._relative(task, truth).actInv(target)).vector
             value = (float(np.linalg.norm(error[:3])), float(np.linalg.norm(error[3:])))
             if worst is None or value[0] > worst[0]:

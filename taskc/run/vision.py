@@ -475,7 +475,11 @@ class OracleVision(_Vision):
 
     A tag is seen when its black square is inside the image (with ``margin_px``), in front
     of the camera within its clipping range, at most ``max_view_angle_rad`` from facing it,
-    its shortest projected edge at least ``min_tag_pixels`` long, and not occluded.
+    its shortest projected edge at least ``min_tag_pixels`` long, and not occluded. The
+    defaults follow the compiler's visibility prediction (:mod:`taskc.control.visibility`:
+    facing, frustum, 15 px, occlusion), so that a segment compiled to visual servoing is
+    seen at run time: a grazing view is refused by its foreshortened edge, and 85° (not
+    75°) because rendering + detection finds a 4 cm tag at 80° from 12 cm (box flip, seed 5).
     """
 
     def __init__(
@@ -484,7 +488,7 @@ class OracleVision(_Vision):
         noise: VisionNoise | None = None,
         extrinsic_errors: dict[str, pin.SE3] | None = None,
         min_tag_pixels: float = 15.0,
-        max_view_angle_rad: float = math.radians(75.0),
+        max_view_angle_rad: float = math.radians(85.0),
         margin_px: float = 2.0,
     ):
         super().__init__(sim, noise, extrinsic_errors)

@@ -111,16 +111,15 @@ def model_error(seeds, directory, out):
 
 
 def slip(seeds, directory, out):
-    """Paper Fig. 1: the box slips 1 cm / 8 deg in the right gripper after the handover grasp (dual-arm
-    example, whose table carries tags): the servoed put must bring it back within 5 mm / 3 deg."""
+    """Paper Fig. 1: the box slips 1 cm / 8 deg in the first gripper once grasped (dual-arm example,
+    whose table carries tags). The slip is along the pads (gripper x) and about their normal (gripper y),
+    the way a box slides between flat fingers; the servoed grasps and puts that follow must still bring
+    it within 5 mm / 3 deg of its goal."""
+    faults = ("version: 1\nfaults:\n  - {type: slip, object: box, after: first_grasp, offset_m: [0.01, 0.0, 0.0], "
+              "rotation_deg: [0.0, 8.0, 0.0]}\n")
     rows = []
     for seed in seeds:
         bundle = bundle_for("dual_panda_box_flip", seed, directory)
-        from taskc.control.bundle import load_bundle
-
-        grasps = [s.index for s in load_bundle(bundle).segments if s.kind == "grasp"]
-        faults = (f"version: 1\nfaults:\n  - {{type: slip, object: box, after: {grasps[-1]}, offset_m: [0.01, 0.0, "
-                  "0.0], rotation_deg: [0.0, 8.0, 0.0]}\n")
         vs, no_vs = run(bundle, seed, faults), run(bundle, seed, faults, no_vs=True)
         rows.append((*final_error(vs, "box"), *final_error(no_vs, "box"), vs.success))
         print(f"  seed {seed}: VS {rows[-1][0] * 1e3:.2f} mm / {np.degrees(rows[-1][1]):.2f} deg "
@@ -131,7 +130,7 @@ def slip(seeds, directory, out):
                    "vs_angle_median_rad": float(np.median(rows[:, 1])),
                    "no_vs_position_median_m": float(np.median(rows[:, 2])),
                    "no_vs_angle_median_rad": float(np.median(rows[:, 3])), "vs_success": int(rows[:, 4].sum())}
-    print(f"slip 1 cm / 8 deg after the second grasp (box flip): VS {int(rows[:, 4].sum())}/{len(seeds)} "
+    print(f"slip 1 cm / 8 deg after the first grasp (box flip): VS {int(rows[:, 4].sum())}/{len(seeds)} "
           f"succeed, median {np.median(rows[:, 0]) * 1e3:.2f} mm / {np.degrees(np.median(rows[:, 1])):.2f} deg; "
           f"no-VS {np.median(rows[:, 2]) * 1e3:.2f} mm / {np.degrees(np.median(rows[:, 3])):.2f} deg", flush=True)
 

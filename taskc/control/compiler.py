@@ -431,7 +431,7 @@ class _Compiler:
                                                               "template's fallback is `omit`")
         prefix = f"task{common['template_index']}"
         key = f"{prefix}__T_a_b"
-        ids_a, ids_b = self.world_frame(frame_a), self.world_frame(frame_b)
+        ids_a, ids_b = world.frame_id(frame_a), world.frame_id(frame_b)
         series = np.empty((len(times), 7))
         planned = {side: np.empty((len(times), 7)) for side, k in (("a", a_kind), ("b", b_kind)) if k == "measured"}
         for k, q in enumerate(qs):
@@ -481,14 +481,6 @@ class _Compiler:
                    else "log((T_a_b(q))^-1 T*_a_b(t)) (eq. 6)"),
             visual_servoing=decision,
         )
-
-    def world_frame(self, name: str) -> int:
-        world = self.world
-        if name in world.objects:
-            return world.objects[name].frame_id
-        if name in world.surfaces:
-            return world.surfaces[name].frame_id
-        return world.model.getFrameId(name)
 
     def gripper_features(self, robot: str, grippers: list[str]) -> list[tuple[str, list]]:
         """Tags to see for each gripper whose pose the camera of ``robot`` must measure.

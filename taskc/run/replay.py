@@ -53,13 +53,7 @@ def world_pose_function(world: World):
         if cache["q"] is None or not np.array_equal(cache["q"], q):
             world.forward(q)
             cache["q"] = q.copy()
-        if name in world.objects:
-            frame = world.objects[name].frame_id
-        elif name in world.surfaces:
-            frame = world.surfaces[name].frame_id
-        else:
-            frame = world.model.getFrameId(name)
-        return pin.SE3(world.data.oMf[frame])
+        return pin.SE3(world.data.oMf[world.frame_id(name)])
 
     return pose
 

@@ -286,16 +286,8 @@ class Supervisor:
         """``T_a_b`` of ``task`` in the world model at ``q`` (held frames: the object itself)."""
         world = self.world
         world.forward(q)
-        return pin.SE3(world.data.oMf[self._frame_id(task.frame_a.name)]).actInv(
-            pin.SE3(world.data.oMf[self._frame_id(task.frame_b.name)]))
-
-    def _frame_id(self, name: str) -> int:
-        world = self.world
-        if name in world.objects:
-            return world.objects[name].frame_id
-        if name in world.surfaces:
-            return world.surfaces[name].frame_id
-        return world.model.getFrameId(name)
+        return pin.SE3(world.data.oMf[world.frame_id(task.frame_a.name)]).actInv(
+            pin.SE3(world.data.oMf[world.frame_id(task.frame_b.name)]))
 
     def _final_task_error(self, controller: SegmentController) -> tuple[float, float] | None:
         """True error of the segment's relative-pose task against its last reference (worst task)."""

@@ -133,6 +133,14 @@ class World:
         pin.framesForwardKinematics(self.model, self.data, q)
         return self.data
 
+    def frame_id(self, name: str) -> int:
+        """The frame of an object (its free-flyer's body frame), a contact surface or any other named frame."""
+        if name in self.objects:
+            return self.objects[name].frame_id
+        if name in self.surfaces:
+            return self.surfaces[name].frame_id
+        return self.model.getFrameId(name)
+
     def frame_pose(self, q: np.ndarray, frame: str | int) -> pin.SE3:
         """World pose ``T_world_frame`` of a frame (by name or id) at ``q``."""
         frame_id = frame if isinstance(frame, int) else self.model.getFrameId(frame)

@@ -78,8 +78,11 @@ from taskc.world import World
 GRASP_TOLERANCE = 2e-3
 #: Distance (m) under which an object surface is taken to lie on a support surface.
 CONTACT_TOLERANCE = 5e-3
-#: Largest joint gap (rad or m) to the segment's first reference that a runtime accepts at entry.
-ENTRY_JOINT_TOLERANCE = 0.25
+#: Largest joint gap (rad or m) to the segment's first reference that a runtime accepts at entry. Visual
+#: servoing moves the arm off the plan by design (a box slipped 1 cm / 8 deg in the hand turns the wrist
+#: by 0.26 rad when the lift brings it back onto the plan); half a radian still catches a segment that
+#: ended somewhere else.
+ENTRY_JOINT_TOLERANCE = 0.5
 
 
 # --------------------------------------------------------------------------- plan input

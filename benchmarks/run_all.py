@@ -22,6 +22,8 @@ BENCHMARKS = [
     ("compile_bench.py", []),
     ("plan_bench.py", []),
     ("ompl_free_motion.py", []),
+    ("run_bench.py", []),
+    ("run_evidence.py", []),
     ("hpp_peer/race.py", []),
 ]
 

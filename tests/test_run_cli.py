@@ -31,3 +31,17 @@ def test_run_usage_errors_are_one_message(tmp_path, pick_place_spec):
     assert missing.exit_code == 1
     assert "not found" in json.loads(missing.output)["message"]
     assert not (tmp_path / "r").exists()
+
+
+def test_physics_rate_must_be_a_multiple_of_the_control_rate(tmp_path, pick_place_spec):
+    from taskc.control import compile_bundle, write_bundle
+    from taskc.graph import build_graph
+    from taskc.plan.planner import plan_world
+    from taskc.world import build_world
+
+    world = build_world(pick_place_spec)
+    graph = build_graph(world)
+    outcome = plan_world(world, graph, pick_place_spec, tmp_path / "plan.json", seed=0)
+    bundle = write_bundle(compile_bundle(outcome.plan, graph, world=world), tmp_path / "bundle")
+    result = CliRunner().invoke(app, ["run", str(bundle), "--sim", "--physics-hz", "750", "-o", str(tmp_path / "r")])
+    assert result.exit_code == 1 and "not a whole multiple" in result.output and "--physics-hz 1000" in result.output

@@ -46,6 +46,8 @@ def run(
                                             "constraint attaches it when the gripper closes.")] = "friction",
     output: Annotated[Path, typer.Option("-o", "--output", help="Run directory (report, plots, HTML).")] = Path(
         "run"),
+    physics_hz: Annotated[float, typer.Option("--physics-hz", help="Physics steps per second (a whole multiple of "
+                                                                   "the bundle's control rate).")] = 1000.0,
     gui: Annotated[bool, typer.Option("--gui", help="Open PyBullet's window (needs a display).")] = False,
     meshcat: Annotated[bool, typer.Option("--meshcat", help="Stream the executed motion to a live meshcat "
                                                             "viewer (its URL is printed).")] = False,
@@ -66,7 +68,7 @@ def run(
         if source.is_file():
             bundle = _bundle_from_spec(source, output, seed)
         options = RunOptions(seed=seed, vision=vision, no_vs=no_vs, grasp_mode=grasp, gui=gui, meshcat=meshcat,
-                             faults_file=faults)
+                             physics_hz=physics_hz, faults_file=faults)
 
         def on_viewer(url: str) -> None:
             err_console.print(f"live viewer at {url}", highlight=False)

@@ -294,6 +294,11 @@ def run_bundle(bundle_dir: str | Path, options: RunOptions | None = None, out_di
         raise ArtifactError(f"bundle {bundle.path}: its plan was made on graph {bundle.manifest.plan.graph_hash[:12]},"
                             f" the spec now gives {graph.hash[:12]}: plan and compile again")
     faults = _faults(options, world, bundle)
+    steps = options.physics_hz / bundle.manifest.control.rate_hz
+    if steps < 1 or abs(steps - round(steps)) > 1e-9:
+        raise RunError(f"physics at {options.physics_hz:g} Hz is not a whole multiple of the bundle's control rate "
+                       f"({bundle.manifest.control.rate_hz:g} Hz): use e.g. --physics-hz "
+                       f"{2 * bundle.manifest.control.rate_hz:g}")
     use_vision = not options.no_vs
     started = time.perf_counter()
     with contextlib.ExitStack() as stack:

@@ -5,13 +5,16 @@ prose: ``docs/planning.md``)::
 
     {"format": "taskc-plan", "version": 1,
      "spec": {"path": <relative to the plan file>, "sha256": <of the spec file>},
-     "graph_hash": ..., "seed": ..., "q_names": [...], "v_names": [...],
+     "graph_hash": ..., "seed": ..., ["start": {"state", "q"},] "q_names": [...], "v_names": [...],
      "settings": {...planner settings used...}, "limits": {"velocity", "acceleration"},
      "segments": [{"index", "transition", "kind", "source_state", "target_state",
                    "containing_state", "t_start", "t_end", "duration_s",
                    "pieces": [[i0, i1], ...], "times": [...], "q": [[nq]...], "v": [[nv]...]}],
      "junctions": [{"t", "state", "q"}],
      "stats": {...}, "metrics": {...}}
+
+``start`` is written only for a plan that starts elsewhere than the spec's initial
+placements (a replan from a configuration estimated during a run, ``taskc run --recover``).
 
 Every float is rounded to 12 significant decimals and the file holds no time
 stamp or wall-clock duration, so one spec and one seed give the same bytes;
@@ -137,6 +140,14 @@ class Junction(ArtifactModel):
     q: Vector
 
 
+class PlanStart(ArtifactModel):
+    """Where a plan starts when not at the spec's initial placements: the graph state and the
+    configuration (world layout) the planner was given, as projected on that state."""
+
+    state: str
+    q: Vector
+
+
 class Plan(ArtifactModel):
     """A plan file. Build one with the planner; read one with :func:`read_plan`."""
 
@@ -145,6 +156,8 @@ class Plan(ArtifactModel):
     spec: SpecReference
     graph_hash: str
     seed: int
+    start: PlanStart | None = Field(default=None, description="Present when the plan starts elsewhere "
+                                    "than the spec's initial placements (a replan during a run).")
     q_names: list[str]
     v_names: list[str]
     settings: dict[str, Any] = Field(description="the spec's planner settings used")
@@ -161,6 +174,8 @@ class Plan(ArtifactModel):
             if segment.q.shape[1] != nq or segment.v.shape[1] != nv:
                 raise ValueError(f"segment {segment.index} has rows of width {segment.q.shape[1]} (q) and "
                                  f"{segment.v.shape[1]} (v); q_names has {nq}, v_names {nv}")
+        if self.start is not None and len(self.start.q) != nq:
+            raise ValueError(f"the start configuration has {len(self.start.q)} values, nq is {nq}")
         for k, junction in enumerate(self.junctions):
             if len(junction.q) != nq:
                 raise ValueError(f"junction {k} has a configuration of {len(junction.q)} values, nq is {nq}")
@@ -211,7 +226,8 @@ def file_sha256(path: str | Path) -> str:
 
 def dumps(plan: Plan) -> str:
     """The canonical text of ``plan``: compact JSON, floats rounded, fields in declaration order."""
-    document = plan.model_dump(mode="python", exclude={"metrics"} if plan.metrics is None else None)
+    absent = {name for name in ("start", "metrics") if getattr(plan, name) is None}
+    document = plan.model_dump(mode="python", exclude=absent or None)
     return json.dumps(rounded(document), indent=None, separators=(",", ":"), sort_keys=False) + "\n"
 
 

@@ -17,7 +17,8 @@ hash must match) and checks, on the samples of every segment:
   differences of the sampled velocities), velocities consistent with positions;
 * **continuity**: segments meet (same configuration, same time), junctions lie in
   the states of the segments they join, the plan starts at the spec's initial
-  placements and ends at its goal.
+  placements (or, for a plan with a recorded ``start``, at that configuration, in that
+  state: a replan during a run) and ends at its goal.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from taskc.graph.tolerances import exceeds, satisfied
 from taskc.plan.artifact import Plan, PlanSegment, read_plan, resolve_spec
 
 
@@ -129,8 +131,9 @@ class PlanChecker:
             self.add("continuity", index, t0, f"starts {gap:.3g} away from where the previous segment ended")
         for s in (state, transition.source):
             residual = self.graph.states[s].residual(q0)
-            if residual >= self.threshold:
-                self.add("junction", index, t0, f"junction not in state `{s}` (error {residual:.3g})")
+            if not satisfied(residual, self.threshold):
+                self.add("junction", index, t0, f"junction not in state `{s}` (error "
+                         f"{exceeds(residual, self.threshold)})")
 
     def _object_references(self, data, q0: np.ndarray, grasped: dict[str, str]) -> dict:
         """Per object at ``q0``: ``(gripper frame, T_gripper_object)`` if grasped, else ``(None, T_world_object)``."""
@@ -151,17 +154,17 @@ class PlanChecker:
         world = self.world
         self.samples += 1
         residual = leaf.residual(q)
-        if residual > self.threshold:
-            self.add("constraint", index, t, f"constraints of `{name}` violated (error {residual:.3g} > "
-                     f"{self.threshold:g})")
+        if not satisfied(residual, self.threshold):
+            self.add("constraint", index, t, f"constraints of `{name}` violated (error "
+                     f"{exceeds(residual, self.threshold)})")
         pin.framesForwardKinematics(world.model, data, q)
         for obj, (frame, ref) in reference.items():
             pose = pin.XYZQUATToSE3(q[world.objects[obj].q_slice])
             current = pose if frame is None else data.oMf[frame].actInv(pose)
             drift = float(np.linalg.norm(pin.log6(ref.actInv(current)).vector))
-            if drift > self.threshold:
+            if not satisfied(drift, self.threshold):
                 what = f"moved in its gripper `{grasped[obj]}`" if frame is not None else "moved while not grasped"
-                self.add("leaf", index, t, f"object `{obj}` {what} by {drift:.3g}")
+                self.add("leaf", index, t, f"object `{obj}` {what} by {exceeds(drift, self.threshold)}")
         if not world.within_limits(q, 1e-9):
             self.add("joint-limit", index, t, "configuration outside the joint limits")
         over = np.abs(v) > self.vmax * (1 + 1e-6) + 1e-9
@@ -214,11 +217,7 @@ class PlanChecker:
         first = plan.segments[0].q[0]
         last = plan.segments[-1].q[-1]
         end_index, end_t = len(plan.segments) - 1, plan.segments[-1].t_end
-        initial = world.initial_configuration()
-        for name, info in world.objects.items():
-            error = pin.log6(pin.XYZQUATToSE3(initial[info.q_slice]).actInv(pin.XYZQUATToSE3(first[info.q_slice])))
-            if np.linalg.norm(error.linear) > goal.position_tolerance:
-                self.add("start", 0, 0.0, f"object `{name}` does not start at its initial placement")
+        self._start(first)
         for name, pose in world.goal_object_poses().items():
             error = pin.log6(pose.actInv(world.object_pose(last, name))).vector
             linear, angular = float(np.linalg.norm(error[:3])), float(np.linalg.norm(error[3:]))
@@ -232,6 +231,34 @@ class PlanChecker:
                     self.add("goal", end_index, end_t,
                              f"robot `{robot}` joint `{joint}` ends at {last[world.joint_q_index(robot, joint)]:.6g}, "
                              f"goal {value:.6g}")
+
+
+    def _start(self, first: np.ndarray) -> None:
+        """Objects start at the spec's initial placements, or at the plan's recorded start."""
+        plan, world = self.plan, self.world
+        tolerance = world.spec.task.goal.position_tolerance
+        if plan.start is None:
+            expected, what = world.initial_configuration(), "its initial placement"
+        else:
+            expected, what = plan.start.q, "the plan's recorded start"
+            state = plan.start.state
+            if state not in self.graph.states:
+                self.add("start", 0, 0.0, f"the recorded start state `{state}` is not in the graph")
+            else:
+                if plan.segments[0].source_state != state:
+                    self.add("start", 0, 0.0, f"the first segment leaves `{plan.segments[0].source_state}`, "
+                             f"the recorded start state is `{state}`")
+                residual = self.graph.states[state].residual(first)
+                if residual >= self.threshold:
+                    self.add("start", 0, 0.0, f"the first configuration is not in the start state `{state}` "
+                             f"(error {residual:.3g})")
+            gap = float(np.linalg.norm(pin.difference(world.model, expected, first)))
+            if gap > tolerance:
+                self.add("start", 0, 0.0, f"the first configuration is {gap:.3g} from the recorded start")
+        for name, info in world.objects.items():
+            error = pin.log6(pin.XYZQUATToSE3(expected[info.q_slice]).actInv(pin.XYZQUATToSE3(first[info.q_slice])))
+            if np.linalg.norm(error.linear) > tolerance:
+                self.add("start", 0, 0.0, f"object `{name}` does not start at {what}")
 
 
 def check_plan(path: str | Path, fine_step: float | None = None) -> tuple[list[Violation], dict]:

@@ -1,6 +1,7 @@
 """Manipulation RRT (paper III; HPP's ManipulationPlanner is the reference algorithm).
 
-Trees grow from the initial configuration and from the goal configuration(s).
+Trees grow from the initial configuration (the spec's initial placements, or a given start
+configuration and state: replanning during a run) and from the goal configuration(s).
 One iteration: draw ``q_rand``; for each tree, take its node nearest to
 ``q_rand`` (robot-joint distance), choose one of the moves out of the node's
 state by weight (a *move* is an HPP waypoint edge: the chain of elementary
@@ -93,15 +94,22 @@ class ManipulationRRT:
 
     def __init__(self, world, graph, seed: int | None = None, timeout_s: float | None = None,
                  max_iterations: int | None = None, progress=None,
-                 context: PlanningContext | None = None):
+                 context: PlanningContext | None = None,
+                 start: tuple[np.ndarray, str] | None = None):
         if context is not None and context.world is not world:
             raise ValueError("the planning context was built for another world")
+        if start is not None and start[1] not in graph.states:
+            raise PlanningError(f"the start state `{start[1]}` is not a state of the graph")
         settings = world.spec.planner
         self.world = world
         self.context = PlanningContext(world) if context is None else context
         self.graph = graph
         self.settings = settings
         self.seed = settings.seed if seed is None else int(seed)
+        #: where the initial tree grows from: the spec's initial placements in the graph's initial
+        #: state, or ``start`` (a configuration and its state, e.g. estimated during a run)
+        self.start_q = None if start is None else np.array(start[0], dtype=float)
+        self.start_state = graph.initial_state if start is None else start[1]
         self.timeout_s = settings.timeout_s if timeout_s is None else float(timeout_s)
         self.max_iterations = settings.max_iterations if max_iterations is None \
             else int(max_iterations)
@@ -419,9 +427,12 @@ class ManipulationRRT:
     def solve(self) -> PlanResult:
         start_time = time.perf_counter()
         graph = self.graph
-        q_init = self._project_on_state(self.world.initial_configuration(), graph.initial_state,
-                                        "initial")
-        root = self._add_node(q_init, graph.initial_state, 0)
+        if self.start_q is None:
+            q_init = self._project_on_state(self.world.initial_configuration(), graph.initial_state,
+                                            "initial")
+        else:
+            q_init = self._project_on_state(self.start_q, self.start_state, "start")
+        root = self._add_node(q_init, self.start_state, 0)
         self.parent.append(0)
         goal_roots = []
         for q in self._goal_configurations(q_init):

@@ -15,6 +15,7 @@ from taskc.plan.artifact import (
     Plan,
     PlanMetrics,
     PlanSegment,
+    PlanStart,
     PlanStats,
     spec_reference,
 )
@@ -83,9 +84,13 @@ def piece_follower(planner):
 
 
 def plan_world(world, graph, spec_path: str | Path, out_path: str | Path, seed: int | None = None,
-               timeout_s: float | None = None, progress=None, graph_time_s: float = 0.0) -> PlanOutcome:
+               timeout_s: float | None = None, progress=None, graph_time_s: float = 0.0,
+               start: tuple[np.ndarray, str] | None = None) -> PlanOutcome:
+    """Plan on ``graph`` of ``world`` from the spec's initial placements, or from ``start``
+    (a configuration in the world layout and the name of the graph state it lies in, e.g. the
+    configuration estimated during a run), to the spec's goal; the plan records ``start``."""
     planner = ManipulationRRT(world, graph, seed=seed, timeout_s=timeout_s, progress=progress,
-                              context=PlanningContext(world))
+                              context=PlanningContext(world), start=start)
     result = planner.solve()
     timing = {"plan_time_s": result.plan_time_s, "graph_time_s": graph_time_s,
               "time_projection_s": result.stats.time_projection_s,
@@ -112,7 +117,7 @@ def _assemble(world, graph, planner, pieces, spec_path, out_path) -> Plan:
     junctions = []
     t = 0.0
     q_start = pieces[0].qs[0] if pieces else planner.nodes[0].q
-    junctions.append(Junction(t=0.0, state=graph.initial_state, q=q_start))
+    junctions.append(Junction(t=0.0, state=planner.start_state, q=q_start))
     # group consecutive pieces on one transition into a segment
     groups: list[list] = []
     for piece in pieces:
@@ -146,6 +151,7 @@ def _assemble(world, graph, planner, pieces, spec_path, out_path) -> Plan:
         spec=spec_reference(spec_path, out_path),
         graph_hash=graph.hash,
         seed=planner.seed,
+        start=None if planner.start_q is None else PlanStart(state=planner.start_state, q=q_start),
         q_names=list(world.q_names),
         v_names=v_names(world.model),
         settings=world.spec.planner.model_dump(),

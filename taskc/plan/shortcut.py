@@ -62,7 +62,7 @@ def skip_detours(planner, pieces: list[Piece]) -> tuple[list[Piece], int]:
     skips = 0
     i = 0
     while i < len(pieces) - 1:
-        state_i = graph.initial_state if i == 0 else \
+        state_i = planner.start_state if i == 0 else \
             graph.transitions[pieces[i - 1].transition].target
         qa = pieces[i].qs[0]
         for j in range(len(pieces), i + 1, -1):

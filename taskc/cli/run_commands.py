@@ -51,6 +51,10 @@ def run(
     gui: Annotated[bool, typer.Option("--gui", help="Open PyBullet's window (needs a display).")] = False,
     meshcat: Annotated[bool, typer.Option("--meshcat", help="Stream the executed motion to a live meshcat "
                                                             "viewer (its URL is printed).")] = False,
+    recover: Annotated[bool, typer.Option("--recover", help="After a recoverable failure (object dropped, "
+                                                            "grasp lost, error beyond bound) replan from "
+                                                            "the estimated state and go on (also "
+                                                            "controller.recovery in the spec).")] = False,
     json_output: Annotated[bool, typer.Option("--json", help="Print the report as JSON.")] = False,
 ) -> None:
     """Execute a controller bundle in simulation under the supervisor; write report, plots and HTML."""
@@ -68,7 +72,7 @@ def run(
         if source.is_file():
             bundle = _bundle_from_spec(source, output, seed)
         options = RunOptions(seed=seed, vision=vision, no_vs=no_vs, grasp_mode=grasp, gui=gui, meshcat=meshcat,
-                             physics_hz=physics_hz, faults_file=faults)
+                             physics_hz=physics_hz, faults_file=faults, recover=True if recover else None)
 
         def on_viewer(url: str) -> None:
             err_console.print(f"live viewer at {url}", highlight=False)
@@ -98,6 +102,10 @@ def run(
             if o.position_error_m is not None:
                 console.print(f"  {o.name}: {o.position_error_m * 1e3:.2f} mm, {o.angle_error_rad * 57.29578:.2f}° "
                               "from its goal", highlight=False)
+        for a in report.attempts or []:
+            planning = "" if a.planning_time_s is None else f", replanned in {a.planning_time_s:.2f} s"
+            console.print(f"  recovery {a.index} after {a.cause.value} (segment {a.failed_segment}): "
+                          f"state {a.estimated_state}{planning}: {a.outcome}", highlight=False)
         if report.failure is not None:
             console.print(f"[bold red]failed[/] ({report.failure.cause.value}): {report.failure.message}",
                           highlight=False)

@@ -16,7 +16,13 @@
                      "task_error": null | {"position_m", "angle_rad"}}],
        "objects": [{"name", "position_error_m", "angle_error_rad"}],
        "timing": {"ticks", "simulated_s", "wall_s", "tick_p50_s", "tick_p95_s",
-                  "real_time_factor"}}
+                  "real_time_factor"},
+       "attempts": [{"index", "cause", "failed_segment", "t_start_s", "seed", "estimated_state",
+                     "planning_time_s", "outcome", "failure", "segments": [...]}]}
+
+  ``attempts`` is written only when recovery was on (``taskc run --recover``): one entry per
+  replan after a recoverable failure (:mod:`taskc.run.recovery`), its segments those of its
+  own plan (indexed from 0); ``segments`` are those of the first plan.
 
 * ``report.md``, the same content for a person (:func:`report_markdown`).
 
@@ -177,6 +183,24 @@ class RunSettings(_ReportModel):
     faults: list[Fault] = Field(default_factory=list, description="The faults injected.")
 
 
+class RecoveryAttempt(_ReportModel):
+    """One replan after a recoverable failure, and how its plan ran."""
+
+    index: int = Field(ge=1)
+    cause: Cause = Field(description="The failure that triggered the attempt.")
+    failed_segment: int | None = Field(ge=0, description="Where it happened: a segment of the first plan "
+                                       "(attempt 1) or of the previous attempt's plan.")
+    t_start_s: NonNegative
+    seed: int = Field(ge=0, description="The replan's seed: run seed * 1000 + index.")
+    estimated_state: str | None = Field(description="The graph state the estimate was projected on.")
+    planning_time_s: NonNegative | None = Field(description="Wall-clock time of the replan (s).")
+    outcome: Literal["succeeded", "failed", "unrecoverable"] = Field(
+        description="`succeeded`: its plan ran to the end; `failed`: it stopped on `failure`; "
+                    "`unrecoverable`: no plan could be made or run (`failure` says why).")
+    failure: Failure | None
+    segments: list[SegmentReport] = Field(default_factory=list)
+
+
 class RunReport(_ReportModel):
     """A run report: built by the runtime, written by :func:`write_report`, read by
     :func:`read_report`."""
@@ -189,6 +213,8 @@ class RunReport(_ReportModel):
     segments: list[SegmentReport]
     objects: list[ObjectReport]
     timing: Timing
+    attempts: list[RecoveryAttempt] | None = Field(
+        default=None, description="Recovery attempts (present when recovery was on).")
 
     @model_validator(mode="after")
     def _consistent(self) -> RunReport:
@@ -197,8 +223,12 @@ class RunReport(_ReportModel):
         indices = [segment.index for segment in self.segments]
         if indices != list(range(len(indices))):
             raise ValueError(f"segments must be indexed 0, 1, 2, ... in order, got {indices}")
-        if self.success and not all(segment.ok for segment in self.segments):
-            raise ValueError("a successful run has every segment `ok`")
+        last = self.segments if not self.attempts else self.attempts[-1].segments
+        if self.success and not all(segment.ok for segment in last):
+            raise ValueError("a successful run has every segment `ok` (after recovery: those of its last "
+                             "attempt)")
+        if self.success and self.attempts and self.attempts[-1].outcome != "succeeded":
+            raise ValueError("a successful run's last recovery attempt succeeded")
         names = [o.name for o in self.objects]
         if len(set(names)) != len(names):
             raise ValueError(f"objects are listed twice: {names}")
@@ -210,7 +240,8 @@ class RunReport(_ReportModel):
 
 def dumps(report: RunReport) -> str:
     """The canonical text of ``report.json``: indented JSON, floats rounded, declaration order."""
-    return json.dumps(rounded(report.model_dump(mode="json")), indent=2, ensure_ascii=False) + "\n"
+    document = report.model_dump(mode="json", exclude={"attempts"} if report.attempts is None else None)
+    return json.dumps(rounded(document), indent=2, ensure_ascii=False) + "\n"
 
 
 def write_report(directory: str | Path, report: RunReport) -> tuple[Path, Path]:
@@ -388,4 +419,25 @@ def report_markdown(report: RunReport) -> str:
         *_table(("figure", "value"), _timing_rows(report.timing)),
         "",
     ]
+    if report.attempts is not None:
+        lines += _attempt_lines(report.attempts, segment_header)
     return "\n".join(lines)
+
+
+def _attempt_lines(attempts: list[RecoveryAttempt], segment_header: tuple[str, ...]) -> list[str]:
+    """``## Recovery``: one row per attempt, then the segments each attempt's plan ran."""
+    lines = ["## Recovery", ""]
+    if not attempts:
+        return lines + ["Recovery was on; no recoverable failure happened.", ""]
+    rows = [(a.index, f"`{a.cause.value}`", "—" if a.failed_segment is None else a.failed_segment,
+             f"{a.t_start_s:.3f} s", "—" if a.estimated_state is None else f"`{_cell(a.estimated_state)}`",
+             "—" if a.planning_time_s is None else f"{a.planning_time_s:.2f} s", a.outcome,
+             "—" if a.failure is None else _cell(f"{a.failure.cause.value}: {a.failure.message}"))
+            for a in attempts]
+    lines += [*_table(("attempt", "after", "in segment", "at", "estimated state", "planning", "outcome",
+                       "failure"), rows), ""]
+    for a in attempts:
+        if a.segments:
+            lines += [f"### Attempt {a.index}: segments of its plan", "",
+                      *_table(segment_header, [_segment_row(s) for s in a.segments]), ""]
+    return lines

@@ -13,7 +13,9 @@
    dropout);
 4. the :class:`~taskc.run.supervisor.Supervisor` runs every segment; slips are applied
    when their grasp closes, drops when their segment reaches their fraction;
-5. the report (:mod:`taskc.run.report`) compares the simulated objects with the spec's
+5. with recovery on (``recover``, or the spec's ``controller.recovery.enabled``), a recoverable
+   failure is followed by replans from the estimated state (:mod:`taskc.run.recovery`);
+6. the report (:mod:`taskc.run.report`) compares the simulated objects with the spec's
    goal, and the plots and the HTML animation of the executed run are written.
 """
 
@@ -35,6 +37,7 @@ from taskc.run.report import (
     Failure,
     ObjectReport,
     PoseError,
+    RecoveryAttempt,
     RunReport,
     RunSettings,
     SegmentReport,
@@ -64,6 +67,8 @@ class RunOptions:
     position_tolerance_m: float = 5e-3
     angle_tolerance_rad: float = float(np.radians(3.0))
     supervisor: SupervisorSettings = field(default_factory=SupervisorSettings)
+    #: replan after a recoverable failure (None: the spec's ``controller.recovery.enabled``)
+    recover: bool | None = None
 
 
 @dataclass
@@ -275,6 +280,47 @@ def _segment_reports(log: RunLog) -> list[SegmentReport]:
     return out
 
 
+def _recovery_on(options: RunOptions, world: World) -> bool:
+    return world.spec.controller.recovery.enabled if options.recover is None else options.recover
+
+
+def _recover(world: World, graph, sim: Simulation, vision, supervisor: Supervisor, options: RunOptions,
+             out_dir: str | Path | None, on_record) -> tuple[RunLog, list]:
+    """Recovery attempts after the first run's failure (plans and bundles under ``out_dir/recovery``,
+    else a temporary directory); the merged log and the attempts."""
+    import tempfile
+
+    from taskc.run import recovery
+
+    settings = world.spec.controller.recovery
+    with contextlib.ExitStack() as stack:
+        work = Path(out_dir) / "recovery" if out_dir is not None else \
+            Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="taskc-recovery-")))
+
+        def on_tick(index: int, k: int) -> None:
+            if vision is not None:
+                vision.segment = -1  # dropout windows of the first plan's segments do not apply
+
+        context = recovery.RecoveryContext(
+            world, graph, sim, vision.poll if vision else (lambda t: []), use_vision=vision is not None,
+            seed=options.seed, attempts=settings.attempts, timeout_s=settings.timeout_s, work_dir=work,
+            supervisor_kwargs={"settings": options.supervisor, "on_tick": on_tick, "on_record": on_record})
+        attempts = recovery.recover(context, supervisor)
+    return recovery.merged_log(supervisor.log, attempts), attempts
+
+
+def _attempt_report(attempt) -> RecoveryAttempt:
+    failure = attempt.failure
+    return RecoveryAttempt(
+        index=attempt.index, cause=attempt.cause, failed_segment=attempt.failed_segment,
+        t_start_s=attempt.t_start, seed=attempt.seed, estimated_state=attempt.estimated_state,
+        planning_time_s=attempt.planning_time_s, outcome=attempt.outcome,
+        failure=None if failure is None else Failure(segment=failure.segment, cause=failure.cause,
+                                                     message=f"recovery attempt {attempt.index}: "
+                                                             f"{failure.message}"),
+        segments=[] if attempt.log is None else _segment_reports(attempt.log))
+
+
 def run_bundle(bundle_dir: str | Path, options: RunOptions | None = None, out_dir: str | Path | None = None,
                progress: Callable[[int, BundleSegment], None] | None = None,
                on_viewer: Callable[[str], None] | None = None) -> RunResult:
@@ -328,6 +374,9 @@ def run_bundle(bundle_dir: str | Path, options: RunOptions | None = None, out_di
                                 on_tick=on_tick, on_grasp=_slip_hook(sim, bundle, faults), on_record=on_record)
         loop_started, simulated_before = time.perf_counter(), sim.time
         log = supervisor.run(progress)
+        attempts = None
+        if _recovery_on(options, world):
+            log, attempts = _recover(world, graph, sim, vision, supervisor, options, out_dir, on_record)
         loop_wall = time.perf_counter() - loop_started
         wall = time.perf_counter() - started
         objects = _object_reports(world, sim)
@@ -359,11 +408,12 @@ def run_bundle(bundle_dir: str | Path, options: RunOptions | None = None, out_di
                              goal_angle_tolerance_rad=options.angle_tolerance_rad,
                              faults_file=None if options.faults_file is None else str(options.faults_file),
                              faults=faults),
-        segments=_segment_reports(log),
+        segments=_segment_reports(supervisor.log),
         objects=objects,
         timing=Timing(ticks=len(log.tick_wall_s), simulated_s=simulated, wall_s=wall,
                       tick_p50_s=float(np.percentile(ticks, 50)), tick_p95_s=float(np.percentile(ticks, 95)),
                       real_time_factor=simulated / loop_wall if loop_wall > 0 else 0.0),
+        attempts=None if attempts is None else [_attempt_report(a) for a in attempts],
     )
     files: dict[str, Path] = {}
     directory = None

@@ -112,14 +112,16 @@ class Supervisor:
     own rate and returns what arrived); ``on_tick(segment, k)`` hooks fault injection
     (drops) and progress, ``on_grasp(segment, gripper, object)`` slips, ``on_record(t, q)`` a live
     viewer (the executed configuration, about 25 times per simulated second).
-    ``use_vision=False`` is the ``--no-vs`` baseline.
+    ``use_vision=False`` is the ``--no-vs`` baseline. ``estimator``: one to go on with (a
+    recovery attempt keeps the run's estimator); by default a new one.
     """
 
     def __init__(self, world: World, graph, bundle: Bundle, sim: Simulation, vision: Callable[[float], list],
                  *, use_vision: bool = True, settings: SupervisorSettings | None = None,
                  on_tick: Callable[[int, int], None] | None = None,
                  on_grasp: Callable[[int, str, str], None] | None = None,
-                 on_record: Callable[[float, np.ndarray], None] | None = None):
+                 on_record: Callable[[float, np.ndarray], None] | None = None,
+                 estimator: Estimator | None = None):
         self.world, self.graph, self.bundle, self.sim = world, graph, bundle, sim
         self.vision = vision
         self.use_vision = use_vision
@@ -128,7 +130,7 @@ class Supervisor:
         self.on_grasp = on_grasp
         self.on_record = on_record
         self.robots = build_robots(bundle)
-        self.estimator = Estimator(world, graph, sim.q_index, use_vision=use_vision)
+        self.estimator = estimator or Estimator(world, graph, sim.q_index, use_vision=use_vision)
         self.guard = CommandGuard.for_joints(world, sim.commanded_joints)
         self.log = RunLog(guard=self.guard)
         self.dt = float(bundle.manifest.control.dt)
@@ -310,6 +312,10 @@ class Supervisor:
         for name, pose in self.sim.object_poses().items():
             self.world.set_object_pose(q, name, pose)
         return q
+
+    def record(self) -> None:
+        """Log the true configuration now if ``record_period_s`` has passed (outside the loop: recovery)."""
+        self._record()
 
     def _record(self, force: bool = False) -> None:
         if force or self.sim.time - self._last_record >= self.settings.record_period_s:

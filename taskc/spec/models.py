@@ -423,11 +423,21 @@ class PlannerSettings(StrictModel):
     placement_margin: float = Field(default=1e-4, ge=0)
 
 
+class RecoverySettings(StrictModel):
+    """Replanning when a run fails recoverably (``taskc run --recover`` turns it on too)."""
+
+    enabled: bool = Field(default=False, description="Replan from the estimated state after a recoverable "
+                          "failure (an object dropped, a grasp lost, a segment error beyond its bound).")
+    attempts: int = Field(default=3, ge=1, le=20, description="Replans allowed in one run.")
+    timeout_s: float = Field(default=10.0, gt=0, description="Planning budget of one replan (s).")
+
+
 class ControllerSettings(StrictModel):
     rate_hz: float = Field(default=500.0, gt=0)
     templates: str | None = Field(default=None, description="Template directory (default: the built-in ones).")
     visual_servoing: bool = True
     gains: dict[str, float] = Field(default_factory=dict, description="Per task type gain overrides.")
+    recovery: RecoverySettings = Field(default_factory=RecoverySettings)
 
 
 class Spec(StrictModel):

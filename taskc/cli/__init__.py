@@ -12,5 +12,6 @@ from taskc.cli import graph_commands  # noqa: F401
 from taskc.cli import compile_commands  # noqa: F401  (registers compile)
 from taskc.cli import plan_commands  # noqa: F401  (registers plan, check, bench)
 from taskc.cli import run_commands  # noqa: F401  (registers run)
+from taskc.cli import campaign_commands  # noqa: F401  (registers campaign)
 
 __all__ = ["app"]

@@ -77,13 +77,15 @@ def generated_schemas() -> dict[str, str]:
     from taskc.control.templates import TEMPLATE_SCHEMA_FILENAME, template_schema_text
     from taskc.plan import artifact
     from taskc.run import report
+    from taskc.run.fault_ranges import RANGES_SCHEMA_FILENAME, ranges_schema_text
     from taskc.run.faults import FAULTS_SCHEMA_FILENAME, faults_schema_text
 
     return {SCHEMA_FILENAME: schema_text(), TEMPLATE_SCHEMA_FILENAME: template_schema_text(),
             artifact.SCHEMA_FILENAME: artifact.plan_schema_text(),
             bundle.SCHEMA_FILENAME: bundle.bundle_schema_text(),
             FAULTS_SCHEMA_FILENAME: faults_schema_text(),
-            report.SCHEMA_FILENAME: report.report_schema_text()}
+            report.SCHEMA_FILENAME: report.report_schema_text(),
+            RANGES_SCHEMA_FILENAME: ranges_schema_text()}
 
 
 def _default_schema_dir(check: bool) -> Path:

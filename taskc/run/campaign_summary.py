@@ -136,9 +136,14 @@ def _error_plot(records: list[dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from taskc.run.runner import RunOptions
+
+    tolerance = RunOptions()
     figure, axes = plt.subplots(1, 2, figsize=(10, 4))
-    for axis, key, scale, unit in ((axes[0], "position_error_m", 1e3, "mm"),
-                                   (axes[1], "angle_error_rad", 180 / math.pi, "deg")):
+    for axis, key, scale, unit, bound in (
+            (axes[0], "position_error_m", 1e3, "mm", tolerance.position_tolerance_m),
+            (axes[1], "angle_error_rad", 180 / math.pi, "deg", tolerance.angle_tolerance_rad)):
+        axis.axvline(bound * scale, color="grey", linestyle="--", label="goal tolerance")
         for mode, label in MODES.items():
             values = np.sort([r[mode][key] * scale for r in records if r[mode][key] is not None])
             if len(values):

@@ -71,8 +71,9 @@ def test_leaf_is_kept(graph):
         check(world, result, [(c, None) for c in target.constraints] + approach.split_leaf(rhs))
         assert np.allclose(approach.leaf_of(result.q), rhs, atol=1e-4)
         assert np.allclose(world.object_pose(result.q, "box").translation, [0.45, -0.15, 0.0251], atol=1e-4)
-    # and another leaf: the box elsewhere on the table, turned
-    other = rhs + np.array([0.1, 0.2, 1.0])
+    # and another leaf: the box elsewhere on the table, turned (its whole bottom on the table: the
+    # centre 0.2 m off the polygon's long axis; 0.3 m, on the edge, overhangs and is no placement)
+    other = rhs + np.array([0.1, 0.1, 1.0])
     result = projector.project(q0, approach.constraints_with_rhs(other), rng=rng, restarts=30)
     check(world, result, approach.constraints_with_rhs(other))
     assert np.allclose(approach.leaf_of(result.q), other, atol=1e-4)

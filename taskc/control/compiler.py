@@ -71,13 +71,15 @@ from taskc.control.templates import (
 )
 from taskc.control.visibility import ENVIRONMENT, VisibilityChecker, cameras, tags
 from taskc.errors import CompileError
+from taskc.graph.tolerances import CONTACT_DISTANCE, PolygonEdges, contact_radius
 from taskc.plan.artifact import Plan, PlanSegment, read_plan, resolve_spec
 from taskc.world import World
 
 #: Residual (m, rad) under which a gripper is taken to coincide with a handle (geometric roles).
 GRASP_TOLERANCE = 2e-3
-#: Distance (m) under which an object surface is taken to lie on a support surface.
-CONTACT_TOLERANCE = 5e-3
+#: Distance (m) under which an object surface is taken to lie on a support surface (one definition,
+#: shared with the planner's placement test: :data:`taskc.graph.tolerances.CONTACT_DISTANCE`).
+CONTACT_TOLERANCE = CONTACT_DISTANCE
 #: Largest joint gap (rad or m) to the segment's first reference that a runtime accepts at entry. Visual
 #: servoing moves the arm off the plan by design (a box slipped 1 cm / 8 deg in the hand turns the wrist
 #: by 0.26 rad when the lift brings it back onto the plan); half a radian still catches a segment that
@@ -199,11 +201,18 @@ def segment_roles(world: World, seg: SegmentPath, graph=None) -> Roles:
 
 
 def placement_of(world: World, q: np.ndarray, obj: str):
-    """``(object surface, support surface, distance)`` of the support containing the object's contact centre."""
+    """``(object surface, support surface, distance)`` of the support the object lies on, or None.
+
+    The planner's test (:mod:`taskc.graph.tolerances`): the object surface faces the support,
+    its centre lies in the support polygon shrunk by the object polygon's radius, both within
+    :data:`CONTACT_TOLERANCE` (the height above the support and the excess outside the
+    shrunk polygon); the closest support in height wins.
+    """
     world.forward(q)
     best = None
     for so in world.objects[obj].surfaces:
         T_o = world.data.oMf[world.surfaces[so].frame_id]
+        margin = contact_radius(world.surfaces[so].vertices_2d)
         for name, support in world.surfaces.items():
             if support.owner == obj:
                 continue
@@ -213,7 +222,7 @@ def placement_of(world: World, q: np.ndarray, obj: str):
             facing = float(local.rotation[2, 2])
             if facing > -0.99 or height < -CONTACT_TOLERANCE:
                 continue
-            if not _inside(support.vertices_2d, local.translation[:2]):
+            if not _inside(support.vertices_2d, local.translation[:2], margin):
                 continue
             if best is None or abs(height) < best[2]:
                 best = (so, name, abs(height))
@@ -222,12 +231,9 @@ def placement_of(world: World, q: np.ndarray, obj: str):
     return best
 
 
-def _inside(vertices: np.ndarray, point: np.ndarray) -> bool:
-    for i in range(len(vertices)):
-        a, b = vertices[i], vertices[(i + 1) % len(vertices)]
-        if (b[0] - a[0]) * (point[1] - a[1]) - (b[1] - a[1]) * (point[0] - a[0]) < -1e-9:
-            return False
-    return True
+def _inside(vertices: np.ndarray, point: np.ndarray, margin: float) -> bool:
+    """``point`` within :data:`CONTACT_TOLERANCE` of the polygon ``vertices`` shrunk by ``margin``."""
+    return PolygonEdges(vertices).excess(point, margin)[0] <= CONTACT_TOLERANCE
 
 
 # --------------------------------------------------------------------------- sampling

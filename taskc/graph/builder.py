@@ -29,6 +29,7 @@ import pinocchio as pin
 from taskc.errors import GraphError
 from taskc.graph.constraints import Constraint, Placement, RelativePose, _SurfacePair
 from taskc.graph.graph import ConstraintGraph, State, Transition
+from taskc.graph.tolerances import PolygonEdges, contact_radius
 from taskc.spec.rules import allowed_grasps
 
 # --------------------------------------------------------------------------- spec locations
@@ -157,9 +158,12 @@ class GraphBuilder:
         pairs = []
         for name in world.objects[obj].surfaces:
             surface = world.surfaces[name]
+            margin = contact_radius(surface.vertices_2d)
             for support in supports:
+                if margin > PolygonEdges(support.vertices_2d).inradius():
+                    continue  # the object polygon cannot lie inside this support in any pose
                 pairs.append(_SurfacePair(name, support.name, surface.frame_id, support.frame_id,
-                                          support.vertices_2d, support.owner is not None))
+                                          support.vertices_2d, support.owner is not None, margin))
         return pairs
 
     def placement(self, obj: str) -> Placement:
@@ -169,8 +173,9 @@ class GraphBuilder:
             if not pairs:
                 index = [o.name for o in self.world.spec.objects].index(obj)
                 raise GraphError(f"{spec_location(self.world, ('objects', index))}: object `{obj}` has no contact "
-                                 "surface that can rest on an environment surface, so it can be neither placed "
-                                 "nor released (add `contact_surfaces` to it and to `environment`)")
+                                 "surface that can rest on an environment surface (or each is wider than every "
+                                 "support: its whole polygon must fit inside one), so it can be neither "
+                                 "placed nor released (add `contact_surfaces` to it and to `environment`)")
             self._register(Placement(name, self.model, obj, pairs, self.settings.placement_margin))
         return self.constraints[name]
 

@@ -32,6 +32,8 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from taskc.graph.tolerances import PolygonEdges, satisfied
+
 LOCAL = pin.ReferenceFrame.LOCAL
 
 #: Rotation of pi about x: turns a surface frame (z out of its owner) into one whose z points into it.
@@ -103,7 +105,7 @@ class Constraint:
         return self.value(q).copy()
 
     def satisfied(self, q: np.ndarray, threshold: float = 1e-4, rhs: np.ndarray | None = None) -> bool:
-        return bool(np.linalg.norm(self.error(q, rhs)) < threshold)
+        return satisfied(float(np.linalg.norm(self.error(q, rhs))), threshold)
 
     def to_json(self) -> dict:
         return {"name": self.name, "kind": self.kind, "dim": self.dim, "leaf": self.is_leaf}
@@ -191,23 +193,23 @@ class RelativePose(Constraint):
 
 
 class _SurfacePair:
-    """An object contact polygon (frame ``o``) on a support polygon (frame ``e``, vertices ``polygon``)."""
+    """An object contact polygon (frame ``o``) on a support polygon (frame ``e``, vertices ``polygon``).
+
+    ``margin`` (metres) shrinks the support polygon for the object's centre: the object
+    polygon's radius (:func:`~taskc.graph.tolerances.contact_radius`), so that the whole
+    object polygon lies on the support, not only its centre.
+    """
 
     def __init__(self, object_surface: str, support_surface: str, frame_o: int, frame_e: int,
-                 polygon: np.ndarray, support_moves: bool):
+                 polygon: np.ndarray, support_moves: bool, margin: float = 0.0):
         self.object_surface = object_surface
         self.support_surface = support_surface
         self.frame_o = frame_o
         self.frame_e = frame_e
         self.support_moves = support_moves
-        polygon = np.asarray(polygon, dtype=float)
-        edges = np.roll(polygon, -1, axis=0) - polygon
-        normals = np.column_stack([edges[:, 1], -edges[:, 0]])  # outward for a counter-clockwise polygon
-        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-        self.polygon = polygon
-        self.edge_normals = normals
-        self.edge_offsets = np.einsum("ij,ij->i", normals, polygon)
-        self._edges = [(float(n[0]), float(n[1]), float(c)) for n, c in zip(normals, self.edge_offsets, strict=False)]
+        self.edges = PolygonEdges(polygon)
+        self.polygon = self.edges.vertices
+        self.margin = float(margin)
 
     def relative(self, model, data):
         """``M = T_world_e^{-1} T_world_o · FLIP`` and the body-twist Jacobian of ``M`` (6, nv).
@@ -224,19 +226,9 @@ class _SurfacePair:
         return M, J
 
     def outside(self, xy) -> tuple[float, np.ndarray | None]:
-        """How far the point ``xy`` is outside the support polygon (0 inside) and its gradient.
-
-        The largest signed distance to an edge line: 0 exactly when inside, the
-        distance to the nearest edge line when outside (piecewise linear, exact in
-        the edge regions, a lower bound near the corners). The gradient is None inside.
-        """
-        x, y = float(xy[0]), float(xy[1])
-        best, best_k = 0.0, -1
-        for k, (nx, ny, c) in enumerate(self._edges):
-            signed = nx * x + ny * y - c
-            if signed > best:
-                best, best_k = signed, k
-        return best, (None if best_k < 0 else self.edge_normals[best_k])
+        """How far the centre ``xy`` is outside the support polygon shrunk by the margin, and its
+        gradient (None inside): :meth:`~taskc.graph.tolerances.PolygonEdges.excess`."""
+        return self.edges.excess(xy, self.margin)
 
 
 class Placement(Constraint):
@@ -252,8 +244,10 @@ class Placement(Constraint):
     the placement margin, or margin + preplacement distance for a preplacement),
     with opposite normals (``R`` is a rotation about z exactly when the x, y
     components of its rotation vector vanish), and the object polygon's centre
-    (its frame origin) is inside the support polygon (``outside`` is 0 inside,
-    the distance to the nearest edge line outside). Jacobian: with ``(v, w)`` the
+    (its frame origin) is inside the support polygon shrunk by the object polygon's
+    radius, so that the whole object polygon lies on the support in any yaw
+    (``outside`` is 0 inside, the distance to the nearest shrunk edge line outside;
+    :mod:`taskc.graph.tolerances`). Jacobian: with ``(v, w)`` the
     body twist of ``M``, ``dp = R v`` and ``dlog3 = Jlog3(R) w``.
 
     With several candidate pairs (several object surfaces or supports), the pair

@@ -29,6 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from taskc.graph.constraints import update_kinematics
+from taskc.graph.tolerances import satisfied
 from taskc.plan.context import PlanningContext
 from taskc.plan.validation import grasp_key
 from taskc.world import World
@@ -96,6 +97,9 @@ class Leaf:
         self._newton_items = [(c, rhs) for c, rhs in self.items
                               if not context.preserved(c, key, lambda c=c: self._preserved(c))]
         self.needs_projection = bool(self._newton_items)
+        # The constraints follow() keeps constant still count in the residual the checker measures
+        # (their error at q0): Newton stops when the whole stack is below the threshold.
+        self._constant_sq = self._constant_error_sq(key, context) if self.needs_projection else 0.0
         self._attached = [(frame, relative, qs, world.objects[name].v_slice)
                           for name, (frame, relative, qs) in self._relative.items()]
         self._attached_action = [(frame, relative.inverse().toActionMatrix(), v_slice)
@@ -134,6 +138,20 @@ class Leaf:
                 return False
             return not any(p.support_moves for p in placement.pairs)
         return False
+
+    def _constant_error_sq(self, key, context) -> float:
+        """Squared norm, at ``q0``, of the errors of the constraints Newton leaves out."""
+        constant = [(c, rhs) for c, rhs in self.items
+                    if context.preserved(c, key, lambda c=c: self._preserved(c))]
+        if not constant:
+            return 0.0
+        update_kinematics(self.model, self.data, self.q0)
+        errors = [c.difference(c.compute(self.data)[0], rhs) for c, rhs in constant]
+        return float(sum(e @ e for e in errors))
+
+    def _holds(self, newton_norm: float) -> bool:
+        """The whole leaf's residual (Newton's part and the constant part) passes the threshold."""
+        return satisfied(math.sqrt(newton_norm * newton_norm + self._constant_sq), self.threshold)
 
     # ---------------------------------------------------------------- evaluation
 
@@ -174,7 +192,7 @@ class Leaf:
         iterations = self.max_iterations if max_iterations is None else max_iterations
         norm, e, J = self._stack(q)
         for _ in range(iterations):
-            if norm < self.threshold:
+            if self._holds(norm):
                 return q, True
             Jr = J.take(self._robot_v_index, axis=1)
             A = Jr @ Jr.T
@@ -196,7 +214,7 @@ class Leaf:
                 # no descent along the Newton direction: stuck (a local minimum, a limit)
                 return q, False
             q, norm, e, J = candidate, new_norm, new_e, new_J
-        return q, norm < self.threshold
+        return q, self._holds(norm)
 
     def _stack(self, q):
         """(error norm, stacked error, effective Jacobian) of the constraints Newton must solve,

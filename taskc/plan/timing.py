@@ -27,6 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from taskc.errors import PlanningError
+from taskc.graph.tolerances import exceeds, satisfied
 from taskc.world import World
 
 
@@ -147,6 +149,27 @@ def _limit_ratio(piece: TimedPiece, vmax, amax) -> float:
     return max(rv, math.sqrt(ra))
 
 
+def _on_leaf(leaf, q: np.ndarray, t: float, movable: bool = True) -> np.ndarray:
+    """``q`` (interpolated, objects following) on ``leaf`` under the checker's own test.
+
+    A stored sample must satisfy what ``taskc check`` verifies: the leaf's stacked
+    residual below its threshold (:func:`~taskc.graph.tolerances.satisfied`). A projected
+    piece is projected at the sample, with four times the iterations if the first try
+    stalls (unless ``movable`` is False: a piece's ends are kept); a sample that still
+    fails is refused (a PlanningError), never stored.
+    """
+    if satisfied(leaf.residual(q), leaf.threshold):
+        return q
+    if leaf.needs_projection and movable:
+        for iterations in (None, 4 * leaf.max_iterations):
+            q, _ = leaf.project(q, iterations)
+            if satisfied(leaf.residual(q), leaf.threshold):
+                return q
+    raise PlanningError(f"timing transition `{leaf.transition.name}`: the sample at t={t:.4f}s of a "
+                        f"piece leaves its leaf (error {exceeds(leaf.residual(q), leaf.threshold)}); "
+                        "plan again with another seed")
+
+
 def _sample(world, leaf, qs, ss, tangents, profile: Profile, max_dt: float) -> TimedPiece:
     model = world.model
     T = profile.duration
@@ -166,20 +189,17 @@ def _sample(world, leaf, qs, ss, tangents, profile: Profile, max_dt: float) -> T
     last = len(qs) - 1
     for i, t in enumerate(times):
         s, sdot = profile.at(float(t))
-        if i == 0:
-            out_q[i] = qs[0]
-            continue
-        if i == len(times) - 1:
-            out_q[i] = qs[-1]
+        if i == 0 or i == len(times) - 1:  # the piece's ends: nodes, shared with its neighbours
+            out_q[i] = qs[0] if i == 0 else qs[-1]
+            if leaf is not None:
+                _on_leaf(leaf, out_q[i], float(t), movable=False)
             continue
         k = int(np.clip(np.searchsorted(ss, s, side="right") - 1, 0, last - 1))
         span = ss[k + 1] - ss[k]
         alpha = 0.0 if span <= 0 else (s - ss[k]) / span
         q = pin.interpolate(model, qs[k], qs[k + 1], float(np.clip(alpha, 0.0, 1.0)))
         if leaf is not None:
-            q = leaf.follow(q)
-            if leaf.needs_projection and leaf.residual(q) >= leaf.threshold:
-                q, _ = leaf.project(q)
+            q = _on_leaf(leaf, leaf.follow(q), float(t))
         out_q[i] = q
         tangent = (1 - alpha) * tangents[k] + alpha * tangents[k + 1]
         out_v[i] = sdot * tangent

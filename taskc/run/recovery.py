@@ -4,13 +4,16 @@ When the supervisor stops on a recoverable failure (:data:`RECOVERABLE`: an obje
 gripper closed on nothing, a segment's error beyond its bound, a segment's entry check), each
 attempt ``n = 1, 2, ...`` (at most ``controller.recovery.attempts``):
 
-1. **stops safely**: the robot holds its measured joints (zero velocity); the gripper that lost
-   its object (or closed on nothing) opens and the object is released in the estimator;
+1. **stops safely**: the gripper that lost its object (or closed on nothing) opens and the object
+   is released in the estimator; after a drop the arm brakes to rest in ``BRAKE_S`` while lifting
+   the gripper ``LIFT_M`` (stopping dead, the fingers strike the object still moving between
+   them and tip it over: seen on half the seeds), otherwise it holds its measured joints;
 2. **estimates**: the robot holds still ``SETTLE_S`` (the dropped object comes to rest), then up
    to ``DETECTION_WAIT_S`` more for a detection of every object concerned (the estimator's
    ``q_measured``: robot from the encoders, objects from vision). When one is not seen (a wrist
    camera centimetres above it sees its tag cut by the image border) the arm backs off until its
-   camera looks at where the object was lost from ``LOOK_DISTANCE_M`` away (:func:`_back_off`),
+   camera looks at where the object was lost from ``LOOK_DISTANCE_M`` away
+   (:func:`taskc.run.recovery_motions.look_at`),
    and looks again as long. An object no
    camera sees then is unrecoverable (``vision_lost``);
 3. **projects** ``q_measured`` on the closest state of the *whole* graph (the estimator's
@@ -40,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
+from taskc.run import recovery_motions as motions
 from taskc.run.report import FailureCause
 from taskc.run.sim import JointCommand
 from taskc.run.supervisor import Failure, RunLog, Supervisor
@@ -49,6 +53,10 @@ RECOVERABLE = frozenset({FailureCause.OBJECT_DROPPED, FailureCause.OBJECT_LEFT_B
                          FailureCause.ERROR_BEYOND_BOUND, FailureCause.ENTRY_CHECK_FAILED})
 SETTLE_S = 0.3
 DETECTION_WAIT_S = 1.0
+#: When an object drops: the arm brakes (joint velocities to zero, linearly, in this time, s) and
+#: lifts its gripper (m) at once, so that the fingers do not strike the falling object.
+BRAKE_S = 0.3
+LIFT_M = 0.08
 #: When a lost object is not seen: its arm's camera backs off to look at where it was lost from
 #: this distance (m), in this time (s), and looks again.
 LOOK_DISTANCE_M = 0.25
@@ -143,6 +151,8 @@ def estimate_after_failure(context: RecoveryContext, supervisor: Supervisor, fai
     segment = supervisor.bundle.segments[failure.segment]
     lost_at = {o: world.object_pose(estimator.q_measured, o).translation.copy() for o in supervisor.held}
     wanted = _release_lost(supervisor, failure, segment)
+    if failure.cause == FailureCause.OBJECT_DROPPED and segment.roles.held_at_start:
+        motions.brake_and_lift(_arm(context, supervisor), segment.roles.held_at_start[0][0], LIFT_M, BRAKE_S)
     if segment.roles.object is not None:
         wanted.add(segment.roles.object)
     holding = sorted(set(supervisor.held) - wanted)
@@ -154,7 +164,8 @@ def estimate_after_failure(context: RecoveryContext, supervisor: Supervisor, fai
         unseen = _wait_for_detections(context, supervisor, wanted)
         gripper = segment.roles.gripper or next((g for g, _ in segment.roles.held_at_start), None)
         lost = sorted(unseen & set(lost_at))
-        if lost and gripper is not None and _back_off(context, supervisor, gripper, lost_at[lost[0]]):
+        if lost and gripper is not None and motions.look_at(_arm(context, supervisor), gripper,
+                                                            lost_at[lost[0]], LOOK_DISTANCE_M, BACK_OFF_S):
             unseen = _wait_for_detections(context, supervisor, unseen)
         if unseen:
             raise Unrecoverable(FailureCause.VISION_LOST, f"`{sorted(unseen)[0]}` seen by no camera for "
@@ -197,6 +208,18 @@ def _release_lost(supervisor: Supervisor, failure: Failure, segment) -> set[str]
     return lost
 
 
+def _arm(context: RecoveryContext, supervisor: Supervisor) -> motions.ArmMotion:
+    """The run's arms, moved through the supervisor's guard, estimating and recording each tick."""
+
+    def tick(t: float) -> None:
+        observations = context.vision(t) if context.use_vision else []
+        supervisor.estimator.update(t, context.sim.measure().positions, observations, [])
+        supervisor.record()
+
+    return motions.ArmMotion(context.world, context.sim, supervisor.guard, supervisor.dt,
+                             supervisor.estimator.q_measured, tick)
+
+
 def _hold_still(context: RecoveryContext, supervisor: Supervisor, duration_s: float,
                 until: Callable[[object], bool] | None = None) -> None:
     """Hold the measured joints for ``duration_s``, estimating (no projection) and recording,
@@ -227,57 +250,6 @@ def _wait_for_detections(context: RecoveryContext, supervisor: Supervisor, wante
     if missing:
         _hold_still(context, supervisor, DETECTION_WAIT_S, all_seen)
     return missing
-
-
-def _back_off(context: RecoveryContext, supervisor: Supervisor, gripper: str, look_at: np.ndarray) -> bool:
-    """Move the arm of ``gripper`` so that its camera looks at ``look_at`` (world, m) from
-    ``LOOK_DISTANCE_M`` along its optical axis, orientation kept, in ``BACK_OFF_S``: a wrist
-    camera centimetres above a dropped object sees its tag cut by the image border.
-
-    The joint target solves ``p_camera(q) = look_at - d z_camera(q0)``, ``R_camera(q) =
-    R_camera(q0)`` by damped Gauss-Newton on the arm's joints (world model, frame Jacobian in
-    world-aligned axes); the joints follow ``q0 + s(t)(q1 - q0)``, ``s = (1 - cos(pi t / T)) / 2``
-    (rest to rest), through the command guard. False when the arm has no camera.
-    """
-    import pinocchio as pin
-
-    world, sim = context.world, context.sim
-    robot = gripper.split("/", 1)[0]
-    spec_robot = next(r for r in world.spec.robots if r.name == robot)
-    if spec_robot.camera is None:
-        return False
-    frame = world.frame_id(f"{robot}/{spec_robot.camera.name}")
-    q0 = supervisor.estimator.q_measured.copy()
-    q0[sim.q_index] = sim.measure().positions
-    arm = np.array([i for i in world.robot_q[robot] if i not in world.locked_q], dtype=int)
-    data = world.model.createData()
-    pin.framesForwardKinematics(world.model, data, q0)
-    rotation = data.oMf[frame].rotation.copy()
-    target = pin.SE3(rotation, np.asarray(look_at) - LOOK_DISTANCE_M * rotation[:, 2])
-    q1 = q0.copy()
-    for _ in range(100):
-        pin.framesForwardKinematics(world.model, data, q1)
-        current = data.oMf[frame]
-        error = np.concatenate([target.translation - current.translation,
-                                pin.log3(target.rotation @ current.rotation.T)])
-        if np.linalg.norm(error) < 1e-6:
-            break
-        J = pin.computeFrameJacobian(world.model, data, q1, frame, pin.LOCAL_WORLD_ALIGNED)[:, arm]
-        q1[arm] += J.T @ np.linalg.solve(J @ J.T + 1e-4 * np.eye(6), error)
-        q1[arm] = np.clip(q1[arm], world.lower[arm], world.upper[arm])
-    rows = np.array([sim.joint_names.index(n) for n in sim.commanded_joints], dtype=int)
-    start, goal = q0[sim.q_index[rows]], q1[sim.q_index[rows]]
-    ticks = round(BACK_OFF_S / supervisor.dt)
-    for k in range(1, ticks + 1):
-        s = 0.5 * (1.0 - np.cos(np.pi * k / ticks))
-        rate = 0.5 * np.pi / BACK_OFF_S * np.sin(np.pi * k / ticks)
-        positions, velocities = supervisor.guard.apply(start + s * (goal - start), rate * (goal - start))
-        sim.apply(JointCommand(positions, velocities))
-        sim.step(supervisor.dt)
-        observations = context.vision(sim.time)
-        supervisor.estimator.update(sim.time, sim.measure().positions, observations, [])
-        supervisor.record()
-    return True
 
 
 def _replan(context: RecoveryContext, q: np.ndarray, state: str, attempt: Attempt):

@@ -122,7 +122,10 @@ class SimSettings:
     ``velocity_gain``: the motors' ``kp`` and ``kd`` (module docstring). Blow-up bounds:
     ``max_joint_speed`` (rad/s or m/s), ``max_object_speed`` (m/s), ``max_object_spin`` (rad/s).
     ``joint_offsets``: calibration errors, ``"<robot>/<joint>" -> offset``: when the runtime
-    commands or measures ``q``, the simulated joint is at ``q + offset``.
+    commands or measures ``q``, the simulated joint is at ``q + offset``. ``finger_speed``:
+    the fingers' speed cap (m/s or rad/s, below the URDF's own limit where lower), a real
+    hand's (the Franka Hand's fingers move at 0.05 m/s): opening at the URDF's 0.2 m/s
+    released a squeezed box with a kick of 5 mm and more (box flip, seed 6).
     """
 
     physics_hz: float = 1000.0
@@ -136,10 +139,13 @@ class SimSettings:
     max_object_speed: float = 100.0
     max_object_spin: float = 1000.0
     joint_offsets: dict[str, float] = field(default_factory=dict)
+    finger_speed: float = 0.05
 
     def __post_init__(self):
         if not self.physics_hz > 0:
             raise SimulationError(f"physics_hz must be > 0, got {self.physics_hz}")
+        if not self.finger_speed > 0:
+            raise SimulationError(f"finger_speed must be > 0, got {self.finger_speed}")
         if self.grasp_mode not in ("friction", "fixed"):
             raise SimulationError(
                 f"grasp_mode must be `friction` or `fixed`, got `{self.grasp_mode}`"
@@ -467,7 +473,7 @@ class Simulation:
         self._drive_fingers(info)
 
     def _drive_fingers(self, gripper: _Gripper) -> None:
-        """Send ``gripper``'s finger targets, the speed capped at the fingers' URDF limit."""
+        """Send ``gripper``'s finger targets, the speed capped at the fingers' URDF limit and ``finger_speed``."""
         for k in gripper.joints:
             joint = self._joints[k]
             pybullet.setJointMotorControl2(
@@ -476,7 +482,7 @@ class Simulation:
                 pybullet.POSITION_CONTROL,
                 targetPosition=self._targets[k] + joint.offset,
                 force=min(joint.effort, UNLIMITED_EFFORT),
-                maxVelocity=joint.max_velocity,
+                maxVelocity=min(joint.max_velocity, self.settings.finger_speed),
                 positionGain=self.settings.position_gain,
                 velocityGain=self.settings.velocity_gain,
                 physicsClientId=self.client,

@@ -256,9 +256,17 @@ def _one_blas_thread() -> Iterator[None]:
                 os.environ[name] = value
 
 
+def _worker_ignores_ctrl_c() -> None:
+    """Pool initializer: Ctrl-C is the parent's to handle (it stops the workers itself)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def run_local(jobs: list[TrialJob], workers: int, on_result: OnResult) -> None:
     """The jobs on a process pool of ``workers`` spawned processes; each result handed to
-    ``on_result`` as it finishes. On Ctrl-C pending trials are cancelled (finished ones are kept)."""
+    ``on_result`` as it finishes. On Ctrl-C (or any error) the trials not finished are
+    abandoned and the workers stopped at once; the finished ones have been handed over."""
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
@@ -269,15 +277,22 @@ def run_local(jobs: list[TrialJob], workers: int, on_result: OnResult) -> None:
             on_result(run_trial(job))
         return
     with _one_blas_thread():
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=_worker_ignores_ctrl_c)
     try:
         pending = {pool.submit(run_trial, job) for job in jobs}
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for future in done:
                 on_result(future.result())
-    finally:
+    except BaseException:
+        # Python < 3.14 has no ProcessPoolExecutor.terminate_workers(): stop the running trials
+        # through the pool's processes, or shutdown would wait for them to finish.
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.terminate()
         pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
 
 
 def run_ray(jobs: list[TrialJob], address: str | None, on_result: OnResult) -> None:

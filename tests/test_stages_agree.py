@@ -113,6 +113,69 @@ def test_the_checker_refuses_a_sample_just_over_the_threshold_and_says_by_how_mu
     assert float(printed.group(1)) > float(printed.group(2))
 
 
+def test_inradius_is_the_largest_margin_a_polygon_can_take():
+    rectangle = PolygonEdges(np.array([[0.2, -0.6], [0.8, -0.6], [0.8, 0.6], [0.2, 0.6]]))
+    assert rectangle.inradius() == pytest.approx(0.3)
+    triangle = PolygonEdges(np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]))
+    assert triangle.inradius() == pytest.approx((2 - np.sqrt(2)) / 2)  # the incircle's radius
+    centre = np.array([0.5, 0.0])
+    assert rectangle.excess(centre, 0.3 - 1e-9)[0] == 0.0 < rectangle.excess(centre, 0.3 + 1e-6)[0]
+
+
+# ------------------------------------------------------------------------------ checker collisions
+
+
+@pytest.mark.parametrize("example", ["panda_pick_place", "hpp_panda_box", "dual_panda_box_flip"])
+def test_the_broad_phase_gives_coal_s_answer_on_every_pair(example):
+    """The checker's sample test (sphere bounds, then coal) equals coal on every pair."""
+    from taskc.plan.context import PlanningContext
+    from taskc.plan.validation import PathValidator
+
+    world = build_world(SPECS / f"{example}.yaml")
+    validator = PathValidator(PlanningContext(world), 0.01)
+    every = np.arange(len(world.collision_model.collisionPairs))
+    rng = np.random.default_rng(5)
+    q0 = world.initial_configuration()
+    answers = []
+    for _ in range(300):
+        q = world.random_configuration(rng)
+        for info in world.objects.values():
+            q[info.q_slice] = q0[info.q_slice]
+        free = validator.pair_lower_bounds(q, every) is not None
+        assert free == world.is_collision_free(q)
+        answers.append(free)
+    assert any(answers) and not all(answers)  # both answers were exercised
+
+
+def _crossing(world, rng) -> tuple[np.ndarray, np.ndarray]:
+    """Two collision-free configurations whose straight interpolation goes deep into a collision."""
+    q0 = world.initial_configuration()
+    for _ in range(20000):
+        qa = world.random_configuration(rng)
+        qa[world.objects["cube"].q_slice] = q0[world.objects["cube"].q_slice]
+        qb = qa.copy()
+        qb[:7] += rng.normal(scale=0.4, size=7)
+        if not (world.within_limits(qb) and world.is_collision_free(qa) and world.is_collision_free(qb)):
+            continue
+        if not any(world.is_collision_free(pin.interpolate(world.model, qa, qb, s)) for s in (0.4, 0.5, 0.6)):
+            return qa, qb
+    raise AssertionError("no crossing pair found")
+
+
+def test_the_checker_finds_a_collision_between_two_free_samples(pick_place, pick_place_plan):
+    """Bounds certify pairs between samples; the pair that collides is not certified, and found."""
+    world, graph = pick_place
+    qa, qb = _crossing(world, np.random.default_rng(3))
+    plan = pick_place_plan.model_copy(deep=True)
+    segment = plan.segments[0]  # free motion: the cube stays where qa and qb keep it
+    k = len(segment.q) // 2
+    segment.q[k], segment.q[k + 1] = qa, qb
+    violations = PlanChecker(world, graph, plan).run()
+    between = [v for v in violations if v.kind == "collision" and "between samples" in v.message]
+    assert between and between[0].t == pytest.approx(segment.times[k])
+    assert not [v for v in violations if v.kind == "collision" and "between" not in v.message]
+
+
 # ------------------------------------------------------------------------------ the property
 
 

@@ -77,7 +77,20 @@ def check(
     from taskc.plan.check import check_plan
 
     with guarded(json_output):
-        violations, info = check_plan(plan_file, fine_step)
+        if json_output:
+            violations, info = check_plan(plan_file, fine_step)
+        else:
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+            with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                          TimeElapsedColumn(), console=err_console, transient=True) as bar:
+                task = bar.add_task("loading the spec", total=None)
+
+                def progress(done, total, segment):
+                    bar.update(task, completed=done, total=total,
+                               description=f"checking segments ({segment.kind} done)")
+
+                violations, info = check_plan(plan_file, fine_step, progress)
         if json_output:
             print_json({"ok": not violations, "violations": [v.to_json() for v in violations], **info})
         elif violations:

@@ -31,6 +31,8 @@ the planner emits passes ``taskc check`` and ``taskc compile`` by construction:
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 #: Metres: a held object whose contact polygon is this close to a support (height and
@@ -86,12 +88,18 @@ class PolygonEdges:
     def inradius(self) -> float:
         """The largest margin that leaves the shrunk polygon non-empty (Chebyshev radius).
 
-        Linear programme: maximise ``r`` subject to ``n_k . x + r <= c_k`` for every edge.
+        The linear programme ``max r`` subject to ``n_k . x + r <= c_k`` has an optimal
+        vertex where three constraints are tight: solve each triple of edges' 3 x 3 system and
+        keep the largest feasible ``r`` (polygons have a handful of edges).
         """
-        from scipy.optimize import linprog
-
         count = len(self.offsets)
-        a_ub = np.column_stack([self.normals, np.ones(count)])
-        result = linprog([0.0, 0.0, -1.0], A_ub=a_ub, b_ub=self.offsets,
-                         bounds=[(None, None), (None, None), (0.0, None)], method="highs")
-        return float(result.x[2]) if result.success else 0.0
+        rows = np.column_stack([self.normals, np.ones(count)])
+        best = 0.0
+        for triple in itertools.combinations(range(count), 3):
+            a = rows[list(triple)]
+            if abs(np.linalg.det(a)) < 1e-12:
+                continue
+            x = np.linalg.solve(a, self.offsets[list(triple)])
+            if x[2] > best and np.all(rows @ x <= self.offsets + 1e-12):
+                best = float(x[2])
+        return best

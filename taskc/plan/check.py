@@ -5,20 +5,30 @@ hash must match) and checks, on the samples of every segment:
 
 * **constraints**: the segment's transition's path constraints, and its leaf
   constraints with the right-hand side of the segment's first sample, hold
-  (error <= the spec's ``error_threshold``, 1e-4 by default);
+  (error below the spec's ``error_threshold``, 1e-4 by default: the planner's own test,
+  :func:`taskc.graph.tolerances.satisfied`);
 * **leaf**: objects not grasped in the transition's containing state do not move;
   grasped objects keep their pose in their gripper (same threshold, on the
   SE(3) log of the drift);
-* **collision**: between successive samples the trajectory (robot joints
-  interpolated, objects following the leaf) is checked at a resolution of
-  ``fine_step`` (default half the planner's ``validation_step``, in the same
-  displacement-bound metric); every sample and junction is checked with every pair;
+* **collision**: every sample (junctions included) with every pair; between successive
+  samples the trajectory (robot joints interpolated, objects following the leaf) at a
+  resolution of ``fine_step`` (default half the planner's ``validation_step``, in the same
+  displacement-bound metric), with the pairs whose relative pose the leaf can change.
+  Each configuration is tested with the planner's broad phase (sphere lower bounds prove
+  most pairs apart, coal decides the rest: the same answer as coal on every pair, which
+  ``tests/test_stages_agree.py`` verifies), at half the step.
 * **limits**: joint position limits, velocity limits, accelerations (finite
   differences of the sampled velocities), velocities consistent with positions;
 * **continuity**: segments meet (same configuration, same time), junctions lie in
   the states of the segments they join, the plan starts at the spec's initial
   placements (or, for a plan with a recorded ``start``, at that configuration, in that
   state: a replan during a run) and ends at its goal.
+
+Independence: what it shares with the planner are the definitions (constraints, the
+residual and its threshold, the collision model and its sphere bounds, coal); the path it
+verifies is its own: the stored samples (not the planner's nodes and projected points), a
+discretization at half the planner's step (not the planner's continuous certification),
+the leaf rebuilt from each segment's first sample, limits recomputed from the spec.
 """
 
 from __future__ import annotations
@@ -52,7 +62,9 @@ class Violation:
 
 
 class PlanChecker:
-    def __init__(self, world, graph, plan: Plan, fine_step: float | None = None, max_violations: int = 50):
+    def __init__(self, world, graph, plan: Plan, fine_step: float | None = None, max_violations: int = 50,
+                 progress=None):
+        """``progress(done, total, segment)`` is called after each segment (for a progress bar)."""
         from taskc.plan.context import PlanningContext
         from taskc.plan.path import Leaf, grasped_objects
         from taskc.plan.timing import joint_limits
@@ -69,6 +81,7 @@ class PlanChecker:
         self.max_violations = max_violations
         self._Leaf, self._grasped = Leaf, grasped_objects
         self.samples = 0
+        self.progress = progress
 
     def add(self, kind, segment, t, message) -> None:
         if len(self.violations) < self.max_violations:
@@ -84,9 +97,11 @@ class PlanChecker:
             self.add("layout", None, None, "configuration layout differs from the spec's world")
             return self.violations
         previous_end = None
-        for segment in plan.segments:
+        for done, segment in enumerate(plan.segments, 1):
             self._segment(segment, previous_end)
             previous_end = (segment.q[-1], segment.t_end, segment.target_state)
+            if self.progress is not None:
+                self.progress(done, len(plan.segments), segment)
         self._ends()
         return self.violations
 
@@ -110,16 +125,40 @@ class PlanChecker:
         leaf = self._Leaf(self.context, transition, qs[0], grasped, self.threshold, constraints=constraints)
         data = self.world.model.createData()
         reference = self._object_references(data, qs[0], grasped)
-        self.validator.use_leaf(None)
-        for k in (0, len(qs) - 1):
-            if not self.validator.is_free(qs[k]):
-                pairs = ", ".join(f"{a} / {b}" for a, b in self.validator.colliding_pairs(qs[k]))
-                self.add("collision", index, times[k], f"in collision: {pairs}")
         for k in range(len(qs)):
             self._sample(index, name, leaf, data, reference, grasped, float(times[k]), qs[k], segment.v[k])
         for k in range(len(qs) - 1):
             self._interval(index, segment, k)
-            self._check_between(leaf, grasped, qs[k], qs[k + 1], index, float(times[k]))
+        self._collisions(segment, leaf, grasped)
+
+    def _collisions(self, segment: PlanSegment, leaf, grasped: dict[str, str]) -> None:
+        """Every sample against every pair; between samples, the pairs the leaf can change.
+
+        At each sample, distance lower bounds of every pair (None: a pair collides). Between
+        two samples, a pair whose bodies move relative to each other by less than the sum of
+        its two bounds is free all along (continuously); each other pair is tested with coal
+        at points at most ``fine_step`` apart (:meth:`_check_between`).
+        """
+        validator, index, times, qs = self.validator, segment.index, segment.times, segment.q
+        every = np.arange(len(validator.cm.collisionPairs))
+        validator.use_leaf(grasped)
+        active = validator.active_pairs()
+        bounds = []
+        for k in range(len(qs)):
+            lb = validator.pair_lower_bounds(qs[k], every)
+            if lb is None:
+                pairs = ", ".join(f"{a} / {b}" for a, b in validator.colliding_pairs(qs[k]))
+                self.add("collision", index, float(times[k]), f"in collision: {pairs}")
+            bounds.append(None if lb is None else lb.take(active))
+        for k in range(len(qs) - 1):
+            if bounds[k] is None or bounds[k + 1] is None:
+                uncertified = active.tolist()
+            else:
+                motion = validator.relative_motion(qs[k], qs[k + 1], active)
+                uncertified = active[bounds[k] + bounds[k + 1] < motion].tolist()
+            if uncertified:
+                self._check_between(leaf, qs[k], qs[k + 1], uncertified, index, float(times[k]))
+        validator.use_leaf(None)
 
     def _junction(self, index: int, transition, t0: float, q0: np.ndarray, previous_end) -> None:
         """The segment starts where and when the previous ended, in its state and in the transition's source."""
@@ -191,20 +230,16 @@ class PlanChecker:
             self.add("velocity", index, float(times[k]), "velocities inconsistent with positions "
                      f"(mismatch {float(mismatch.max()):.3g} rad/s)")
 
-    def _check_between(self, leaf, grasped, qa, qb, index, t) -> None:
+    def _check_between(self, leaf, qa, qb, pairs: list[int], index, t) -> None:
+        """coal on ``pairs`` at points at most ``fine_step`` apart strictly between two samples."""
         distance = self.validator.metric.distance(qa, qb)
         n = math.ceil(distance / self.fine_step)
-        if n <= 1 and self.validator.is_free(qb):
-            return
-        self.validator.use_leaf(grasped)
-        for j in range(1, n + 1):
+        for j in range(1, n):
             q = leaf.follow(pin.interpolate(self.world.model, qa, qb, j / n))
-            if not self.validator.is_free(q):
-                pairs = ", ".join(f"{a} / {b}" for a, b in self.validator.colliding_pairs(q))
-                self.add("collision", index, t, f"in collision between samples: {pairs}")
-                self.validator.use_leaf(None)
+            if self.validator.pairs_collide(q, pairs):
+                names = ", ".join(f"{a} / {b}" for a, b in self.validator.last_collision_pairs)
+                self.add("collision", index, t, f"in collision between samples: {names}")
                 return
-        self.validator.use_leaf(None)
 
     # ---------------------------------------------------------------- start and end
 
@@ -261,7 +296,7 @@ class PlanChecker:
                 self.add("start", 0, 0.0, f"object `{name}` does not start at {what}")
 
 
-def check_plan(path: str | Path, fine_step: float | None = None) -> tuple[list[Violation], dict]:
+def check_plan(path: str | Path, fine_step: float | None = None, progress=None) -> tuple[list[Violation], dict]:
     """Check a plan file; returns (violations, info). ArtifactError if it cannot be read or matched."""
     from taskc.graph import build_graph
     from taskc.world import build_world
@@ -270,7 +305,7 @@ def check_plan(path: str | Path, fine_step: float | None = None) -> tuple[list[V
     spec_path = resolve_spec(plan, path)
     world = build_world(spec_path)
     graph = build_graph(world)
-    checker = PlanChecker(world, graph, plan, fine_step)
+    checker = PlanChecker(world, graph, plan, fine_step, progress=progress)
     violations = checker.run()
     info = {"segments": len(plan.segments), "samples": checker.samples,
             "collision_checks": checker.validator.checks, "fine_step": checker.fine_step}

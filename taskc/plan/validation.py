@@ -204,6 +204,27 @@ class PathValidator:
                                                strict=True))
                 if self.gdata.activeCollisionPairs[k] and r.isCollision()]
 
+    # ---------------------------------------------------------------- bounds (checker)
+
+    def active_pairs(self) -> np.ndarray:
+        """Indices of the pairs the current leaf (:meth:`use_leaf`) can change."""
+        return np.flatnonzero(self._active)
+
+    def pair_lower_bounds(self, q: np.ndarray, pairs: np.ndarray) -> np.ndarray | None:
+        """Distance lower bounds of ``pairs`` at ``q`` whatever their activation (spheres, then coal
+        where they prove nothing); None when one collides (named in :attr:`last_collision_pairs`)."""
+        return self._lower_bounds(q, pairs)
+
+    def relative_motion(self, qa: np.ndarray, qb: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+        """Bound of how far the bodies of each of ``pairs`` move relative to each other along the
+        straight interpolation ``qa -> qb`` on the current leaf (objects following it)."""
+        dq = np.abs(pin.difference(self.model, qa, qb))
+        return dq @ self._motion_matrix().take(pairs, axis=1)
+
+    def pairs_collide(self, q: np.ndarray, pairs: list[int]) -> bool:
+        """coal on ``pairs`` only at ``q``."""
+        return self._bounds_few(q, pairs) is None
+
     # ---------------------------------------------------------------- continuous (planner)
 
     def _motion_matrix(self) -> np.ndarray:

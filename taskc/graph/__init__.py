@@ -69,7 +69,8 @@ def _check_placements(graph: ConstraintGraph, q: np.ndarray, objects, where: str
             if tilt > tolerance:
                 why.append(f"it is tilted by {tilt:.3f} rad from resting flat")
             if outside > tolerance:
-                why.append(f"its surface centre is {outside:.4f} m outside the support polygon")
+                why.append(f"its surface centre is {outside:.4f} m outside the support polygon shrunk by "
+                           "the contact polygon's radius (the whole contact polygon must lie on the support)")
             surfaces = ", ".join(sorted({f"{p.object_surface} on {p.support_surface}" for p in place.pairs}))
             raise GraphError(
                 f"{spec_location(world, ('task', where, 'objects', name))}: the {where} placement of `{name}` "

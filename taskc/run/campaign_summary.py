@@ -50,6 +50,12 @@ def _quantiles(values: list[float]) -> tuple[float | None, float | None]:
     return float(np.median(values)), float(np.percentile(values, 95))
 
 
+def _segment_order(item: tuple[str, int]) -> tuple[int, str]:
+    """Failures by segment in plan order (``"2 lift"`` before ``"12 put"``), then end, plan."""
+    where = item[0].split(" ", 1)[0]
+    return (int(where), "") if where.isdigit() else (10**9, where)
+
+
 def mode_summary(records: list[dict], mode: str) -> dict:
     """The figures of one mode over ``records`` (module docstring)."""
     outcomes = [r[mode] for r in records]
@@ -72,7 +78,7 @@ def mode_summary(records: list[dict], mode: str) -> dict:
         "angle_error_median_rad": a_median,
         "angle_error_p95_rad": a_95,
         "failures": dict(sorted(Counter(o["cause"] for o in failed).items())),
-        "failures_by_segment": dict(sorted(by_segment.items())),
+        "failures_by_segment": dict(sorted(by_segment.items(), key=_segment_order)),
     }
 
 

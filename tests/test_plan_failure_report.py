@@ -10,7 +10,7 @@ from taskc.cli import app
 
 ROOT = Path(__file__).resolve().parent.parent
 GOAL = "cube: {pose: {position: [0.45, 0.15, 0.025]}}"
-OUT_OF_REACH = "cube: {pose: {position: [0.78, 0.58, 0.025]}}"  # on the table, 0.97 m from the Panda's base
+OUT_OF_REACH = "cube: {pose: {position: [0.76, 0.56, 0.025]}}"  # on the table (its margin kept), 0.94 m from the base
 
 
 def test_goal_out_of_reach_is_reported_with_a_hint(tmp_path):

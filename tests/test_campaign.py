@@ -13,7 +13,15 @@ from typer.testing import CliRunner
 from taskc.cli import app
 from taskc.errors import SpecError
 from taskc.run.campaign import CampaignError, campaign_settings, open_campaign, read_results, run_campaign
-from taskc.run.fault_ranges import DEFAULT_RANGES, DrawTargets, draw_faults, load_ranges, load_ranges_text
+from taskc.run.fault_ranges import (
+    DEFAULT_RANGES,
+    RANGES_SCHEMA_FILENAME,
+    DrawTargets,
+    draw_faults,
+    load_ranges,
+    load_ranges_text,
+    ranges_schema_text,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "specs" / "panda_pick_place.yaml"
@@ -22,6 +30,19 @@ TARGETS = DrawTargets(("cube",), ("panda/panda_joint1", "panda/panda_joint2"), "
 
 def test_the_shipped_ranges_file_is_the_default():
     assert load_ranges(ROOT / "specs" / "faults" / "campaign_ranges.yaml") == DEFAULT_RANGES
+
+
+def test_the_committed_schema_is_current_and_takes_the_shipped_file():
+    import jsonschema
+    from ruamel.yaml import YAML
+
+    committed = ROOT / "schemas" / RANGES_SCHEMA_FILENAME
+    assert committed.read_text() == ranges_schema_text(), "stale: run `taskc schema`"
+    shipped = YAML(typ="safe").load((ROOT / "specs" / "faults" / "campaign_ranges.yaml").read_text())
+    jsonschema.validate(shipped, json.loads(committed.read_text()))
+    shipped["ranges"]["slip"]["offset_m"] = [0.01]
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate(shipped, json.loads(committed.read_text()))
 
 
 def test_draws_depend_on_campaign_seed_and_trial_only_and_stay_in_their_ranges():

@@ -276,11 +276,11 @@ def run_local(jobs: list[TrialJob], workers: int, on_result: OnResult) -> None:
         for job in jobs:
             on_result(run_trial(job))
         return
-    with _one_blas_thread():
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                                   initializer=_worker_ignores_ctrl_c)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_worker_ignores_ctrl_c)
     try:
-        pending = {pool.submit(run_trial, job) for job in jobs}
+        with _one_blas_thread():  # the workers are spawned by submit, and inherit it
+            pending = {pool.submit(run_trial, job) for job in jobs}
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for future in done:

@@ -55,7 +55,7 @@ def campaign(
             TimeRemainingColumn,
         )
 
-        from taskc.run.campaign import campaign_settings, read_results, run_campaign
+        from taskc.run.campaign import campaign_settings, open_campaign, read_results, run_campaign
         from taskc.run.fault_ranges import load_ranges
 
         if vision not in ("render", "oracle"):
@@ -64,7 +64,8 @@ def campaign(
             raise typer.BadParameter("expected `local` or `ray`", param_hint="--executor")
         ranges = None if faults is None else load_ranges(faults)
         settings = campaign_settings(spec, ranges, seed, vision)
-        done = len([i for i in read_results(output) if i < trials]) if output.is_dir() else 0
+        open_campaign(output, settings)  # refuses another campaign's directory before anything runs
+        done = len([i for i in read_results(output) if i < trials])
         if done:
             err_console.print(f"resuming {output}: {done} of {trials} trials already finished", highlight=False)
         columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),

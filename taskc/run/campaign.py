@@ -85,7 +85,8 @@ def open_campaign(directory: Path, settings: CampaignSettings) -> None:
         differ = sorted(k for k in set(wanted) | set(stored) if stored.get(k) != wanted.get(k))
         if differ:
             raise CampaignError(
-                f"{directory} holds another campaign ({', '.join(differ)} differ, see {path}): "
+                f"{directory} holds another campaign ({', '.join(differ)} "
+                f"{'differs' if len(differ) == 1 else 'differ'}, see {path}): "
                 "rerun it with the same spec, faults ranges, seed and vision to resume it, "
                 "or pick another -o")
         return

@@ -241,7 +241,7 @@ def test_every_generated_scene_plan_checks_and_compiles(tmp_path):
 @pytest.mark.slow
 def test_many_seeds_and_scenes_check_and_compile(tmp_path):
     for example in ("panda_pick_place", "hpp_panda_box", "dual_panda_box_flip"):
-        _assert_agree(SPECS / f"{example}.yaml", range(5), tmp_path, 60.0)
+        _assert_agree(SPECS / f"{example}.yaml", range(10), tmp_path, 60.0)
     rng = np.random.default_rng(1100)
-    planned = sum(_assert_agree(_scene(tmp_path, rng, i), [i, i + 100], tmp_path, 30.0) for i in range(20))
-    assert planned >= 30
+    planned = sum(_assert_agree(_scene(tmp_path, rng, i), [i, i + 100], tmp_path, 30.0) for i in range(40))
+    assert planned >= 60

@@ -42,6 +42,7 @@ import pinocchio as pin
 
 from taskc.graph.tolerances import exceeds, satisfied
 from taskc.plan.artifact import Plan, PlanSegment, read_plan, resolve_spec
+from taskc.plan.timing import CONSISTENCY_FLOOR, CONSISTENCY_SHARE
 
 
 @dataclass
@@ -123,10 +124,8 @@ class PlanChecker:
         grasped = self._grasped(self.world, self.graph.states[transition.containing_state])
         constraints = transition.constraints_with_rhs(transition.leaf_of(qs[0]))
         leaf = self._Leaf(self.context, transition, qs[0], grasped, self.threshold, constraints=constraints)
-        data = self.world.model.createData()
-        reference = self._object_references(data, qs[0], grasped)
         for k in range(len(qs)):
-            self._sample(index, name, leaf, data, reference, grasped, float(times[k]), qs[k], segment.v[k])
+            self._sample(index, name, leaf, grasped, float(times[k]), qs[k], segment.v[k])
         for k in range(len(qs) - 1):
             self._interval(index, segment, k)
         self._collisions(segment, leaf, grasped)
@@ -174,21 +173,7 @@ class PlanChecker:
                 self.add("junction", index, t0, f"junction not in state `{s}` (error "
                          f"{exceeds(residual, self.threshold)})")
 
-    def _object_references(self, data, q0: np.ndarray, grasped: dict[str, str]) -> dict:
-        """Per object at ``q0``: ``(gripper frame, T_gripper_object)`` if grasped, else ``(None, T_world_object)``."""
-        world = self.world
-        pin.framesForwardKinematics(world.model, data, q0)
-        reference = {}
-        for obj, info in world.objects.items():
-            pose = pin.XYZQUATToSE3(q0[info.q_slice])
-            if obj in grasped:
-                frame = world.grippers[grasped[obj]].frame_id
-                reference[obj] = (frame, data.oMf[frame].actInv(pose))
-            else:
-                reference[obj] = (None, pose)
-        return reference
-
-    def _sample(self, index, name, leaf, data, reference, grasped, t: float, q: np.ndarray, v: np.ndarray) -> None:
+    def _sample(self, index, name, leaf, grasped, t: float, q: np.ndarray, v: np.ndarray) -> None:
         """One sample: on the leaf, objects where the leaf keeps them, within position and velocity limits."""
         world = self.world
         self.samples += 1
@@ -196,13 +181,9 @@ class PlanChecker:
         if not satisfied(residual, self.threshold):
             self.add("constraint", index, t, f"constraints of `{name}` violated (error "
                      f"{exceeds(residual, self.threshold)})")
-        pin.framesForwardKinematics(world.model, data, q)
-        for obj, (frame, ref) in reference.items():
-            pose = pin.XYZQUATToSE3(q[world.objects[obj].q_slice])
-            current = pose if frame is None else data.oMf[frame].actInv(pose)
-            drift = float(np.linalg.norm(pin.log6(ref.actInv(current)).vector))
+        for obj, drift in leaf.drifts(q).items():  # pose in the gripper (grasped) or world, vs at q0
             if not satisfied(drift, self.threshold):
-                what = f"moved in its gripper `{grasped[obj]}`" if frame is not None else "moved while not grasped"
+                what = f"moved in its gripper `{grasped[obj]}`" if obj in grasped else "moved while not grasped"
                 self.add("leaf", index, t, f"object `{obj}` {what} by {exceeds(drift, self.threshold)}")
         if not world.within_limits(q, 1e-9):
             self.add("joint-limit", index, t, "configuration outside the joint limits")
@@ -225,7 +206,7 @@ class PlanChecker:
         mean = pin.difference(self.world.model, qs[k], qs[k + 1]) / dt
         expected = 0.5 * (vs[k] + vs[k + 1])
         mismatch = np.abs(mean - expected)[limited]
-        tolerance = 0.05 * self.vmax[limited] + 1e-3
+        tolerance = CONSISTENCY_SHARE * self.vmax[limited] + CONSISTENCY_FLOOR
         if np.any(mismatch > tolerance):
             self.add("velocity", index, float(times[k]), "velocities inconsistent with positions "
                      f"(mismatch {float(mismatch.max()):.3g} rad/s)")

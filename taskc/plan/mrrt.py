@@ -358,7 +358,7 @@ class ManipulationRRT:
                     continue
                 self.stats.connections_tried += 1
                 leaf = self._leaf(transition, a.q)
-                if leaf.residual(b.q) >= self.threshold:
+                if not leaf.holds(b.q):
                     continue
                 self.stats.transition(transition.name).tried += 1
                 start = time.perf_counter()

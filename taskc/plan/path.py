@@ -165,6 +165,26 @@ class Leaf:
             q[qs] = value
         return q
 
+    def drifts(self, q: np.ndarray) -> dict[str, float]:
+        """Per object, how far it is at ``q`` from where the leaf keeps it: ``|log6(T0^-1 T)|`` with
+        ``T`` its pose in its gripper (grasped) or in the world (not grasped), ``T0`` the same at q0."""
+        out = {}
+        if self._relative:
+            pin.framesForwardKinematics(self.model, self.data, q)
+        for name, (frame, relative, qs) in self._relative.items():
+            current = self.data.oMf[frame].actInv(pin.XYZQUATToSE3(q[qs]))
+            out[name] = float(np.linalg.norm(pin.log6(relative.actInv(current)).vector))
+        for name, (qs, value) in self._fixed.items():
+            moved = pin.XYZQUATToSE3(value).actInv(pin.XYZQUATToSE3(q[qs]))
+            out[name] = float(np.linalg.norm(pin.log6(moved).vector))
+        return out
+
+    def holds(self, q: np.ndarray) -> bool:
+        """``q`` is on this leaf under the checker's test: residual and every object's drift below
+        the threshold (a configuration not made by :meth:`follow`, e.g. a node joined to a tree)."""
+        return satisfied(self.residual(q), self.threshold) and \
+            all(satisfied(d, self.threshold) for d in self.drifts(q).values())
+
     def residual(self, q: np.ndarray) -> float:
         if not self.items:
             return 0.0

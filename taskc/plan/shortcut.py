@@ -46,7 +46,7 @@ def _direct(planner, qa, state_a: str, qb, state_b: str) -> Piece | None:
         if transition.target != state_b or not planner._leaf_equal(transition, qa, qb):
             continue
         leaf = planner._leaf(transition, qa)
-        if leaf.residual(qb) >= threshold:
+        if not leaf.holds(qb):
             continue
         piece = _straight_piece(planner, transition, leaf, qa, qb)
         if piece is not None:
@@ -101,7 +101,8 @@ def shortcut(planner, pieces: list[Piece], iterations: int) -> tuple[list[Piece]
                 continue
             transition = planner.graph.transitions[run[i].transition]
             qa, qb = run[i].qs[0], run[j - 1].qs[-1]
-            piece = _straight_piece(planner, transition, planner._leaf(transition, qa), qa, qb)
+            leaf = planner._leaf(transition, qa)
+            piece = _straight_piece(planner, transition, leaf, qa, qb) if leaf.holds(qb) else None
             if piece is None:
                 continue
             run[i:j] = [piece]

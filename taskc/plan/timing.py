@@ -131,14 +131,33 @@ def time_piece(world: World, leaf, qs: list[np.ndarray], ss: list[float], vmax: 
     for _ in range(4):
         profile = Profile(V / scale, A / scale ** 2)
         piece = _sample(world, leaf, qs, ss, tangents, profile, max_dt)
-        ratio = _limit_ratio(piece, vmax, amax)
+        ratio = _limit_ratio(piece, vmax, amax, model)
         if ratio <= 1.0 + 1e-9:
             return piece
         scale *= ratio * 1.001
     return piece
 
 
-def _limit_ratio(piece: TimedPiece, vmax, amax) -> float:
+#: Between two samples, the mean velocity of the positions and the mean of the two sampled
+#: velocities may differ by this share of the velocity limit plus this floor (rad/s or m/s):
+#: what ``taskc check`` accepts, and what timing slows a piece down to keep.
+CONSISTENCY_SHARE, CONSISTENCY_FLOOR = 0.05, 1e-3
+
+
+def consistency_ratios(model, times, qs, vs, vmax) -> np.ndarray:
+    """Per sample interval: ``max_i |dq_i / dt - (v_i + v'_i) / 2| / (share vmax_i + floor)`` over
+    the limited joints (above 1: ``taskc check`` refuses the interval)."""
+    limited = np.isfinite(vmax)
+    if len(times) < 2 or not limited.any():
+        return np.zeros(max(len(times) - 1, 0))
+    dt = np.diff(times)[:, None]
+    mean = np.array([pin.difference(model, qs[k], qs[k + 1]) for k in range(len(qs) - 1)]) / dt
+    expected = 0.5 * (vs[:-1] + vs[1:])
+    tolerance = CONSISTENCY_SHARE * vmax[limited] + CONSISTENCY_FLOOR
+    return np.max(np.abs(mean - expected)[:, limited] / tolerance, axis=1)
+
+
+def _limit_ratio(piece: TimedPiece, vmax, amax, model) -> float:
     limited = np.isfinite(vmax)
     if len(piece.times) < 2 or not limited.any():
         return 0.0
@@ -146,7 +165,9 @@ def _limit_ratio(piece: TimedPiece, vmax, amax) -> float:
     dt = np.diff(piece.times)[:, None]
     acc = np.diff(piece.vs[:, limited], axis=0) / np.maximum(dt, 1e-12)
     ra = float(np.max(np.abs(acc) / amax[limited]))
-    return max(rv, math.sqrt(ra))
+    # positions and velocities disagree at a kink of a projected piece: slowing down shrinks the gap
+    rc = float(np.max(consistency_ratios(model, piece.times, piece.qs, piece.vs, vmax)))
+    return max(rv, math.sqrt(ra), rc)
 
 
 def _on_leaf(leaf, q: np.ndarray, t: float, movable: bool = True) -> np.ndarray:

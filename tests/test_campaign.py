@@ -156,3 +156,20 @@ def test_ray_executor_gives_the_local_executors_results(local_campaign, tmp_path
         ray.shutdown()
     assert result.ran == 2
     assert _without_timing(tmp_path / "ray", 2) == _without_timing(local_campaign, 2)
+
+
+def test_recover_adds_a_third_column_on_the_same_draws(tmp_path):
+    """`--recover` runs each draw a third time, closed loop with recovery, beside VS and no-VS."""
+    from typer.testing import CliRunner
+
+    from taskc.cli import app
+
+    ranges = tmp_path / "drops.yaml"
+    ranges.write_text("version: 1\nranges: {}\n")
+    result = CliRunner().invoke(app, ["campaign", str(SPEC), "--trials", "1", "--vision", "oracle", "--workers", "1",
+                                      "--faults", str(ranges), "--recover", "-o", str(tmp_path / "c")])
+    assert result.exit_code == 0, result.output
+    summary = json.loads((tmp_path / "c" / "summary.json").read_text())
+    assert {"vs", "no_vs", "vs_recover"} <= set(summary)
+    assert summary["vs_recover"]["success_rate"] == summary["vs"]["success_rate"] == 1.0  # nothing to recover
+    assert "closed loop + recovery" in (tmp_path / "c" / "summary.md").read_text()

@@ -43,6 +43,8 @@ def campaign(
                               "`auto` or `ray://head:10001`); default: a local Ray instance.")] = None,
     output: Annotated[Path, typer.Option("-o", "--output", help="Campaign directory (resumable).")] = Path(
         "campaign"),
+    recover: Annotated[bool, typer.Option("--recover", help="Also run each draw closed loop with recovery "
+                                                            "(`taskc run --recover`): a third column.")] = False,
 ) -> None:
     """Run N seeded trials of plan -> compile -> run, faults drawn from ranges, each with and without VS."""
     with guarded():
@@ -63,7 +65,7 @@ def campaign(
         if executor not in ("local", "ray"):
             raise typer.BadParameter("expected `local` or `ray`", param_hint="--executor")
         ranges = None if faults is None else load_ranges(faults)
-        settings = campaign_settings(spec, ranges, seed, vision)
+        settings = campaign_settings(spec, ranges, seed, vision, recover=recover)
         open_campaign(output, settings)  # refuses another campaign's directory before anything runs
         done = len([i for i in read_results(output) if i < trials])
         if done:

@@ -55,22 +55,31 @@ class CampaignSettings:
     seed: int
     vision: str
     grasp: str
+    recover: bool = False  # a third run per trial: closed loop with recovery (issue 14's column)
 
     def document(self) -> dict:
-        return {"format": FORMAT, "version": 1, **asdict(self)}
+        fields = asdict(self)
+        if not self.recover:  # campaigns made before the option existed stay resumable
+            del fields["recover"]
+        return {"format": FORMAT, "version": 1, **fields}
+
+    def modes(self) -> list[tuple[str, bool, bool]]:
+        """``(results key, no_vs, recover)`` of each run a trial makes on its draw."""
+        return [("vs", False, False), ("no_vs", True, False)] + ([("vs_recover", False, True)] if self.recover
+                                                                  else [])
 
     def ranges_file(self) -> FaultRangesFile:
         return FaultRangesFile.model_validate(self.ranges)
 
 
 def campaign_settings(spec: str | Path, ranges: FaultRangesFile | None, seed: int,
-                      vision: str, grasp: str = "friction") -> CampaignSettings:
+                      vision: str, grasp: str = "friction", recover: bool = False) -> CampaignSettings:
     spec = Path(spec).resolve()
     if not spec.is_file():
         raise CampaignError(f"{spec}: no such spec file")
     ranges = ranges or DEFAULT_RANGES
     return CampaignSettings(str(spec), file_sha256(spec), ranges.model_dump(mode="json"), seed,
-                            vision, grasp)
+                            vision, grasp, recover)
 
 
 def open_campaign(directory: Path, settings: CampaignSettings) -> None:
@@ -213,7 +222,8 @@ def run_trial(job: TrialJob) -> dict:
     record: dict = {"trial": job.index, "seed": job.seed, "planned": bundle_dir is not None}
     timing = {"plan_s": time.perf_counter() - started}
     if bundle_dir is None:
-        record.update(faults=[], fault_sizes={}, fault_size=0.0, vs=_no_plan(message), no_vs=_no_plan(message))
+        record.update(faults=[], fault_sizes={}, fault_size=0.0,
+                      **{key: _no_plan(message) for key, _, _ in job.settings.modes()})
         return rounded({**record, "timing": timing})
     draw = draw_faults(job.settings.ranges_file(), _targets(world, bundle_dir), job.settings.seed, job.index)
     trial_dir = Path(job.directory) / "trials" / f"{job.index:05d}"
@@ -222,9 +232,9 @@ def run_trial(job: TrialJob) -> dict:
     faults_file.write_text(json.dumps({"version": 1, "faults": draw.faults}, indent=1) + "\n", encoding="utf-8")
     kinds = [s.kind for s in load_bundle(bundle_dir).segments]
     record.update(faults=draw.faults, fault_sizes=draw.sizes, fault_size=draw.size)
-    for key, no_vs in (("vs", False), ("no_vs", True)):
+    for key, no_vs, recover in job.settings.modes():
         begun = time.perf_counter()
-        options = RunOptions(seed=job.seed, vision=job.settings.vision, no_vs=no_vs,
+        options = RunOptions(seed=job.seed, vision=job.settings.vision, no_vs=no_vs, recover=recover,
                              grasp_mode=job.settings.grasp, faults_file=faults_file)
         report = run_bundle(bundle_dir, options).report
         write_report(trial_dir / key, report)

@@ -28,7 +28,12 @@ import numpy as np
 
 from taskc.artifacts import write_atomically
 
-MODES = {"vs": "closed loop (VS)", "no_vs": "no VS (open loop)"}
+MODES = {"vs": "closed loop (VS)", "no_vs": "no VS (open loop)", "vs_recover": "closed loop + recovery"}
+
+
+def modes_in(records: list[dict]) -> dict[str, str]:
+    """The modes every record has (``vs_recover`` only in campaigns run with ``--recover``)."""
+    return {mode: label for mode, label in MODES.items() if records and all(mode in r for r in records)}
 Z_95 = 1.959963984540054
 
 
@@ -94,8 +99,7 @@ def summarize(settings, records: dict[int, dict]) -> dict:
         "vision": settings.vision,
         "trials": len(ordered),
         "planned": sum(r["planned"] for r in ordered),
-        "vs": mode_summary(ordered, "vs"),
-        "no_vs": mode_summary(ordered, "no_vs"),
+        **{mode: mode_summary(ordered, mode) for mode in modes_in(ordered) or ("vs", "no_vs")},
         "trial_wall_s_median": float(np.median(trial_s)) if trial_s else None,
     }
 
@@ -126,9 +130,10 @@ def summary_markdown(summary: dict, ranges: dict) -> str:
     ]
     lines = [f"# Campaign: `{Path(summary['spec']).name}`, {summary['trials']} trials", "",
              f"Seed {summary['seed']}, vision `{summary['vision']}`, {summary['planned']} of "
-             f"{summary['trials']} trials planned.", "",
-             "| | " + " | ".join(MODES.values()) + " |", "|---|---|---|"]
-    lines += [f"| {name} | " + " | ".join(cell(summary[mode]) for mode in MODES) + " |" for name, cell in rows]
+             f"{summary['trials']} trials planned.", ""]
+    modes = {mode: label for mode, label in MODES.items() if mode in summary}
+    lines += ["| | " + " | ".join(modes.values()) + " |", "|---|" + "---|" * len(modes)]
+    lines += [f"| {name} | " + " | ".join(cell(summary[mode]) for mode in modes) + " |" for name, cell in rows]
     lines += ["", "Fault ranges (magnitudes; directions and signs drawn):", ""]
     lines += [f"- `{kind}`: " + ", ".join(f"{key} {bounds}" for key, bounds in fields.items())
               for kind, fields in ranges["ranges"].items() if fields is not None]
@@ -150,7 +155,7 @@ def _error_plot(records: list[dict], path: Path) -> None:
             (axes[0], "position_error_m", 1e3, "mm", tolerance.position_tolerance_m),
             (axes[1], "angle_error_rad", 180 / math.pi, "deg", tolerance.angle_tolerance_rad)):
         axis.axvline(bound * scale, color="grey", linestyle="--", label="goal tolerance")
-        for mode, label in MODES.items():
+        for mode, label in modes_in(records).items():
             values = np.sort([r[mode][key] * scale for r in records if r[mode][key] is not None])
             if len(values):
                 axis.step(np.maximum(values, 1e-4), np.arange(1, len(values) + 1) / len(values),
@@ -175,7 +180,7 @@ def _size_plot(records: list[dict], path: Path) -> None:
     planned = sorted((r for r in records if r["planned"]), key=lambda r: r["fault_size"])
     figure, axis = plt.subplots(figsize=(6, 4))
     bins = [b for b in np.array_split(np.arange(len(planned)), min(5, len(planned))) if len(b)]
-    for mode, label in MODES.items():
+    for mode, label in modes_in(planned).items():
         sizes = [np.mean([planned[i]["fault_size"] for i in b]) for b in bins]
         rates = [np.mean([planned[i][mode]["success"] for i in b]) for b in bins]
         axis.plot(sizes, rates, "o-", label=label)

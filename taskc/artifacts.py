@@ -1,16 +1,20 @@
-"""What every taskc artifact file shares: an atomic write, and a ``format`` and ``version`` check.
+"""What every taskc artifact file shares: an atomic write, one JSON reader, a ``format`` and ``version`` check.
 
 Plans (``taskc-plan``), bundle manifests (``taskc-bundle``) and graphs (``taskc-graph``)
 are JSON objects whose ``format`` and ``version`` keys say what they are; a reader
 refuses anything else with one message naming the file, what was found and what to do.
-Every artifact is written with :func:`write_atomically`, so a reader never sees half a file.
+Every artifact is written with :func:`write_atomically`, so a reader never sees half a file,
+and read with :func:`read_json_artifact` (missing, not JSON, truncated, NaN: one message each).
 """
 
 from __future__ import annotations
 
+import json
 import os
+import re
 import tempfile
 from pathlib import Path
+from typing import Any
 
 from taskc.errors import ArtifactError
 
@@ -52,3 +56,40 @@ def check_format(document, path: str | Path, expected_format: str, expected_vers
         raise ArtifactError(f"{path}: {what} version {document.get('version')!r} is not supported by this taskc "
                             f"(reads version {expected_version}); {remedy}")
     return document
+
+
+def refuse_non_finite(path: Path, text: str, what: str, remedy: str):
+    """A ``json.loads`` ``parse_constant`` hook refusing ``NaN`` / ``Infinity`` with its line and column.
+
+    taskc never writes them, so one means the file is corrupted.
+    """
+
+    def refuse(constant: str):
+        match = re.search(rf"(?<![\w\"]){re.escape(constant)}(?![\w\"])", text)
+        offset = match.start() if match else 0
+        line = text.count("\n", 0, offset) + 1
+        column = offset - (text.rfind("\n", 0, offset) + 1) + 1
+        raise ArtifactError(f"{path}:{line}:{column}: non-finite number `{constant}` in the {what} (taskc "
+                            f"never writes one: the file is corrupted); {remedy}")
+
+    return refuse
+
+
+def read_json_artifact(path: Path, what: str, remedy: str) -> Any:
+    """The JSON document in ``path``; :class:`ArtifactError` if missing, unreadable, not JSON or non-finite."""
+    if path.is_dir():
+        raise ArtifactError(f"{path} is a directory, not a {what}")
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ArtifactError(f"{path}: no such {what}") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise ArtifactError(f"{path}: unreadable ({error})") from None
+    try:
+        return json.loads(text, parse_constant=refuse_non_finite(path, text, what, remedy))
+    except json.JSONDecodeError as error:
+        raise ArtifactError(f"{path}: not JSON, truncated or corrupted ({error.msg} at line {error.lineno} "
+                            f"column {error.colno}); {remedy}") from None
+    except RecursionError:
+        raise ArtifactError(f"{path}: arrays or objects nested too deeply (taskc never writes that: the file "
+                            f"is corrupted); {remedy}") from None

@@ -46,7 +46,7 @@ from taskc.artifact_model import (
     parse_artifact,
     schema_text_of,
 )
-from taskc.artifacts import check_format
+from taskc.artifacts import check_format, read_json_artifact
 from taskc.errors import ArtifactError, describe_os_error
 from taskc.graph.graph import TRANSITION_KINDS
 
@@ -537,8 +537,6 @@ def write_bundle(bundle: CompiledBundle, directory: str | Path) -> Path:
 
 def read_manifest(directory: str | Path) -> BundleManifest:
     """The manifest of the bundle in ``directory``, checked for format, version and every field."""
-    from taskc.plan.artifact import read_json_artifact
-
     directory = Path(directory)
     if not directory.exists():
         raise ArtifactError(f"bundle {directory} not found")

@@ -29,7 +29,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import re
 from pathlib import Path
 from typing import Any, Literal
 
@@ -44,7 +43,7 @@ from taskc.artifact_model import (
     parse_artifact,
     schema_text_of,
 )
-from taskc.artifacts import check_format, write_atomically
+from taskc.artifacts import check_format, read_json_artifact, write_atomically
 from taskc.errors import ArtifactError
 from taskc.graph.graph import TRANSITION_KINDS
 
@@ -244,43 +243,6 @@ def write_plan(path: str | Path, plan: Plan, timing: dict | None = None) -> Path
         write_atomically(timing_path(path), json.dumps({"format": "taskc-plan-timing", "version": VERSION,
                                                         "timing": timing}, indent=2) + "\n")
     return out
-
-
-def refuse_non_finite(path: Path, text: str, what: str, remedy: str):
-    """A ``json.loads`` ``parse_constant`` hook refusing ``NaN`` / ``Infinity`` with its line and column.
-
-    taskc never writes them, so one means the file is corrupted.
-    """
-
-    def refuse(constant: str):
-        match = re.search(rf"(?<![\w\"]){re.escape(constant)}(?![\w\"])", text)
-        offset = match.start() if match else 0
-        line = text.count("\n", 0, offset) + 1
-        column = offset - (text.rfind("\n", 0, offset) + 1) + 1
-        raise ArtifactError(f"{path}:{line}:{column}: non-finite number `{constant}` in the {what} (taskc "
-                            f"never writes one: the file is corrupted); {remedy}")
-
-    return refuse
-
-
-def read_json_artifact(path: Path, what: str, remedy: str) -> Any:
-    """The JSON document in ``path``; :class:`ArtifactError` if missing, unreadable, not JSON or non-finite."""
-    if path.is_dir():
-        raise ArtifactError(f"{path} is a directory, not a {what}")
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ArtifactError(f"{path}: no such {what}") from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise ArtifactError(f"{path}: unreadable ({error})") from None
-    try:
-        return json.loads(text, parse_constant=refuse_non_finite(path, text, what, remedy))
-    except json.JSONDecodeError as error:
-        raise ArtifactError(f"{path}: not JSON, truncated or corrupted ({error.msg} at line {error.lineno} "
-                            f"column {error.colno}); {remedy}") from None
-    except RecursionError:
-        raise ArtifactError(f"{path}: arrays or objects nested too deeply (taskc never writes that: the file "
-                            f"is corrupted); {remedy}") from None
 
 
 def read_plan(path: str | Path) -> Plan:

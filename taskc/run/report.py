@@ -47,10 +47,10 @@ from typing import Annotated, Literal
 from pydantic import BeforeValidator, ConfigDict, Field, model_validator
 
 from taskc.artifact_model import ArtifactModel, parse_artifact, schema_text_of
-from taskc.artifacts import check_format, write_atomically
+from taskc.artifacts import check_format, read_json_artifact, write_atomically
 from taskc.errors import ArtifactError
 from taskc.graph.graph import TRANSITION_KINDS
-from taskc.plan.artifact import read_json_artifact, rounded
+from taskc.plan.artifact import rounded
 from taskc.run.faults import Fault
 
 FORMAT = "taskc-run-report"

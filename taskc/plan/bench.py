@@ -14,7 +14,7 @@ def quantile(values, q: float) -> float | None:
 def bench_world(world, graph, seeds: list[int], timeout_s: float | None = None, progress=None) -> dict:
     from taskc.plan.context import PlanningContext
     from taskc.plan.mrrt import ManipulationRRT
-    from taskc.plan.planner import path_metrics, piece_follower
+    from taskc.plan.postprocess import path_metrics, piece_follower
 
     runs = []
     context = PlanningContext(world)  # one after the other: the sphere model is built once

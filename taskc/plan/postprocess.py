@@ -1,0 +1,143 @@
+"""After the search: shortcut, timing and the plan artifact, with the path metrics.
+
+``finish_plan`` turns the pieces the Manipulation RRT found (straight pieces on the leaves of
+the constraint graph, in the world's configuration layout) into a :class:`Plan`: it shortens
+them (random shortcut), groups consecutive pieces of one transition into a segment, times each
+piece under the joint velocity and acceleration limits and measures the path before and after.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pinocchio as pin
+
+from taskc.plan.artifact import (
+    JointLimits,
+    Junction,
+    Plan,
+    PlanMetrics,
+    PlanSegment,
+    PlanStart,
+    PlanStats,
+    spec_reference,
+)
+from taskc.plan.shortcut import shortcut
+from taskc.plan.timing import joint_limits, time_piece
+from taskc.world.world import v_names
+
+
+def path_metrics(world, pieces, follow_of=None, max_step: float = 0.01) -> dict:
+    """Arm joint length (sum of L2 steps over robot joints), gripper-frame length, object travel.
+
+    Pieces are resampled so that no robot joint moves more than ``max_step`` rad between two
+    samples (a straight piece is stored by its two ends only); ``follow_of(piece)`` gives the
+    function that puts the objects on the piece's leaf (without it, grasped objects' travel
+    is only counted at the stored points).
+    """
+    model, data = world.model, world.model.createData()
+    robot_q = np.zeros(world.nq, dtype=bool)
+    for indices in world.robot_q.values():
+        robot_q[indices] = True
+    for index in world.locked_q:
+        robot_q[index] = False
+    joint = tcp = 0.0
+    objects = {name: 0.0 for name in world.objects}
+    frames = [g.frame_id for g in world.grippers.values()]
+    previous = None
+    for piece in pieces:
+        follow = follow_of(piece) if follow_of is not None else None
+        samples = [piece.qs[0]]
+        for qa, qb in zip(piece.qs[:-1], piece.qs[1:], strict=False):
+            n = max(1, int(np.ceil(np.max(np.abs((qb - qa)[robot_q]), initial=0.0) / max_step)))
+            for k in range(1, n + 1):
+                q = qb if k == n else pin.interpolate(model, qa, qb, k / n)
+                samples.append(follow(q) if (follow is not None and k < n) else q)
+        for q in samples:
+            pin.framesForwardKinematics(model, data, q)
+            points = [data.oMf[f].translation.copy() for f in frames]
+            if previous is not None:
+                q0, p0 = previous
+                joint += float(np.linalg.norm((q - q0)[robot_q]))
+                tcp += sum(float(np.linalg.norm(a - b)) for a, b in zip(points, p0, strict=False))
+                for name, info in world.objects.items():
+                    objects[name] += float(np.linalg.norm(q[info.q_slice][:3] - q0[info.q_slice][:3]))
+            previous = (q, points)
+    return {"arm_path_length_rad": joint, "tcp_path_length_m": tcp,
+            "object_path_length_m": objects}
+
+
+def piece_follower(planner):
+    """``follow_of`` for :func:`path_metrics`: the leaf of each piece of ``planner``'s graph."""
+    def follow_of(piece):
+        return planner._leaf(planner.graph.transitions[piece.transition], piece.qs[0]).follow
+    return follow_of
+
+
+def finish_plan(world, graph, planner, pieces, spec_path, out_path) -> tuple[Plan, dict, float]:
+    """Shortcut, time and assemble ``pieces`` into a plan; returns the plan (its metrics filled
+    in), the metrics and the wall time spent here (the plan's ``optimize_time_s``)."""
+    start = time.perf_counter()
+    raw_metrics = path_metrics(world, pieces, piece_follower(planner))
+    pieces, merges = shortcut(planner, pieces, world.spec.planner.shortcut_iterations)
+    plan = _assemble(world, graph, planner, pieces, spec_path, out_path)
+    optimize_time_s = time.perf_counter() - start
+    metrics = path_metrics(world, pieces, piece_follower(planner))
+    metrics["raw_arm_path_length_rad"] = raw_metrics["arm_path_length_rad"]
+    metrics["shortcut_merges"] = merges
+    metrics["duration_s"] = plan.duration_s
+    plan = plan.model_copy(update={"metrics": PlanMetrics(**metrics)})
+    return plan, metrics, optimize_time_s
+
+
+def _assemble(world, graph, planner, pieces, spec_path, out_path) -> Plan:
+    vmax, amax = joint_limits(world)
+    segments = []
+    junctions = []
+    t = 0.0
+    q_start = pieces[0].qs[0] if pieces else planner.nodes[0].q
+    junctions.append(Junction(t=0.0, state=planner.start_state, q=q_start))
+    # group consecutive pieces on one transition into a segment
+    groups: list[list] = []
+    for piece in pieces:
+        if groups and groups[-1][-1].transition == piece.transition:
+            groups[-1].append(piece)
+        else:
+            groups.append([piece])
+    for index, group in enumerate(groups):
+        transition = graph.transitions[group[0].transition]
+        times, qs, vs, piece_bounds = [], [], [], []
+        t_start = t
+        for piece in group:
+            leaf = planner._leaf(transition, piece.qs[0])
+            timed = time_piece(world, leaf, piece.qs, piece.ss, vmax, amax)
+            first = len(times)
+            skip = 1 if times else 0  # the junction sample of two pieces appears once
+            times.extend((t + timed.times[skip:]).tolist())
+            qs.extend(timed.qs[skip:])
+            vs.extend(timed.vs[skip:])
+            piece_bounds.append([max(first - skip, 0), len(times) - 1])
+            t += timed.duration
+        segments.append(PlanSegment(
+            index=index, transition=transition.name, kind=transition.kind,
+            source_state=transition.source, target_state=transition.target,
+            containing_state=transition.containing_state,
+            t_start=t_start, t_end=t, duration_s=t - t_start,
+            pieces=piece_bounds, times=times, q=np.asarray(qs), v=np.asarray(vs),
+        ))
+        junctions.append(Junction(t=t, state=transition.target, q=group[-1].qs[-1]))
+    return Plan(
+        spec=spec_reference(spec_path, out_path),
+        graph_hash=graph.hash,
+        seed=planner.seed,
+        start=None if planner.start_q is None else PlanStart(state=planner.start_state, q=q_start),
+        q_names=list(world.q_names),
+        v_names=v_names(world.model),
+        settings=world.spec.planner.model_dump(),
+        limits=JointLimits(velocity=[None if not np.isfinite(x) else x for x in vmax],
+                           acceleration=[None if not np.isfinite(x) else x for x in amax]),
+        segments=segments,
+        junctions=junctions,
+        stats=PlanStats(**planner.stats.to_json()),
+    )

@@ -16,7 +16,10 @@ def plan(
     output: Annotated[Path, typer.Option("-o", "--output", help="Plan file to write.")] = Path("plan.json"),
     seed: Annotated[int | None, typer.Option(help="Random seed (default: planner.seed of the spec).")] = None,
     timeout: Annotated[float | None, typer.Option(
-        help="Search timeout in seconds (default: planner.timeout_s).")] = None,
+        help="Search timeout in seconds (default: planner.timeout_s, none with --max-iterations).")] = None,
+    max_iterations: Annotated[int | None, typer.Option(
+        "--max-iterations", min=1, help="Iteration budget instead of the timeout: the same seed and budget "
+        "give the same plan on any machine (default: planner.max_iterations, under the timeout).")] = None,
     json_output: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ):
     """Plan a manipulation path (Manipulation RRT, shortcut, timing) and write the plan file."""
@@ -26,7 +29,7 @@ def plan(
 
     with guarded(json_output):
         if json_output:
-            outcome = plan_spec(spec, output, seed, timeout)
+            outcome = plan_spec(spec, output, seed, timeout, max_iterations=max_iterations)
         else:
             from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
@@ -37,7 +40,7 @@ def plan(
                 def progress(stats):
                     bar.update(task, description=f"planning: {stats.iterations} iterations, {stats.nodes} nodes")
 
-                outcome = plan_spec(spec, output, seed, timeout, progress)
+                outcome = plan_spec(spec, output, seed, timeout, progress, max_iterations)
         result = summary(outcome)
         if outcome.success:
             write_plan(output, outcome.plan, outcome.timing)

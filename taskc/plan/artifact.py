@@ -87,6 +87,11 @@ class PlanStats(ArtifactModel):
     projections: int
     collision_checks: int
     reached_states: list[str]
+    max_iterations: int | None = Field(default=None, description="the search's iteration budget")
+    timeout_s: float | None = Field(default=None, description="its wall-clock budget (s); null: "
+                                    "iterations only, the plan is reproducible from seed and budget")
+    stopped_by: Literal["goal", "iterations", "timeout"] = Field(
+        default="goal", description="what ended the search (a plan file: the goal)")
     transitions: dict[str, TransitionCounts]
 
 

@@ -27,7 +27,8 @@ extraction, each transition replaced by its reverse (same containing state and
 leaf, source and target swapped).
 
 Determinism: every random draw comes from one ``numpy.random.Generator(seed)``;
-iteration orders are list orders. Only the timeout (wall clock) can change a run.
+iteration orders are list orders. Only the timeout (wall clock) can change a run: a run bounded
+by ``max_iterations`` alone (``taskc plan --max-iterations N``) gives the same result anywhere.
 """
 
 from __future__ import annotations
@@ -81,6 +82,9 @@ class PlanResult:
     q_init: np.ndarray | None = None
     plan_time_s: float = 0.0
     message: str = ""
+    #: what ended the search: ``goal`` (solved), ``iterations`` (the iteration budget) or
+    #: ``timeout`` (the wall clock: such a run is not reproducible by its seed)
+    stopped_by: str = "goal"
 
 
 class ManipulationRRT:
@@ -110,14 +114,20 @@ class ManipulationRRT:
         #: state, or ``start`` (a configuration and its state, e.g. estimated during a run)
         self.start_q = None if start is None else np.array(start[0], dtype=float)
         self.start_state = graph.initial_state if start is None else start[1]
-        self.timeout_s = settings.timeout_s if timeout_s is None else float(timeout_s)
+        self.stats = PlannerStats()
+        # ``max_iterations`` given alone bounds the run by iterations only (a budget that gives the
+        # same result on any machine); ``timeout_s`` may still be given beside it
+        if timeout_s is None:
+            timeout_s = float("inf") if max_iterations is not None else settings.timeout_s
+        self.timeout_s = float(timeout_s)
         self.max_iterations = settings.max_iterations if max_iterations is None \
             else int(max_iterations)
+        self.stats.timeout_s = None if self.timeout_s == float("inf") else self.timeout_s
+        self.stats.max_iterations = self.max_iterations
         self.threshold = settings.error_threshold
         self.rng = np.random.default_rng(self.seed)
         self.validator = PathValidator(self.context, settings.validation_step)
         self.metric = self.validator.metric
-        self.stats = PlannerStats()
         self.progress = progress
         self.nodes: list[Node] = []
         self.edges: list[Edge] = []
@@ -443,10 +453,13 @@ class ManipulationRRT:
         solution = self._solution(root, goal_roots)
         while solution is None:
             if self.stats.iterations >= self.max_iterations:
-                return self._failure(f"no path after {self.max_iterations} iterations", start_time)
+                return self._failure(f"no path after {self.max_iterations} iterations",
+                                     start_time, "iterations")
             if time.perf_counter() - start_time > self.timeout_s:
-                return self._failure(f"no path within the timeout of {self.timeout_s:g} s",
-                                     start_time)
+                return self._failure(f"stopped by the timeout of {self.timeout_s:g} s after "
+                                     f"{self.stats.iterations} iterations, no path found (a run "
+                                     "stopped by the wall clock is not reproducible by its seed: "
+                                     "--max-iterations N is)", start_time, "timeout")
             self.stats.iterations += 1
             if self.progress is not None:
                 self.progress(self.stats)
@@ -478,9 +491,11 @@ class ManipulationRRT:
             return None
         return self.nodes[int(ids[np.argmin(self._distances(q_rand)[ids])])]  # ties: smaller id
 
-    def _failure(self, why: str, start_time: float) -> PlanResult:
+    def _failure(self, why: str, start_time: float, stopped_by: str) -> PlanResult:
         self.stats.collision_checks = self.validator.checks
-        return PlanResult(False, [], self.stats, None, time.perf_counter() - start_time, why)
+        self.stats.stopped_by = stopped_by
+        return PlanResult(False, [], self.stats, None, time.perf_counter() - start_time, why,
+                          stopped_by)
 
     def _solution(self, root: Node, goal_roots: list[Node]) -> list[tuple[int, int]] | None:
         """The roadmap path from ``root`` to the nearest goal node (fewest edges, breadth first), as

@@ -26,12 +26,16 @@ class PlanOutcome:
 
 def plan_world(world, graph, spec_path: str | Path, out_path: str | Path, seed: int | None = None,
                timeout_s: float | None = None, progress=None, graph_time_s: float = 0.0,
-               start: tuple[np.ndarray, str] | None = None) -> PlanOutcome:
+               start: tuple[np.ndarray, str] | None = None,
+               max_iterations: int | None = None) -> PlanOutcome:
     """Plan on ``graph`` of ``world`` from the spec's initial placements, or from ``start``
     (a configuration in the world layout and the name of the graph state it lies in, e.g. the
-    configuration estimated during a run), to the spec's goal; the plan records ``start``."""
+    configuration estimated during a run), to the spec's goal; the plan records ``start``.
+    ``max_iterations`` without ``timeout_s`` bounds the search by iterations only (reproducible
+    anywhere); see :class:`~taskc.plan.mrrt.ManipulationRRT`."""
     planner = ManipulationRRT(world, graph, seed=seed, timeout_s=timeout_s, progress=progress,
-                              context=PlanningContext(world), start=start)
+                              context=PlanningContext(world), start=start,
+                              max_iterations=max_iterations)
     result = planner.solve()
     timing = {"plan_time_s": result.plan_time_s, "graph_time_s": graph_time_s,
               "time_projection_s": result.stats.time_projection_s,
@@ -45,7 +49,7 @@ def plan_world(world, graph, spec_path: str | Path, out_path: str | Path, seed: 
 
 
 def plan_spec(spec_path: str | Path, out_path: str | Path, seed: int | None = None, timeout_s: float | None = None,
-              progress=None) -> PlanOutcome:
+              progress=None, max_iterations: int | None = None) -> PlanOutcome:
     from taskc.graph import build_graph
     from taskc.world import build_world
 
@@ -53,7 +57,8 @@ def plan_spec(spec_path: str | Path, out_path: str | Path, seed: int | None = No
     world = build_world(spec_path)
     graph = build_graph(world)
     graph_time = time.perf_counter() - start
-    return plan_world(world, graph, spec_path, out_path, seed, timeout_s, progress, graph_time)
+    return plan_world(world, graph, spec_path, out_path, seed, timeout_s, progress, graph_time,
+                      max_iterations=max_iterations)
 
 
 def summary(outcome: PlanOutcome) -> dict:
@@ -64,6 +69,9 @@ def summary(outcome: PlanOutcome) -> dict:
     out["time_collision_s"] = outcome.timing.get("time_collision_s")
     stats = outcome.result.stats
     out["iterations"] = stats.iterations
+    out["stopped_by"] = outcome.result.stopped_by
+    out["max_iterations"] = stats.max_iterations
+    out["timeout_s"] = stats.timeout_s
     out["nodes"] = stats.nodes
     out["collision_checks"] = stats.collision_checks
     if outcome.plan is not None:

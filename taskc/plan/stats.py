@@ -34,6 +34,10 @@ class PlannerStats:
     time_collision_s: float = 0.0
     transitions: dict[str, TransitionStats] = field(default_factory=dict)
     reached_states: set[str] = field(default_factory=set)
+    #: the budget the search ran under (``timeout_s`` None: iterations only) and what ended it
+    max_iterations: int | None = None
+    timeout_s: float | None = None
+    stopped_by: str = "goal"
 
     def transition(self, name: str) -> TransitionStats:
         if name not in self.transitions:
@@ -57,6 +61,9 @@ class PlannerStats:
             "projections": self.projections,
             "collision_checks": self.collision_checks,
             "reached_states": sorted(self.reached_states),
+            "max_iterations": self.max_iterations,
+            "timeout_s": self.timeout_s,
+            "stopped_by": self.stopped_by,
             "transitions": {name: self.transitions[name].to_json() for name in sorted(self.transitions)},
         }
         if with_times:

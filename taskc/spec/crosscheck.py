@@ -9,6 +9,7 @@ One side effect: a non-unit quaternion is normalized in place (with a warning).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from dataclasses import dataclass, field
@@ -135,8 +136,9 @@ def check_robot_models(spec: Spec, base_dir: Path, report: Report) -> dict[str, 
         except UrdfParseError as error:
             report.error(base + ("urdf",), str(error))
             continue
-        urdfs[robot.name] = info
         _check_meshes(info, urdf_path, base_dir, robot.package_dirs, base + ("urdf",), report)
+        info = _with_joint_limits(info, robot.joint_limits, base + ("joint_limits",), report)
+        urdfs[robot.name] = info
         for g, gripper in enumerate(robot.grippers):
             where = base + ("grippers", g)
             _check_link(info, gripper.link, where + ("link",), report)
@@ -155,6 +157,31 @@ def check_robot_models(spec: Spec, base_dir: Path, report: Report) -> dict[str, 
     for i, robot in enumerate(spec.robots):
         _check_base(robot, ("robots", i), report)
     return urdfs
+
+
+def _with_joint_limits(info: UrdfInfo, limits: dict[str, list[float]], base: DocPath,
+                       report: Report) -> UrdfInfo:
+    """``info`` with the spec's ``joint_limits`` in place of the URDF's, each one checked.
+
+    Every joint value of the spec (locked joints, finger values, the task) is then checked
+    against the limits the planner respects. Limits wider than the URDF's are allowed, as
+    HPP's ``setJointBounds`` allows them, with a warning: the URDF's are the hardware's.
+    """
+    joints = dict(info.joints)
+    for joint, (lower, upper) in limits.items():
+        if not _check_joint(info, joint, base + (joint,), report, at_key=True):
+            continue
+        if not lower < upper:
+            report.error(base + (joint,), f"limits of joint `{joint}`: lower {lower:g} is not below "
+                                          f"upper {upper:g}", "write [lower, upper]")
+            continue
+        urdf = info.joints[joint]
+        if lower < urdf.lower - LIMIT_TOLERANCE or upper > urdf.upper + LIMIT_TOLERANCE:
+            report.warning(base + (joint,), f"limits [{lower:g}, {upper:g}] of joint `{joint}` are wider "
+                                            f"than its URDF's [{urdf.lower:g}, {urdf.upper:g}]",
+                           "the planner will use them; the hardware may not reach that far")
+        joints[joint] = dataclasses.replace(urdf, lower=float(lower), upper=float(upper))
+    return dataclasses.replace(info, joints=joints) if limits else info
 
 
 def _check_meshes(info: UrdfInfo, urdf_path: Path, base_dir: Path, package_dirs: list[str], path: DocPath,
@@ -224,9 +251,12 @@ def check_geometry_files(spec: Spec, base_dir: Path, report: Report) -> None:
     owners += [(("environment", "obstacles", i), o) for i, o in enumerate(spec.environment.obstacles)]
     for base, owner in owners:
         if owner.urdf is not None:
-            _resolve(owner.urdf, base_dir, [], "URDF", base + ("urdf",), report)
+            _resolve(owner.urdf, base_dir, owner.package_dirs, "URDF", base + ("urdf",), report)
+        elif owner.package_dirs:
+            report.warning(base + ("package_dirs",), "`package_dirs` is for a URDF: a shape does not use it",
+                           "remove it")
         if owner.shape is not None and owner.shape.type == "mesh":
-            _resolve(owner.shape.file, base_dir, [], "mesh", base + ("shape", "file"), report)
+            _resolve(owner.shape.file, base_dir, owner.package_dirs, "mesh", base + ("shape", "file"), report)
 
 
 # --------------------------------------------------------------------------- geometry

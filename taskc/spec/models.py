@@ -27,6 +27,7 @@ SPEC_VERSION = 1
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 Quat = Annotated[list[float], Field(min_length=4, max_length=4)]
 Name = Annotated[str, Field(pattern=r"^[A-Za-z_][A-Za-z0-9_\-]*$", min_length=1, max_length=64)]
+JointRange = Annotated[list[float], Field(min_length=2, max_length=2)]
 
 
 class StrictModel(BaseModel):
@@ -213,6 +214,10 @@ class Robot(StrictModel):
     locked_joints: dict[str, float] = Field(
         default_factory=dict, description="Joints held at a fixed value (e.g. fingers during planning)."
     )
+    joint_limits: dict[str, JointRange] = Field(
+        default_factory=dict,
+        description="Position limits [lower, upper] (rad or m) the planner respects instead of the URDF's "
+                    "(HPP's setJointBounds); every other joint keeps its URDF limits.")
     velocity_scale: float = Field(default=1.0, gt=0, le=1, description="Fraction of URDF velocity limits used.")
     acceleration_limit: float = Field(default=5.0, gt=0, description="Joint acceleration limit (rad/s² or m/s²).")
 
@@ -294,6 +299,8 @@ class Object(StrictModel):
 
     name: Name
     urdf: str | None = None
+    package_dirs: list[str] = Field(
+        default_factory=list, description="Where `package://` URIs of its URDF are looked up (relative to the spec).")
     shape: Shape | None = None
     mass: float = Field(default=0.1, gt=0, description="Mass (kg) of a shape.")
     inertia: Vec3 | None = Field(
@@ -333,6 +340,8 @@ class Obstacle(StrictModel):
 
     name: Name
     urdf: str | None = None
+    package_dirs: list[str] = Field(
+        default_factory=list, description="Where `package://` URIs of its URDF are looked up (relative to the spec).")
     shape: Shape | None = None
     pose: Pose = Field(default_factory=Pose, description="Obstacle frame in the world frame.")
     friction: Friction | None = Field(

@@ -130,6 +130,14 @@ def _load_urdf(urdf: str, base_dir: Path, package_dirs: list[str], root_joint=No
     return path, model, collision, visual
 
 
+def _set_joint_limits(model: pin.Model, limits: dict[str, list[float]]) -> None:
+    """Replace the URDF position limits of the joints ``robots[].joint_limits`` names (validated)."""
+    for joint, (lower, upper) in limits.items():
+        q_index = model.idx_qs[model.getJointId(joint)]
+        model.lowerPositionLimit[q_index] = lower
+        model.upperPositionLimit[q_index] = upper
+
+
 #: Display colours (RGBA) of primitive objects and obstacles.
 OBJECT_COLOR = np.array([0.95, 0.55, 0.15, 1.0])
 OBSTACLE_COLOR = np.array([0.6, 0.45, 0.3, 1.0])
@@ -201,6 +209,7 @@ class _Assembler:
     def add_robots(self):
         for robot in self.spec.robots:
             path, model, collision, visual = _load_urdf(robot.urdf, self.base_dir, robot.package_dirs)
+            _set_joint_limits(model, robot.joint_limits)
             self.urdf_paths[robot.name] = path
             self.append(model, collision, visual, se3_from_pose(robot.base_pose),
                         Ownership("robot", robot.name), f"{robot.name}/")
@@ -213,7 +222,8 @@ class _Assembler:
     def _object_model(self, obj: Object):
         if obj.shape is not None:
             return _primitive_body(obj.name, obj.shape, obj.mass, self.base_dir, free_flyer=True)
-        _, model, collision, visual = _load_urdf(obj.urdf, self.base_dir, [], root_joint=pin.JointModelFreeFlyer())
+        _, model, collision, visual = _load_urdf(obj.urdf, self.base_dir, obj.package_dirs,
+                                                 root_joint=pin.JointModelFreeFlyer())
         return model, collision, visual
 
     def add_obstacles(self):
@@ -225,7 +235,7 @@ class _Assembler:
     def _obstacle_model(self, obstacle: Obstacle):
         if obstacle.shape is not None:
             return _primitive_body(obstacle.name, obstacle.shape, 1.0, self.base_dir, free_flyer=False)
-        _, model, collision, visual = _load_urdf(obstacle.urdf, self.base_dir, [])
+        _, model, collision, visual = _load_urdf(obstacle.urdf, self.base_dir, obstacle.package_dirs)
         if model.njoints > 1:
             raise WorldError(f"obstacle `{obstacle.name}`: its URDF has movable joints; obstacles must be rigid")
         return model, collision, visual

@@ -1,0 +1,99 @@
+"""Language keys HPP's benchmark scenes need: joint limits, package_dirs of objects and obstacles."""
+
+from __future__ import annotations
+
+import sysconfig
+from pathlib import Path
+
+import pytest
+
+from taskc.errors import SpecError
+from taskc.spec.loader import load_spec, load_spec_text
+
+ROOT = Path(__file__).resolve().parent.parent
+PICK_PLACE = ROOT / "specs" / "panda_pick_place.yaml"
+UR3 = ROOT / "specs" / "hpp_benchmark" / "ur3_spheres.yaml"
+needs_hpp_environments = pytest.mark.skipif(
+    not (Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix" / "share" / "hpp_environments").is_dir(),
+    reason="needs hpp-environments (pip install 'taskc[hpp]')")
+LOCKED = "locked_joints: {panda_finger_joint1: 0.04, panda_finger_joint2: 0.04}"
+
+
+def _with_limits(limits: str) -> str:
+    text = PICK_PLACE.read_text()
+    assert LOCKED in text
+    return text.replace(LOCKED, LOCKED + "\n    joint_limits: " + limits)
+
+
+def _issues(text: str, base: Path = PICK_PLACE):
+    with pytest.raises(SpecError) as caught:
+        load_spec_text(text, base, file="edited.yaml")
+    return [i for i in caught.value.issues if i.severity == "error"]
+
+
+def test_joint_limits_narrow_what_the_task_may_use():
+    # panda_joint4 starts at -2.356 in the example: narrowing its limits above that is an error
+    issues = _issues(_with_limits("{panda_joint4: [-2.0, -0.1]}"))
+    assert [i.path for i in issues][0] == "task.initial.robots.panda.panda_joint4"
+    assert {i.path for i in issues} <= {"task.initial.robots.panda.panda_joint4", "task.goal.robots.panda.panda_joint4"}
+    assert "outside the limits of joint `panda_joint4` [-2, -0.1]" in issues[0].message
+    assert load_spec_text(_with_limits("{panda_joint4: [-2.5, -0.1]}"), PICK_PLACE).warnings == []
+
+
+def test_joint_limits_name_movable_joints_in_order():
+    issues = _issues(_with_limits("{panda_jiont4: [-2.5, -0.1], panda_joint1: [1.0, -1.0]}"))
+    by_path = {i.path: i for i in issues}
+    typo = by_path["robots[0].joint_limits.panda_jiont4"]
+    assert "not in the URDF" in typo.message and "panda_joint4" in typo.hint
+    assert typo.line is not None and typo.column is not None
+    reversed_ = by_path["robots[0].joint_limits.panda_joint1"]
+    assert "lower 1 is not below upper -1" in reversed_.message
+
+
+def test_joint_limits_wider_than_the_urdf_warn():
+    document = load_spec_text(_with_limits("{panda_joint1: [-3.0, 4.0]}"), PICK_PLACE)
+    (warning,) = document.warnings
+    assert warning.path == "robots[0].joint_limits.panda_joint1" and "wider" in warning.message
+
+
+def test_joint_limits_need_two_values():
+    (issue,) = _issues(_with_limits("{panda_joint1: [-3.0]}"))
+    assert issue.path.startswith("robots[0].joint_limits.panda_joint1")
+
+
+@needs_hpp_environments
+def test_the_world_plans_within_the_spec_limits():
+    from taskc.world import build_world
+
+    world = build_world(UR3)
+    names = world.q_names
+    pan = names.index("ur3/shoulder_pan_joint")
+    lift = names.index("ur3/shoulder_lift_joint")
+    assert world.model.upperPositionLimit[pan] == 4.0
+    assert world.model.upperPositionLimit[lift] == 0.0
+    assert world.lower[lift] == pytest.approx(-3.141592653589793)
+
+
+@needs_hpp_environments
+def test_object_package_dirs_resolve_its_urdf(tmp_path):
+    package = tmp_path / "pkgs" / "my_objects" / "urdf"
+    package.mkdir(parents=True)
+    (package / "ball.urdf").write_text(
+        '<robot name="ball"><link name="base_link"><collision><geometry><sphere radius="0.02"/>'
+        "</geometry></collision></link></robot>")
+    text = UR3.read_text().replace("package://hpp_environments/urdf/construction_set/sphere.urdf",
+                                   "package://my_objects/urdf/ball.urdf", 1)
+    issues = _issues(text, tmp_path / "spec.yaml")
+    assert [i.path for i in issues] == ["objects[0].urdf"]
+    assert "not found; searched" in issues[0].message
+    fixed = text.replace("urdf: package://my_objects/urdf/ball.urdf",
+                         "urdf: package://my_objects/urdf/ball.urdf\n    package_dirs: [pkgs]", 1)
+    (tmp_path / "spec.yaml").write_text(fixed)
+    assert load_spec(tmp_path / "spec.yaml").spec.objects[0].package_dirs == ["pkgs"]
+
+
+def test_package_dirs_on_a_shape_warn():
+    text = PICK_PLACE.read_text().replace("shape: {type: box, size: [0.05, 0.05, 0.05]}",
+                                          "shape: {type: box, size: [0.05, 0.05, 0.05]}\n    package_dirs: [x]", 1)
+    (warning,) = load_spec_text(text, PICK_PLACE).warnings
+    assert warning.path == "objects[0].package_dirs"

@@ -1,8 +1,8 @@
 """Legged (floating-base) robots: expressible in specs and templates, refused clearly where not supported.
 
-What taskc does today: a spec may say ``base: floating`` with ``feet``; ``taskc validate`` accepts
-it with a warning; the world model refuses it naming the spec line (the graph, planner and
-compiler build fixed-base robots only). Templates may list the legged system tasks
+A spec may say ``base: floating`` with ``feet``; the world model gives such a robot a free-flyer
+root (tests/test_balance.py has TALOS, its balance constraints and its refusals). Templates may
+list the legged system tasks
 ``feet_contact`` and ``com_in_support`` (level 1, hard): on fixed-base robots the compiler omits
 them with the reason, and it refuses to compile them for a floating-base robot.
 """
@@ -17,7 +17,7 @@ from ruamel.yaml import YAML
 from typer.testing import CliRunner
 
 from taskc.cli import app
-from taskc.errors import CompileError, SpecError, WorldError
+from taskc.errors import CompileError, SpecError
 from taskc.spec.loader import load_spec
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -38,20 +38,18 @@ def _line_of(path: Path, text: str) -> int:
     return next(i for i, line in enumerate(path.read_text().splitlines(), 1) if text in line)
 
 
-def test_floating_base_validates_with_a_warning_and_the_world_refuses_it(tmp_path):
+def test_floating_base_validates_and_the_world_gives_it_a_free_flyer_root(tmp_path):
     path = _spec(tmp_path, base="floating", feet=["panda_link0"])
     result = CliRunner().invoke(app, ["validate", str(path)])
     assert result.exit_code == 0, result.output
-    assert f"legged.yaml:{_line_of(path, 'base: floating')}:" in result.output
-    assert "warning" in result.output and "floating base" in result.output
     from taskc.world import build_world
 
-    with pytest.raises(WorldError) as error:
-        build_world(path)
-    assert f"legged.yaml:{_line_of(path, 'base: floating')}:" in str(error.value)
-    assert "fixed-base robots only" in str(error.value)
+    world = build_world(path)
+    assert world.model.names[world.bases["panda"].joint_id] == "panda/root_joint"
+    assert world.nq == build_world(ROOT / "specs" / "panda_pick_place.yaml").nq + 7
+    assert list(world.feet) == ["panda/panda_link0"]
     inspect = CliRunner().invoke(app, ["inspect", str(path)])
-    assert inspect.exit_code == 1 and "floating" in inspect.output and "Traceback" not in inspect.output
+    assert inspect.exit_code == 0, inspect.output
 
 
 @pytest.mark.parametrize(("keys", "message"), [

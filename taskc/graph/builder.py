@@ -16,6 +16,10 @@ not grasped in a state is in placement. Between a state ``S`` and ``S + (g, h)``
 Names are HPP's: ``g > h | <abbrev of S>_01`` ..., ``g < h | <abbrev of S + (g, h)>_43`` ...,
 waypoints ``g > h | <abbrev>_pregrasp`` / ``_intersec`` / ``_preplace``, loops ``Loop | <abbrev>``;
 abbreviations ``f`` (free) or ``i-j`` (gripper i holds handle j) joined with ``:``.
+
+A legged (floating-base) robot adds its balance constraints (feet on the ground, centre of
+mass over the support polygon: :mod:`taskc.graph.balance`) to every state, hence to the path
+of every transition.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ import numpy as np
 import pinocchio as pin
 
 from taskc.errors import GraphError
+from taskc.graph.balance import balance_constraints
 from taskc.graph.constraints import Constraint, Placement, RelativePose, _SurfacePair
 from taskc.graph.graph import ConstraintGraph, State, Transition
 from taskc.graph.tolerances import PolygonEdges, contact_radius
@@ -114,6 +119,8 @@ class GraphBuilder:
         self.constraints: dict[str, Constraint] = {}
         self.names = _Names(list(world.grippers), list(world.handles))
         self.object_of = {h: info.object for h, info in world.handles.items()}
+        self.balance = [self._register(c) for c in balance_constraints(world, world.initial_configuration())] \
+            if world.bases else []
 
     # ---------------------------------------------------------------- constraints
 
@@ -198,6 +205,7 @@ class GraphBuilder:
 
     def _state_constraints(self, grasps, placed, preplaced=(), extra=()) -> list[Constraint]:
         out = [self.grasp(g, h) for g, h in grasps]
+        out += self.balance
         out += list(extra)
         out += [self.placement(o) for o in placed]
         out += [self.preplacement(o) for o in preplaced]

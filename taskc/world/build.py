@@ -4,7 +4,8 @@ The world model is the kinematic tree of every robot at its base pose, plus one
 free-flyer joint per object, plus the static obstacles hanging off the universe
 joint. Names are scoped so that two identical robots can coexist:
 
-* robot joints, links and geometries: ``"<robot>/<urdf name>"``;
+* robot joints, links and geometries: ``"<robot>/<urdf name>"``; a floating-base
+  robot's free-flyer root ``"<robot>/root_joint"`` (its ``base_pose`` is the initial value);
 * object joint ``"<object>/root_joint"``, body frame ``"<object>/base_link"``;
 * gripper frames ``"<robot>/<gripper>"``, handle frames ``"<object>/<handle>"``,
   surface frames ``"<object>/<surface>"`` or ``"env/<surface>"``, tag frames
@@ -207,12 +208,16 @@ class _Assembler:
         self.model = combined
 
     def add_robots(self):
+        """Each robot at its base pose; a floating-base robot on a free-flyer ``"<robot>/root_joint"``
+        hung off the universe at the identity (its ``base_pose`` is then the free-flyer's initial value)."""
         for robot in self.spec.robots:
-            path, model, collision, visual = _load_urdf(robot.urdf, self.base_dir, robot.package_dirs)
+            floating = robot.base == "floating"
+            root = pin.JointModelFreeFlyer() if floating else None
+            path, model, collision, visual = _load_urdf(robot.urdf, self.base_dir, robot.package_dirs, root)
             _set_joint_limits(model, robot.joint_limits)
             self.urdf_paths[robot.name] = path
-            self.append(model, collision, visual, se3_from_pose(robot.base_pose),
-                        Ownership("robot", robot.name), f"{robot.name}/")
+            placement = pin.SE3.Identity() if floating else se3_from_pose(robot.base_pose)
+            self.append(model, collision, visual, placement, Ownership("robot", robot.name), f"{robot.name}/")
 
     def add_objects(self):
         for obj in self.spec.objects:

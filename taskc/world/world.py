@@ -5,6 +5,14 @@ Configuration layout: ``q`` is the Pinocchio configuration of the assembled mode
 ``[x, y, z, qx, qy, qz, qw]``). ``World.q_names[i]`` names each coordinate.
 Locked joints (``robots[].locked_joints``) stay in ``q`` at their value; planning
 and projection never move them (:attr:`World.active_v`).
+
+A floating-base robot (``base: floating``) starts with its free-flyer root
+(``"<robot>/root_joint"``: 7 coordinates in ``q``, 6 in ``v``, the LOCAL twist of its
+base link) at ``base_pose``. Its sampling bounds (:class:`BaseInfo`): the base position
+within :data:`BASE_POSITION_RANGE` of ``base_pose`` (also the position limits the
+projector clamps to), its orientation within :data:`BASE_TILT` (rotation vector,
+per axis) of ``base_pose``'s, as a unit quaternion; velocity limits
+:data:`BASE_VELOCITY` (linear, angular). Its feet are :class:`~taskc.world.feet.FootInfo`.
 """
 
 from __future__ import annotations
@@ -21,6 +29,15 @@ from taskc.spec.models import Spec
 from taskc.spec.resolve import resolve_path
 from taskc.world.build import SurfaceGeometry, assemble, se3_from_pose
 from taskc.world.collision import select_pairs
+from taskc.world.feet import FootInfo, foot_info
+
+#: Metres, per axis (x, y, z): lower and upper offsets of a floating base's position from its base_pose.
+BASE_POSITION_RANGE = (np.array([-0.25, -0.25, -0.35]), np.array([0.25, 0.25, 0.05]))
+#: Radians, per axis of the rotation vector: how far a floating base's sampled orientation turns from
+#: its base_pose's (a legged robot standing on its feet leans, it does not somersault).
+BASE_TILT = np.array([0.25, 0.25, 0.5])
+#: Velocity limits of a floating base: m/s (linear), rad/s (angular).
+BASE_VELOCITY = (0.5, 1.0)
 
 
 @dataclass(frozen=True)
@@ -51,6 +68,17 @@ class ObjectInfo:
     frame_id: int  # "<object>/base_link"
     geometries: tuple[int, ...]
     surfaces: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class BaseInfo:
+    """The free-flyer root of a floating-base robot and its initial pose (``base_pose``)."""
+
+    robot: str
+    joint_id: int
+    q_slice: slice  # 7 coordinates: position then quaternion xyzw
+    v_slice: slice  # 6 coordinates: LOCAL twist of the base
+    initial: pin.SE3
 
 
 @dataclass(frozen=True)
@@ -90,9 +118,14 @@ class World:
     pair_report: dict[str, int]
     robot_q: dict[str, np.ndarray]  # robot name -> q indices of its joints
     robot_joint_names: dict[str, list[str]] = field(default_factory=dict)
+    bases: dict[str, BaseInfo] = field(default_factory=dict)  # floating-base robots, by name
+    feet: dict[str, FootInfo] = field(default_factory=dict)  # "<robot>/<link>" -> foot
     data: pin.Data = field(init=False)
     collision_data: pin.GeometryData = field(init=False)
     limited: np.ndarray = field(init=False)
+    #: q indices of the legs (the joints between a floating base and its feet) and their initial values
+    stance_q: np.ndarray = field(init=False)
+    stance_values: np.ndarray = field(init=False)
 
     @property
     def spec(self) -> Spec:
@@ -107,6 +140,8 @@ class World:
         self.collision_data = pin.GeometryData(self.collision_model)
         #: q coordinates with finite joint limits (continuous joints have none)
         self.limited = np.isfinite(self.model.lowerPositionLimit) & np.isfinite(self.model.upperPositionLimit)
+        self.stance_q = _leg_coordinates(self.model, self.bases, self.feet)
+        self.stance_values = self.initial_configuration()[self.stance_q] if len(self.stance_q) else np.zeros(0)
 
     def new_data(self) -> WorldData:
         """Fresh scratch buffers (kinematics and geometry data) owned by the caller.
@@ -159,12 +194,21 @@ class World:
     def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
         """A uniform sample over joint limits and the objects' workspace box; locked joints at their value.
 
-        Quaternions are uniform on SO(3) (normalized Gaussian). Deterministic for a given ``rng``.
+        Objects' quaternions are uniform on SO(3) (normalized Gaussian); a floating base's is
+        ``R_base_pose · exp3(u)``, ``u`` uniform in ``[-BASE_TILT, BASE_TILT]`` (a unit quaternion).
+        The legs of a floating-base robot (:attr:`stance_q`) are not sampled but set to their
+        initial values: with the feet fixed, the base pose determines them, and Newton
+        projection solves them from the standing posture where it fails from most uniform
+        samples. Deterministic for a given ``rng``.
         """
         q = rng.uniform(self.lower, self.upper)
         for info in self.objects.values():
             quaternion = rng.normal(size=4)
             q[info.q_slice.start + 3: info.q_slice.stop] = quaternion / np.linalg.norm(quaternion)
+        for base in self.bases.values():
+            rotation = base.initial.rotation @ pin.exp3(rng.uniform(-BASE_TILT, BASE_TILT))
+            q[base.q_slice.start + 3: base.q_slice.stop] = pin.Quaternion(rotation).coeffs()
+        q[self.stance_q] = self.stance_values
         for index, value in self.locked_q.items():
             q[index] = value
         return q
@@ -174,7 +218,7 @@ class World:
         q = q.copy()
         limited = self.limited
         q[limited] = np.clip(q[limited], self.model.lowerPositionLimit[limited], self.model.upperPositionLimit[limited])
-        for info in self.objects.values():
+        for info in list(self.objects.values()) + list(self.bases.values()):
             quaternion = q[info.q_slice.start + 3: info.q_slice.stop]
             q[info.q_slice.start + 3: info.q_slice.stop] = quaternion / np.linalg.norm(quaternion)
         return q
@@ -217,6 +261,8 @@ class World:
         q = pin.neutral(self.model)
         lower, upper, limited = self.model.lowerPositionLimit, self.model.upperPositionLimit, self.limited
         q[limited] = np.clip(0.0, lower[limited], upper[limited])
+        for base in self.bases.values():
+            q[base.q_slice] = pin.SE3ToXYZQUAT(base.initial)
         for robot in self.spec.robots:
             for joint, value in self.spec.task.initial.robots.get(robot.name, {}).items():
                 q[self.joint_q_index(robot.name, joint)] = value
@@ -281,12 +327,6 @@ def build_world(source: SpecDocument | str | Path) -> World:
     """Build the :class:`World` of a spec document (or spec file path)."""
     document = source if isinstance(source, SpecDocument) else load_spec(source)
     spec, base_dir = document.spec, document.base_dir
-    for index, robot in enumerate(spec.robots):
-        if robot.base != "fixed":
-            raise WorldError(f"{document.location(('robots', index, 'base'))}: robot `{robot.name}` has a floating "
-                             "base: the world model (and so the graph, planner and controller compiler) supports "
-                             "fixed-base robots only; legged robots (feet fixed, centre of mass over the support "
-                             "polygon) are expressible in specs and templates but not built yet")
     assembled = assemble(spec, base_dir)
     model, collision = assembled.model, assembled.collision
     pairs, report = _collision_pairs(document, assembled)
@@ -294,6 +334,7 @@ def build_world(source: SpecDocument | str | Path) -> World:
         collision.addCollisionPair(pin.CollisionPair(a, b))
     grippers, robot_q, robot_joint_names, locked_q = _robot_parts(spec, model, collision)
     handles, objects = _object_parts(spec, model, collision)
+    bases, feet = _legged_parts(document, model, collision)
     lower, upper = _sampling_bounds(spec, model, objects)
     return World(
         document=document, model=model, collision_model=collision,
@@ -301,6 +342,7 @@ def build_world(source: SpecDocument | str | Path) -> World:
         surfaces=assembled.surfaces, q_names=_q_names(model), locked_q=locked_q,
         active_v=_active_velocities(model, locked_q),
         lower=lower, upper=upper, pair_report=report, robot_q=robot_q, robot_joint_names=robot_joint_names,
+        bases=bases, feet=feet,
     )
 
 
@@ -354,6 +396,46 @@ def _object_parts(spec: Spec, model: pin.Model, collision: pin.GeometryModel):
             tuple(f"{obj.name}/{s.name}" for s in obj.contact_surfaces),
         )
     return handles, objects
+
+
+def _legged_parts(document: SpecDocument, model: pin.Model, collision: pin.GeometryModel):
+    """Floating bases (their bounds written into the model's position and velocity limits) and feet."""
+    bases, feet = {}, {}
+    for index, robot in enumerate(document.spec.robots):
+        if robot.base != "floating":
+            continue
+        joint_id = model.getJointId(f"{robot.name}/root_joint")
+        q_start, v_start = model.idx_qs[joint_id], model.idx_vs[joint_id]
+        initial = se3_from_pose(robot.base_pose)
+        bases[robot.name] = BaseInfo(robot.name, joint_id, slice(q_start, q_start + 7),
+                                     slice(v_start, v_start + 6), initial)
+        low, high = BASE_POSITION_RANGE
+        model.lowerPositionLimit[q_start:q_start + 3] = initial.translation + low
+        model.upperPositionLimit[q_start:q_start + 3] = initial.translation + high
+        model.lowerPositionLimit[q_start + 3:q_start + 7] = -1.0
+        model.upperPositionLimit[q_start + 3:q_start + 7] = 1.0
+        model.velocityLimit[v_start:v_start + 3] = BASE_VELOCITY[0]
+        model.velocityLimit[v_start + 3:v_start + 6] = BASE_VELOCITY[1]
+        for f, link in enumerate(robot.feet):
+            try:
+                foot = foot_info(robot.name, link, model, collision)
+            except WorldError as error:
+                raise WorldError(f"{document.location(('robots', index, 'feet', f))}: {error}") from None
+            feet[foot.name] = foot
+    return bases, feet
+
+
+def _leg_coordinates(model: pin.Model, bases: dict[str, BaseInfo], feet: dict[str, FootInfo]) -> np.ndarray:
+    """q indices of the 1-DoF joints on the chains from each floating base to its feet (sorted)."""
+    roots = {base.joint_id for base in bases.values()}
+    indices = set()
+    for foot in feet.values():
+        joint = model.frames[foot.frame_id].parentJoint
+        while joint not in roots and joint != 0:
+            if model.nqs[joint] == 1:
+                indices.add(int(model.idx_qs[joint]))
+            joint = model.parents[joint]
+    return np.array(sorted(indices), dtype=int)
 
 
 def _sampling_bounds(spec: Spec, model: pin.Model, objects: dict[str, ObjectInfo]):

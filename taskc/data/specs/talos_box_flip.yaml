@@ -1,0 +1,132 @@
+# yaml-language-server: $schema=../schemas/taskc-spec.schema.json
+#
+# The paper's experiment (Fig. 8) on its robot: TALOS (example-robot-data's Pyrene model),
+# standing in front of a table, turns a box upside down with a change of hand.
+#
+# TALOS has a floating base: its free-flyer root starts at base_pose (the SRDF's
+# half-sitting posture, soles on the ground z = 0); every state and transition keeps both
+# feet where they are and the centre of mass over their support polygon (docs/humanoid.md).
+#
+# Why a change of hand: the box has handles on its top and bottom faces only and can stand
+# on either; a hand holding the top handle comes from above, so it cannot put the box down
+# upside down. The left hand picks the box by its top, turns it over in the air, the right
+# hand takes it by the (now upward) bottom face, the left lets go, the right puts it down.
+#
+# World frame: on the ground between the feet, x forward, z up.
+version: 1
+name: talos_box_flip
+description: TALOS standing in front of a table turns a 6 x 6 x 12 cm box upside down, changing hands.
+
+robots:
+  - name: talos
+    urdf: example-robot-data:talos_data/robots/talos_reduced_box.urdf
+    srdf: example-robot-data:talos_data/srdf/talos.srdf
+    base: floating
+    feet: [left_sole_link, right_sole_link]
+    # The half-sitting base height: both soles at z = 0 (the SRDF posture, ankle roll 0 instead of its
+    # -0.0017 rad, which tilts the soles).
+    base_pose: {position: [0, 0, 1.01927]}
+    # Grippers open during planning; the head looks down at the table.
+    locked_joints: {gripper_left_joint: -0.5, gripper_right_joint: -0.5, head_1_joint: 0.0,
+                    head_2_joint: 0.45}
+    grippers:
+      - name: left_gripper
+        link: gripper_left_base_link
+        # Between the fingertips, z out of the hand along the fingers, closing along y.
+        pose: {position: [0, 0, -0.14], orientation: [1, 0, 0, 0]}
+        clearance: 0.05
+        bodies: [gripper_left_base_link, gripper_left_motor_double_link, gripper_left_inner_double_link,
+                 gripper_left_fingertip_1_link, gripper_left_fingertip_2_link,
+                 gripper_left_motor_single_link, gripper_left_inner_single_link,
+                 gripper_left_fingertip_3_link]
+        joints:
+          - {joint: gripper_left_joint, open: -0.5, closed: 0.0}
+      - name: right_gripper
+        link: gripper_right_base_link
+        pose: {position: [0, 0, -0.14], orientation: [1, 0, 0, 0]}
+        clearance: 0.05
+        bodies: [gripper_right_base_link, gripper_right_motor_double_link, gripper_right_inner_double_link,
+                 gripper_right_fingertip_1_link, gripper_right_fingertip_2_link,
+                 gripper_right_motor_single_link, gripper_right_inner_single_link,
+                 gripper_right_fingertip_3_link]
+        joints:
+          - {joint: gripper_right_joint, open: -0.5, closed: 0.0}
+    camera:
+      # The head's RGB-D optical frame (z forward, x right, y down: the OpenCV convention).
+      name: head_camera
+      link: rgbd_optical_frame
+      pose: {position: [0, 0, 0]}
+      intrinsics: {width: 640, height: 480, fx: 600, fy: 600, cx: 320.5, cy: 239.5}
+
+objects:
+  - name: box
+    shape: {type: box, size: [0.06, 0.06, 0.12]}
+    mass: 0.2
+    handles:
+      - name: top_x      # on the +z face, approached downwards (handle z = -z)
+        pose: {position: [0, 0, 0.04], orientation: [1, 0, 0, 0]}
+        clearance: 0.03
+        approach_axis: [0, 0, 1]
+      - name: top_y
+        pose: {position: [0, 0, 0.04], orientation: [0.7071067811865476, 0.7071067811865476, 0, 0]}
+        clearance: 0.03
+        approach_axis: [0, 0, 1]
+      - name: bottom_x   # on the -z face, approached upwards (handle z = +z)
+        pose: {position: [0, 0, -0.04], orientation: [0, 0, 0, 1]}
+        clearance: 0.03
+        approach_axis: [0, 0, 1]
+      - name: bottom_y
+        pose: {position: [0, 0, -0.04], orientation: [0, 0, 0.7071067811865476, 0.7071067811865476]}
+        clearance: 0.03
+        approach_axis: [0, 0, 1]
+    contact_surfaces:
+      - name: bottom
+        polygon: [[-0.03, -0.03, -0.06], [-0.03, 0.03, -0.06], [0.03, 0.03, -0.06], [0.03, -0.03, -0.06]]
+      - name: top
+        polygon: [[-0.03, -0.03, 0.06], [0.03, -0.03, 0.06], [0.03, 0.03, 0.06], [-0.03, 0.03, 0.06]]
+    tags:
+      - {id: 10, size: 0.04, pose: {position: [0, 0, 0.06]}}
+      - {id: 11, size: 0.04, pose: {position: [0, 0, -0.06], orientation: [1, 0, 0, 0]}}
+      - {id: 12, size: 0.04, pose: {position: [0.03, 0, 0], orientation: [0, 0.7071067811865476, 0, 0.7071067811865476]}}
+      - {id: 13, size: 0.04, pose: {position: [-0.03, 0, 0], orientation: [0, -0.7071067811865476, 0, 0.7071067811865476]}}
+      - {id: 14, size: 0.04, pose: {position: [0, 0.03, 0], orientation: [-0.7071067811865476, 0, 0, 0.7071067811865476]}}
+      - {id: 15, size: 0.04, pose: {position: [0, -0.03, 0], orientation: [0.7071067811865476, 0, 0, 0.7071067811865476]}}
+
+environment:
+  obstacles:
+    - name: table
+      # Top at z = 0.75, front edge 0.30 m in front of the feet.
+      shape: {type: box, size: [0.4, 0.8, 0.05]}
+      pose: {position: [0.5, 0, 0.725]}
+      tags:
+        - {id: 20, size: 0.04, pose: {position: [-0.1, 0.0, 0.025]}}
+        - {id: 21, size: 0.04, pose: {position: [-0.1, 0.25, 0.025]}}
+        - {id: 22, size: 0.04, pose: {position: [-0.1, -0.25, 0.025]}}
+  contact_surfaces:
+    - name: table_top   # normal +z
+      polygon: [[0.3, -0.4, 0.75], [0.7, -0.4, 0.75], [0.7, 0.4, 0.75], [0.3, 0.4, 0.75]]
+
+task:
+  initial:
+    robots:
+      talos: {leg_left_3_joint: -0.411354, leg_left_4_joint: 0.859395, leg_left_5_joint: -0.448041,
+              leg_left_6_joint: 0.0, leg_right_3_joint: -0.411354, leg_right_4_joint: 0.859395,
+              leg_right_5_joint: -0.448041, leg_right_6_joint: 0.0, torso_2_joint: 0.006761,
+              arm_left_1_joint: 0.25847, arm_left_2_joint: 0.173046, arm_left_3_joint: -0.0002,
+              arm_left_4_joint: -0.525366, arm_left_7_joint: 0.1, arm_right_1_joint: -0.25847,
+              arm_right_2_joint: -0.173046, arm_right_3_joint: 0.0002, arm_right_4_joint: -0.525366,
+              arm_right_7_joint: 0.1}
+    objects:
+      box: {pose: {position: [0.42, 0.12, 0.81]}}   # upright on the table, in front of the left hand
+  goal:
+    objects:
+      # Upside down, standing on its top face, in front of the right hand.
+      box: {pose: {position: [0.42, -0.12, 0.81], orientation: [1, 0, 0, 0]}}
+
+grasp_rules:
+  - grippers: ["talos/(left|right)_gripper"]
+    handles: ["box/(top|bottom)_[xy]"]
+
+planner:
+  seed: 0
+  timeout_s: 60

@@ -148,12 +148,14 @@ def balance_constraints(world, q_init: np.ndarray) -> list[Constraint]:
 
 
 def balance_violations(graph, q: np.ndarray) -> list[str]:
-    """Why ``q`` is out of balance, one line per robot whose CoM is outside its support polygon
+    """Why ``q`` is out of balance, one line per legged robot whose CoM is outside its support polygon
     (the polygon itself, not the planner's shrunk one); empty when balanced (for ``taskc check``)."""
     out = []
-    for constraint in graph.constraints.values():
-        if isinstance(constraint, ComInSupport):
-            outside = constraint.outside(q)
-            if outside > 0:
-                out.append(f"{constraint.name}: the centre of mass is {outside:.4f} m outside the support polygon")
+    for name in graph.world.bases:
+        constraint = graph.constraints.get(f"{name}/com in support")
+        if constraint is None:
+            continue
+        outside = constraint.outside(q)
+        if outside > 0:
+            out.append(f"{constraint.name}: the centre of mass is {outside:.4f} m outside the support polygon")
     return out

@@ -17,6 +17,8 @@ hash must match) and checks, on the samples of every segment:
   Each configuration is tested with the planner's broad phase (sphere lower bounds prove
   most pairs apart, coal decides the rest: the same answer as coal on every pair, which
   ``tests/test_stages_agree.py`` verifies), at half the step.
+* **balance** (legged robots): the centre of mass over the support polygon at every sample
+  and every configuration checked between samples (:func:`taskc.graph.balance.balance_violations`);
 * **limits**: joint position limits, velocity limits, accelerations (finite
   differences of the sampled velocities), velocities consistent with positions;
 * **continuity**: segments meet (same configuration, same time), junctions lie in
@@ -40,6 +42,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from taskc.graph.balance import balance_violations
 from taskc.graph.tolerances import exceeds, satisfied
 from taskc.plan.artifact import Plan, PlanSegment, read_plan, resolve_spec
 from taskc.plan.timing import CONSISTENCY_FLOOR, CONSISTENCY_SHARE
@@ -187,6 +190,8 @@ class PlanChecker:
                 self.add("leaf", index, t, f"object `{obj}` {what} by {exceeds(drift, self.threshold)}")
         if not world.within_limits(q, 1e-9):
             self.add("joint-limit", index, t, "configuration outside the joint limits")
+        for message in balance_violations(self.graph, q):  # legged robots: CoM over the support polygon
+            self.add("balance", index, t, message)
         over = np.abs(v) > self.vmax * (1 + 1e-6) + 1e-9
         if over.any():
             i = int(np.flatnonzero(over)[0])
@@ -217,6 +222,8 @@ class PlanChecker:
         n = math.ceil(distance / self.fine_step)
         for j in range(1, n):
             q = leaf.follow(pin.interpolate(self.world.model, qa, qb, j / n))
+            for message in balance_violations(self.graph, q):
+                self.add("balance", index, t, f"between samples: {message}")
             if self.validator.pairs_collide(q, pairs):
                 names = ", ".join(f"{a} / {b}" for a, b in self.validator.last_collision_pairs)
                 self.add("collision", index, t, f"in collision between samples: {names}")

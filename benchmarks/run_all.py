@@ -24,7 +24,7 @@ BENCHMARKS = [
     ("ompl_free_motion.py", []),
     ("run_bench.py", []),
     ("run_evidence.py", []),
-    ("hpp_peer/race.py", []),
+    ("hpp_peer/race.py", ["--scene", "all", "--seeds", "20"]),
 ]
 
 

@@ -1,9 +1,14 @@
-"""taskc vs HPP on the reference scene, side by side in one run (issue 4).
+"""taskc vs HPP on the reference scene or a scene of HPP's suite, side by side in one run.
 
-Usage (repo root): ``.venv/bin/python benchmarks/hpp_peer/race.py [--seeds 50] [--quick] [--no-hpp]``.
-taskc plans ``specs/hpp_panda_box.yaml`` for each seed (search time = ``plan_time_s``,
-what HPP's ``solve()`` measures); HPP runs in its own venv through ``run_hpp.py``.
-Prints one table with medians, p90, success rates, path lengths and the time ratio.
+Usage (repo root): ``.venv/bin/python benchmarks/hpp_peer/race.py [--scene NAME|all] [--seeds 50]
+[--quick] [--no-hpp] [--json [FILE]]``.
+``--scene panda_box`` (the default) races on ``specs/hpp_panda_box.yaml`` against ``run_hpp.py``;
+a scene of HPP's benchmark suite (``suite.SCENES``: ``specs/hpp_benchmark/<name>.yaml`` against
+``hpp_suite.py``) or ``all`` (every scene, one after the other) races there. taskc's search
+time is ``plan_time_s``, what HPP's ``solve()`` measures. Prints one table per scene with
+success rates, medians, p90, path lengths and the time ratio; ``--json`` prints
+``{"scene", "taskc", "hpp", "ratio"}`` per scene (a list for ``all``), ``--json FILE`` writes
+that plus every seed's row to FILE.
 """
 
 from __future__ import annotations
@@ -21,7 +26,7 @@ sys.path.insert(0, str(ROOT))
 SPEC = ROOT / "specs" / "hpp_panda_box.yaml"
 
 
-def run_taskc(seeds: list[int], check: bool = False) -> list[dict]:
+def run_taskc(seeds: list[int], check: bool = False, spec: Path = SPEC) -> list[dict]:
     """plan + shortcut + timing per seed (what ``taskc plan`` does); lengths after the shortcut.
 
     ``check``: also run the independent plan checker (``taskc check``) on every plan (untimed).
@@ -32,13 +37,13 @@ def run_taskc(seeds: list[int], check: bool = False) -> list[dict]:
     from taskc.plan.planner import plan_world
     from taskc.world import build_world
 
-    world = build_world(SPEC)
+    world = build_world(spec)
     graph = build_graph(world)
     out_path = Path(tempfile.gettempdir()) / "race_plan.json"
     rise = 2 * world.spec.planner.preplacement_distance
     out = []
     for seed in seeds:
-        outcome = plan_world(world, graph, SPEC, out_path, seed=seed)
+        outcome = plan_world(world, graph, spec, out_path, seed=seed)
         result = outcome.result
         row = {"seed": seed, "success": result.success, "plan_time_s": result.plan_time_s,
                "optimize_time_s": outcome.timing.get("optimize_time_s"),
@@ -87,36 +92,91 @@ def summary(rows: list[dict]) -> dict:
             "useless_regrasps": sum(1 for r in ok if r.get("useless_regrasp"))}
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=50)
-    parser.add_argument("--quick", action="store_true", help="10 seeds")
-    parser.add_argument("--no-hpp", action="store_true", help="taskc only")
-    parser.add_argument("--json", type=Path, help="write both result lists here")
-    parser.add_argument("--check", action="store_true", help="run taskc's plan checker on every plan (untimed)")
-    args = parser.parse_args()
-    seeds = list(range(10 if args.quick else args.seeds))
-    taskc_rows = run_taskc(seeds, check=args.check)
+def scene_names(choice: str) -> list[str]:
+    """The scenes ``--scene`` names: ``panda_box``, one of HPP's suite, or ``all`` of them."""
+    from benchmarks.hpp_peer.suite import SCENES
+
+    names = ["panda_box", *SCENES]
+    if choice == "all":
+        return names
+    if choice not in names:
+        raise SystemExit(f"unknown scene {choice!r}; scenes: {', '.join(names)}, all")
+    return [choice]
+
+
+def race(scene: str, seeds: list[int], check: bool, with_hpp: bool) -> tuple[dict, dict]:
+    """Both planners on one scene: (summary ``{"scene", "taskc", "hpp", "ratio"}``, every row)."""
+    from benchmarks.hpp_peer.suite import SCENES, run_hpp_suite
+
+    spec = SPEC if scene == "panda_box" else SCENES[scene]
+    taskc_rows = run_taskc(seeds, check=check, spec=spec)
     hpp_rows = []
-    if not args.no_hpp:
+    if with_hpp and scene == "panda_box":
         from benchmarks.hpp_peer.run_hpp import run_hpp
 
         hpp_rows = run_hpp(seeds)
+    elif with_hpp:
+        hpp_rows = run_hpp_suite(scene, seeds)
     a, b = summary(taskc_rows), summary(hpp_rows) if hpp_rows else None
+    ratio = a["median_time_s"] / b["median_time_s"] if b and b["median_time_s"] == b["median_time_s"] else None
+    return ({"scene": scene, "taskc": a, "hpp": b, "ratio": ratio},
+            {"scene": scene, "taskc": taskc_rows, "hpp": hpp_rows})
+
+
+ROWS = ("runs", "success_rate", "median_time_s", "p90_time_s", "median_optimize_time_s",
+        "median_arm_path_length_rad", "median_tcp_path_length_m", "median_box_path_length_m", "lift_cuts",
+        "useless_regrasps")
+
+
+def print_table(result: dict, taskc_rows: list[dict], check: bool) -> None:
+    a, b = result["taskc"], result["hpp"]
+    print(f"scene {result['scene']}")
     print(f"{'':28s}{'taskc':>12s}{'HPP':>12s}")
-    for key in ("runs", "success_rate", "median_time_s", "p90_time_s", "median_optimize_time_s",
-                "median_arm_path_length_rad", "median_tcp_path_length_m", "median_box_path_length_m", "lift_cuts",
-                "useless_regrasps"):
-        print(f"{key:28s}{a[key]:12.4g}{(b[key] if b else float('nan')):12.4g}")
-    if b and b["median_time_s"] == b["median_time_s"]:
-        print(f"median plan time ratio taskc / HPP: {a['median_time_s'] / b['median_time_s']:.2f}")
-    if b and b["median_time_s"] == b["median_time_s"]:
-        print(f"p90 plan time ratio taskc / HPP: {a['p90_time_s'] / b['p90_time_s']:.2f}")
-    if args.check:
+    for key in ROWS:
+        print(f"{key:28s}{a.get(key, float('nan')):12.4g}{(b.get(key, float('nan')) if b else float('nan')):12.4g}")
+    if result["ratio"] is not None:
+        print(f"median plan time ratio taskc / HPP: {result['ratio']:.2f}")
+        if b["p90_time_s"] == b["p90_time_s"] and b["p90_time_s"] > 0:
+            print(f"p90 plan time ratio taskc / HPP: {a['p90_time_s'] / b['p90_time_s']:.2f}")
+    if check:
         checked = [r for r in taskc_rows if r.get("success")]
         print(f"taskc check: {sum(1 for r in checked if r.get('check_ok'))}/{len(checked)} plans pass")
-    if args.json:
-        args.json.write_text(json.dumps({"taskc": taskc_rows, "hpp": hpp_rows}, indent=1))
+
+
+def _finite(value):
+    """``value`` with every NaN (a median over no solved run) as None, so the output is strict JSON."""
+    if isinstance(value, float) and value != value:
+        return None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite(v) for v in value]
+    return value
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scene", default="panda_box", help="panda_box (default), a scene of HPP's suite, or all")
+    parser.add_argument("--seeds", type=int, default=50)
+    parser.add_argument("--quick", action="store_true", help="10 seeds")
+    parser.add_argument("--no-hpp", action="store_true", help="taskc only")
+    parser.add_argument("--json", nargs="?", const="-", default=None, metavar="FILE",
+                        help="print the summaries as JSON (FILE: write them and every row there)")
+    parser.add_argument("--check", action="store_true", help="run taskc's plan checker on every plan (untimed)")
+    args = parser.parse_args()
+    seeds = list(range(10 if args.quick else args.seeds))
+    results, rows = [], []
+    for scene in scene_names(args.scene):
+        result, scene_rows = race(scene, seeds, args.check, not args.no_hpp)
+        results.append(result)
+        rows.append(scene_rows)
+        if args.json != "-":
+            print_table(result, scene_rows["taskc"], args.check)
+    payload = _finite(results[0] if len(results) == 1 else results)
+    if args.json == "-":
+        print(json.dumps(payload, indent=1))
+    elif args.json:
+        Path(args.json).write_text(json.dumps({"summary": payload, "rows": _finite(rows)}, indent=1))
     return 0
 
 

@@ -1,0 +1,54 @@
+"""HPP's benchmark suite from the taskc side: which scenes exist, and HPP's runs of them.
+
+Any Python 3.8+ can import this. Each scene has a taskc spec under
+``specs/hpp_benchmark/`` and a builder of the same name in ``hpp_suite.py``, which runs
+in the HPP virtualenv, one process per seed (see its docstring for why)::
+
+    from benchmarks.hpp_peer.suite import SCENES, run_hpp_suite
+    rows = run_hpp_suite("ur3_spheres", range(20))   # one dict per seed
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+
+from benchmarks.hpp_peer.run_hpp import ensure_venv, hpp_env
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+SUITE_SOLVER = HERE / "hpp_suite.py"
+
+#: scene name -> taskc spec; HPP's figures of 2024-04-24 (20 rounds, their machine) in the docstring of each.
+SCENES = {
+    # ur3-spheres: HPP 2024-04-24 95 %, 7.1 s mean
+    "ur3_spheres": ROOT / "specs" / "hpp_benchmark" / "ur3_spheres.yaml",
+    # baxter-manipulation-boxes: HPP 2024-04-24 100 %, 6.4 s mean
+    "baxter_boxes": ROOT / "specs" / "hpp_benchmark" / "baxter_boxes.yaml",
+}
+
+#: Wall-clock bound of one HPP seed: its 60 s planning timeout, the shortcut and the scene build.
+SEED_TIMEOUT_S = 240.0
+
+
+def run_hpp_suite(scene: str, seeds, verbose: bool = False) -> list[dict]:
+    """HPP on ``scene`` for each seed, a fresh process per seed; a crashed seed is a failure row."""
+    python = ensure_venv()
+    rows = []
+    for seed in seeds:
+        cmd = [str(python), str(SUITE_SOLVER), scene, str(int(seed))]
+        try:
+            proc = subprocess.run(cmd, env=hpp_env(), stdout=subprocess.PIPE,
+                                  stderr=None if verbose else subprocess.PIPE, text=True,
+                                  timeout=SEED_TIMEOUT_S, check=False)
+        except subprocess.TimeoutExpired:
+            rows.append({"seed": seed, "success": False, "error": f"no answer within {SEED_TIMEOUT_S:g} s"})
+            continue
+        lines = [line for line in proc.stdout.splitlines() if line.startswith("{")]
+        if proc.returncode != 0 or not lines:
+            tail = (proc.stderr or "").strip().splitlines()[-1:] or [""]
+            rows.append({"seed": seed, "success": False, "error": f"exit {proc.returncode}: {tail[0][:200]}"})
+            continue
+        rows.append(json.loads(lines[-1]))
+    return rows

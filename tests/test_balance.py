@@ -107,7 +107,7 @@ def test_com_in_support_has_its_meaning(world, graph):
     q = world.initial_configuration()
     assert com.value(q)[0] == 0.0 and balance_violations(graph, q) == []
     centre = pin.centerOfMass(world.model, world.model.createData(), q)  # robot and box
-    assert abs(com.com(com._updated(q))[0][2] - centre[2]) < 0.01  # the box is 0.2 kg of 90 kg
+    assert abs(com.com(com._updated(q))[2] - centre[2]) < 0.01  # the box is 0.2 kg of 90 kg
     # lean the whole robot forward about the ankles by moving the base: the CoM leaves the polygon
     leaning = q.copy()
     leaning[0] += 0.3

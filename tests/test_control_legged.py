@@ -4,7 +4,7 @@ A spec may say ``base: floating`` with ``feet``; the world model gives such a ro
 root (tests/test_balance.py has TALOS, its balance constraints and its refusals). Templates may
 list the legged system tasks
 ``feet_contact`` and ``com_in_support`` (level 1, hard): on fixed-base robots the compiler omits
-them with the reason, and it refuses to compile them for a floating-base robot.
+them with the reason (tests/test_control_humanoid.py compiles them for TALOS).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from ruamel.yaml import YAML
 from typer.testing import CliRunner
 
 from taskc.cli import app
-from taskc.errors import CompileError, SpecError
+from taskc.errors import SpecError
 from taskc.spec.loader import load_spec
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -87,7 +87,7 @@ def test_template_language_expresses_legged_system_tasks(tmp_path):
     assert "other.yaml:6:" in str(error.value) and "system task" in str(error.value)
 
 
-def test_compiler_omits_legged_tasks_on_fixed_bases_and_refuses_floating_ones(tmp_path, pick_place_world):
+def test_compiler_omits_legged_tasks_on_fixed_bases(tmp_path, pick_place_world):
     from control_synth import synthetic_plan
 
     from taskc.control import compile_bundle
@@ -102,10 +102,3 @@ def test_compiler_omits_legged_tasks_on_fixed_bases_and_refuses_floating_ones(tm
         assert {o.name for o in segment.omitted_tasks} == {"feet_contact", "com_in_support"}
         assert all("fixed base" in o.reason for o in segment.omitted_tasks)
         assert "no transition-specific task" in segment.visual_servoing.reason
-    robot = pick_place_world.spec.robots[0]
-    robot.base = "floating"  # as a world that supported legged robots would have it
-    try:
-        with pytest.raises(CompileError, match="floating base"):
-            compile_bundle(plan, templates=tmp_path, world=pick_place_world)
-    finally:
-        robot.base = "fixed"

@@ -134,13 +134,34 @@ class _TaskBase(ArtifactModel):
     template_index: int
 
 
-class SystemTask(_TaskBase):
-    """Level 1: a solver constraint (base fixed, joint limits, velocity limits)."""
+class FootContact(ArtifactModel):
+    """A foot of a legged robot held where it stands: its sole frame ``frame`` (a link) at ``placement``
+    in the world."""
 
-    type: Literal["fixed_base", "joint_limits", "velocity_limits"]
+    robot: str
+    frame: str
+    placement: Pose
+
+
+class SupportPolygon(ArtifactModel):
+    """A legged robot's CoM, projected on the ground, stays in ``vertices`` (world x, y, counter-clockwise)
+    shrunk by ``margin`` (m)."""
+
+    robot: str
+    vertices: list[list[float]]
+    margin: float
+
+
+class SystemTask(_TaskBase):
+    """Level 1: a solver constraint (base fixed, joint limits, velocity limits; a legged robot's feet on the
+    ground, ``feet``, and its CoM over their support polygon, ``support``)."""
+
+    type: Literal["fixed_base", "joint_limits", "velocity_limits", "feet_contact", "com_in_support"]
     robots: list[str]
     measured_inputs: list[str]
     velocity_scale: dict[str, float] | None = None
+    feet: list[FootContact] | None = None
+    support: list[SupportPolygon] | None = None
 
 
 class PostureTask(_TaskBase):

@@ -40,6 +40,7 @@ from taskc.control.bundle import (
     EndCondition,
     EntryCondition,
     FingerJoint,
+    FootContact,
     FrameRef,
     FrozenPose,
     GripperAction,
@@ -54,6 +55,7 @@ from taskc.control.bundle import (
     SampledPose,
     SegmentRoles,
     SegmentVision,
+    SupportPolygon,
     SurfaceDescription,
     SystemTask,
     TagDescription,
@@ -71,6 +73,7 @@ from taskc.control.templates import (
 )
 from taskc.control.visibility import ENVIRONMENT, VisibilityChecker, cameras, tags
 from taskc.errors import CompileError
+from taskc.graph.balance import SUPPORT_MARGIN, foot_constraint, support_polygon
 from taskc.graph.tolerances import CONTACT_DISTANCE, PolygonEdges, contact_radius
 from taskc.plan.artifact import Plan, PlanSegment, read_plan, resolve_spec
 from taskc.world import World
@@ -85,6 +88,9 @@ CONTACT_TOLERANCE = CONTACT_DISTANCE
 #: by 0.26 rad when the lift brings it back onto the plan); half a radian still catches a segment that
 #: ended somewhere else.
 ENTRY_JOINT_TOLERANCE = 0.5
+#: Metres: the controller keeps a legged robot's CoM this far inside its support polygon, half the
+#: planner's margin, so that the plan (at the planner's margin) is well inside what the hard constraint allows.
+CONTROL_SUPPORT_MARGIN = SUPPORT_MARGIN / 2
 
 
 # --------------------------------------------------------------------------- plan input
@@ -304,7 +310,7 @@ class _Compiler:
         for robot in robots:
             arrays[f"posture__{robot}"] = qs[:, world.robot_q[robot]]
         tasks, omitted, omitted_relative = [], [], []
-        for index, task in enumerate(template.tasks):
+        for index, task in self.stack(template):
             built = self.task(seg, roles, task, index, times, qs, arrays, robots)
             if isinstance(built, OmittedTask):
                 omitted.append(built)
@@ -351,6 +357,18 @@ class _Compiler:
         )
         return segment, arrays
 
+    def stack(self, template: Template) -> list[tuple[int, TaskTemplate]]:
+        """The template's tasks with their indices; with a legged robot in the world, its balance tasks
+        (``feet_contact``, ``com_in_support``) are level-1 tasks of every stack: added after the
+        template's last level-1 task, index -1, when the template does not list them."""
+        stack = list(enumerate(template.tasks))
+        if not self.world.bases:
+            return stack
+        listed = {task.type for task in template.tasks}
+        missing = [TaskTemplate(type=kind, level=1, priority="hard") for kind in LEGGED_TASKS if kind not in listed]
+        at = max((i + 1 for i, (_, task) in enumerate(stack) if task.level == 1), default=0)
+        return stack[:at] + [(-1, task) for task in missing] + stack[at:]
+
     def robots_involved(self) -> list[str]:
         """Every robot of the spec: each gets a stack on every segment (those not involved hold their posture)."""
         return [r.name for r in self.world.spec.robots]
@@ -379,7 +397,12 @@ class _Compiler:
     def task(self, seg, roles, task: TaskTemplate, index, times, qs, arrays, robots) -> Task | OmittedTask:
         common = self.common_fields(task, index)
         if task.type in LEGGED_TASKS:
-            return self.legged(task, robots)
+            return self.legged(task, common, robots)
+        if task.type == "fixed_base" and self.world.bases:
+            robots = [r for r in robots if r not in self.world.bases]
+            if not robots:
+                return OmittedTask(name=task.display_name, reason="every robot here has a floating base (its "
+                                   "feet hold it: feet_contact)")
         if task.type in ("fixed_base", "joint_limits", "velocity_limits"):
             scale = ({r.name: r.velocity_scale for r in self.world.spec.robots}
                      if task.type == "velocity_limits" else None)
@@ -394,15 +417,28 @@ class _Compiler:
                                for r in self.world.spec.robots})
         return self.relative_pose(seg, roles, task, common, times, qs, arrays)
 
-    def legged(self, task: TaskTemplate, robots: list[str]) -> OmittedTask:
-        """``feet_contact`` / ``com_in_support``: omitted for fixed-base robots; floating ones are refused."""
-        floating = [r.name for r in self.world.spec.robots if r.name in robots and r.base != "fixed"]
-        if floating:
-            raise CompileError(f"template task `{task.display_name}`: robot(s) {', '.join(floating)} have a "
-                               "floating base; this compiler and its PlaCo runtime handle fixed-base robots only "
-                               "(no feet contact or centre-of-mass task is generated)")
-        return OmittedTask(name=task.display_name,
-                           reason="applies to legged (floating-base) robots; every robot here has a fixed base")
+    def legged(self, task: TaskTemplate, common: dict, robots: list[str]) -> SystemTask | OmittedTask:
+        """``feet_contact`` (each foot's sole frame held at its pose on the ground) and ``com_in_support``
+        (the CoM over the soles' polygon shrunk by the planner's margin) of the floating-base robots; omitted
+        when every robot has a fixed base. The targets are the graph's (:mod:`taskc.graph.balance`)."""
+        floating = [r for r in robots if r in self.world.bases]
+        if not floating:
+            return OmittedTask(name=task.display_name,
+                               reason="applies to legged (floating-base) robots; every robot here has a fixed base")
+        world, q_init = self.world, self.world.initial_configuration()
+        inputs = ["joint encoders", "base pose"]
+        if task.type == "feet_contact":
+            feet = [FootContact(robot=foot.robot, frame=foot.name.split("/", 1)[1],
+                                placement=se3_to_xyzquat(foot_constraint(world, foot, q_init).target))
+                    for foot in world.feet.values() if foot.robot in floating]
+            return SystemTask(**common, robots=floating, measured_inputs=inputs, feet=feet)
+        support = []
+        for robot in floating:
+            feet = [foot for foot in world.feet.values() if foot.robot == robot]
+            vertices = support_polygon(world, feet, q_init)
+            support.append(SupportPolygon(robot=robot, vertices=[[float(x), float(y)] for x, y in vertices],
+                                          margin=CONTROL_SUPPORT_MARGIN))
+        return SystemTask(**common, robots=floating, measured_inputs=inputs, support=support)
 
     def relative_pose(self, seg, roles, task: TaskTemplate, common, times, qs,
                       arrays) -> RelativePoseTask | OmittedTask:

@@ -89,20 +89,25 @@ class ComInSupport(Constraint):
         self.polygon = self.edges.vertices
         self.margin = float(margin)
 
-    def com(self, data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
-        """``(c, J_com)``: the robot's CoM in the world and its (3, nv) Jacobian."""
-        jacobian = pin.jacobianSubtreeCenterOfMass(self.model, data, self.root_joint)
-        return data.com[self.root_joint].copy(), jacobian
+    def com(self, data: pin.Data) -> np.ndarray:
+        """The robot's CoM in the world, from the joint placements in ``data`` (Pinocchio leaves a subtree's
+        centre of mass ``data.com[j]`` in the frame of its root joint ``j``)."""
+        pin.centerOfMass(self.model, data, pin.KinematicLevel.POSITION, True)
+        return data.oMi[self.root_joint].act(data.com[self.root_joint])
+
+    def com_jacobian(self, data: pin.Data) -> np.ndarray:
+        """The (3, nv) world-frame Jacobian of :meth:`com`."""
+        return pin.jacobianSubtreeCenterOfMass(self.model, data, self.root_joint)
 
     def compute(self, data):
-        c, jacobian = self.com(data)
-        excess, normal = self.edges.excess(c[:2], self.margin)
-        row = np.zeros((1, jacobian.shape[1])) if normal is None else (normal @ jacobian[:2])[None, :]
-        return np.array([excess]), row
+        excess, normal = self.edges.excess(self.com(data)[:2], self.margin)
+        if normal is None:  # inside: the row and its Jacobian are 0 (no CoM Jacobian needed)
+            return np.zeros(1), np.zeros((1, self.model.nv))
+        return np.array([excess]), (normal @ self.com_jacobian(data)[:2])[None, :]
 
     def outside(self, q: np.ndarray) -> float:
         """How far the CoM at ``q`` is outside the support polygon itself (no margin; <= 0 inside)."""
-        c, _ = self.com(self._updated(q))
+        c = self.com(self._updated(q))
         return float(np.max(self.edges.normals @ c[:2] - self.edges.offsets))
 
     def to_json(self):

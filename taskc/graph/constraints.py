@@ -159,7 +159,8 @@ class RelativePose(Constraint):
         aMb = oMa.actInv(oMb)
         X = self.target_inverse * aMb
         J = pin.getFrameJacobian(self.model, data, self.frame_b, LOCAL)
-        J -= aMb.toActionMatrixInverse() @ pin.getFrameJacobian(self.model, data, self.frame_a, LOCAL)
+        if self.frame_a != 0:  # the universe frame (a foot on the ground) does not move: J_a = 0
+            J -= aMb.toActionMatrixInverse() @ pin.getFrameJacobian(self.model, data, self.frame_a, LOCAL)
         if self.full:
             return pin.log6(X).vector, pin.Jlog6(X) @ J
         R = X.rotation

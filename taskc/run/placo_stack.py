@@ -6,16 +6,21 @@ URDF text (``urdf_content``) is extended with massless virtual links:
 
 * ``<robot>/<gripper>`` and ``<robot>/<camera>`` on their links, at the spec's placements;
 * ``measured/<name>`` on the root link for every object, contact surface and foreign
-  gripper: moved every tick (``model.frames[id].placement``) to the measured pose;
+  gripper: moved every tick (``model.frames[id].placement``) to the measured pose (on a
+  floating base, re-hung on the universe, so that a moving base does not carry them);
 * ``held/<gripper>/<object>`` on each gripper's link: placed at segment start at the
   measured grasp (object in gripper), so the held object's frame follows the hand.
 
 Visual and collision elements are dropped (no collision avoidance in the stack; meshes
 need not resolve). The floating base PlaCo always prepends is set to the robot's base
-pose and masked (``fixed_base``), so PlaCo's world frame is taskc's world frame.
+pose and masked (``fixed_base``), so PlaCo's world frame is taskc's world frame. A legged
+robot's base is not masked: its feet are hard frame tasks at their placements on the
+ground and its CoM is held over their support polygon (``feet_contact``,
+``com_in_support``), so the base moves as the legs do.
 
 Level mapping: system tasks switch solver constraints (``mask_fbase``,
-``enable_joint_limits``, ``enable_velocity_limits``); relative poses are
+``enable_joint_limits``, ``enable_velocity_limits``; ``add_frame_task`` per foot and
+``add_com_polygon_constraint`` for a legged robot); relative poses are
 ``add_relative_frame_task`` and the posture ``add_joints_task``, each configured with
 the bundle's priority (``hard`` / ``scaled`` / ``soft``) and weight.
 
@@ -95,9 +100,13 @@ class PlacoRobot:
         return pin.SE3(self.wrapper.get_T_world_frame(frame))
 
     def place_measured(self, frame: str, T_world: pin.SE3) -> None:
-        """Move the virtual frame ``frame`` (child of the root link) to world pose ``T_world``."""
-        T_world_root = self.world_pose(self.root_link)
-        self.wrapper.model.frames[self.frame_ids[frame]].placement = T_world_root.actInv(T_world)
+        """Move the virtual frame ``frame`` to world pose ``T_world`` (a child of the root link, or, on a
+        floating base, of the universe: :func:`build_placo_robot`)."""
+        placed = self.wrapper.model.frames[self.frame_ids[frame]]
+        if placed.parentJoint == 0:
+            placed.placement = T_world
+        else:
+            placed.placement = self.world_pose(self.root_link).actInv(T_world)
 
     def place_held(self, frame: str, T_link_frame: pin.SE3) -> None:
         self.wrapper.model.frames[self.frame_ids[frame]].placement = T_link_frame
@@ -141,17 +150,25 @@ def build_placo_robot(manifest: BundleManifest, robot_name: str) -> PlacoRobot:
     robot = PlacoRobot(robot_name, wrapper, root_link, base, list(desc.joints), fingers, gripper_links)
     for name, _, _ in virtual:
         robot.frame_ids[name] = wrapper.model.getFrameId(name)
-    for joint in robot.joints:
+    if not desc.fixed_base:  # measured frames stay where they are measured when the base moves
+        for name in measured:
+            frame = wrapper.model.frames[robot.frame_ids[f"measured/{name}"]]
+            frame.parentJoint, frame.parentFrame = 0, 0
+    _set_limits(wrapper, robot.joints, float(desc.velocity_scale))
+    wrapper.update_kinematics()
+    return robot
+
+
+def _set_limits(wrapper: placo.RobotWrapper, joints: list[str], scale: float) -> None:
+    """Joint limits widened by :data:`LIMIT_SLACK`; velocity limits scaled by ``velocity_scale``."""
+    for joint in joints:
         lower, upper = wrapper.get_joint_limits(joint)
         wrapper.set_joint_limits(joint, float(lower) - LIMIT_SLACK, float(upper) + LIMIT_SLACK)
-    scale = float(desc.velocity_scale)
     if scale != 1.0:
-        for joint in robot.joints:
+        for joint in joints:
             joint_id = wrapper.model.getJointId(joint)
             v_index = wrapper.model.idx_vs[joint_id]
             wrapper.set_velocity_limit(joint, float(wrapper.model.velocityLimit[v_index]) * scale)
-    wrapper.update_kinematics()
-    return robot
 
 
 def _decay(gain: float | None, dt: float) -> float:
@@ -191,6 +208,7 @@ class SegmentStack:
         self.solver.enable_joint_limits(False)
         self.solver.enable_velocity_limits(False)
         self.relative: list[_RelativeTask] = []
+        self.balance: list = []  # a legged robot's foot tasks and CoM constraint (PlaCo objects, kept alive)
         self.posture = None
         self.posture_gain = None
         self.posture_ref = None
@@ -209,12 +227,16 @@ class SegmentStack:
     def _add(self, entry: Task) -> None:
         name = self.robot.name
         if isinstance(entry, SystemTask):
+            if name not in entry.robots:
+                return
             if entry.type == "fixed_base":
                 self.solver.mask_fbase(True)
             elif entry.type == "joint_limits":
                 self.solver.enable_joint_limits(True)
-            else:
+            elif entry.type == "velocity_limits":
                 self.solver.enable_velocity_limits(True)
+            else:
+                self._add_balance(entry)
         elif isinstance(entry, PostureTask):
             if name not in entry.robots:
                 return
@@ -237,6 +259,22 @@ class SegmentStack:
             self.relative.append(_RelativeTask(entry, task, frame_a, frame_b, reference,
                                                entry.reference.kind == "frozen_at_start"))
         self.tasks.append(entry)
+
+    def _add_balance(self, entry: SystemTask) -> None:
+        """A legged robot's level 1: a hard frame task per foot at its world placement (``feet_contact``);
+        PlaCo's CoM polygon constraint, hard, on the support polygon and margin (``com_in_support``)."""
+        name = self.robot.name
+        for foot in entry.feet or []:
+            if foot.robot == name:
+                task = self.solver.add_frame_task(foot.frame, xyzquat_to_se3(foot.placement).homogeneous)
+                task.configure(f"{entry.name}:{foot.frame}", "hard", 1.0, 1.0)
+                self.balance.append(task)
+        for support in entry.support or []:
+            if support.robot == name:
+                vertices = [np.asarray(v, dtype=float) for v in reversed(support.vertices)]  # PlaCo: clockwise
+                constraint = self.solver.add_com_polygon_constraint(vertices, float(support.margin))
+                constraint.configure(entry.name, "hard", 1.0)
+                self.balance.append(constraint)
 
     def _frame(self, ref: FrameRef) -> str:
         """The PlaCo frame standing for ``ref``: the robot's own, a measured or a held virtual frame."""

@@ -13,6 +13,8 @@ within :data:`BASE_POSITION_RANGE` of ``base_pose`` (also the position limits th
 projector clamps to), its orientation within :data:`BASE_TILT` (rotation vector,
 per axis) of ``base_pose``'s, as a unit quaternion; velocity limits
 :data:`BASE_VELOCITY` (linear, angular). Its feet are :class:`~taskc.world.feet.FootInfo`.
+:attr:`World.robot_q` and :attr:`World.robot_joint_names` list a robot's joints (what its
+encoders measure), not its floating base.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from taskc.world.collision import select_pairs
 from taskc.world.feet import FootInfo, foot_info
 
 #: Metres, per axis (x, y, z): lower and upper offsets of a floating base's position from its base_pose.
-BASE_POSITION_RANGE = (np.array([-0.25, -0.25, -0.35]), np.array([0.25, 0.25, 0.05]))
+BASE_POSITION_RANGE = (np.array([-0.25, -0.25, -0.35]), np.array([0.25, 0.25, 0.15]))
 #: Radians, per axis of the rotation vector: how far a floating base's sampled orientation turns from
 #: its base_pose's (a legged robot standing on its feet leans, it does not somersault).
 BASE_TILT = np.array([0.25, 0.25, 0.5])
@@ -116,7 +118,7 @@ class World:
     lower: np.ndarray  # sampling bounds over q (objects: workspace box)
     upper: np.ndarray
     pair_report: dict[str, int]
-    robot_q: dict[str, np.ndarray]  # robot name -> q indices of its joints
+    robot_q: dict[str, np.ndarray]  # robot name -> q indices of its joints (a floating base's: in bases)
     robot_joint_names: dict[str, list[str]] = field(default_factory=dict)
     bases: dict[str, BaseInfo] = field(default_factory=dict)  # floating-base robots, by name
     feet: dict[str, FootInfo] = field(default_factory=dict)  # "<robot>/<link>" -> foot
@@ -367,7 +369,9 @@ def _robot_parts(spec: Spec, model: pin.Model, collision: pin.GeometryModel):
             name = f"{robot.name}/{gripper.name}"
             bodies = tuple(g for link in gripper.bodies for g in geometry_by_link.get(f"{robot.name}/{link}", []))
             grippers[name] = GripperInfo(name, robot.name, model.getFrameId(name), gripper.clearance, bodies)
-        joints = [j for j in range(1, model.njoints) if model.names[j].startswith(f"{robot.name}/")]
+        root = f"{robot.name}/root_joint" if robot.base == "floating" else None  # in World.bases instead
+        joints = [j for j in range(1, model.njoints)
+                  if model.names[j].startswith(f"{robot.name}/") and model.names[j] != root]
         robot_q[robot.name] = np.array([model.idx_qs[j] + k for j in joints for k in range(model.nqs[j])], dtype=int)
         robot_joint_names[robot.name] = [model.names[j][len(robot.name) + 1:] for j in joints]
         for joint, value in robot.locked_joints.items():

@@ -206,10 +206,6 @@ def _check_base(robot, base: DocPath, report: Report) -> None:
     if not robot.feet:
         report.error(base + ("base",), "a floating-base robot needs its `feet` (links in contact with the ground)",
                      hint="list them, e.g. `feet: [FL_FOOT, FR_FOOT, HL_FOOT, HR_FOOT]`")
-    report.warning(base + ("base",), f"robot `{robot.name}` has a floating base: valid spec, but this taskc's "
-                   "world model, planner and controller compiler build fixed-base robots only "
-                   "(`taskc inspect/graph/plan` will refuse it)",
-                   hint="`base: fixed` at base_pose, or see docs/controllers.md, legged robots")
 
 
 def _check_link(info: UrdfInfo, link: str, path: DocPath, report: Report) -> None:

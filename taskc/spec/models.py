@@ -187,10 +187,9 @@ class Camera(StrictModel):
 class Robot(StrictModel):
     """A robot loaded from URDF, fixed at ``base_pose`` in the world.
 
-    ``base: floating`` with ``feet`` describes a legged robot (its system tasks: feet fixed
-    on the ground, centre of mass over their support polygon). The language accepts it;
-    the world model, planner and controller compiler of this taskc build fixed-base robots
-    only and refuse such a spec with a message (``taskc validate`` warns).
+    ``base: floating`` with ``feet`` describes a legged robot standing on the ground
+    (``z = 0``): its base is a free-flyer starting at ``base_pose``; every state keeps its feet
+    where they stand and its centre of mass over their support polygon (docs/humanoid.md).
 
     ``urdf`` is a path relative to the spec file, a ``package://pkg/...`` URI
     (resolved through ``package_dirs`` and ``ROS_PACKAGE_PATH``), or the short

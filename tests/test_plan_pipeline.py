@@ -13,6 +13,7 @@ from taskc.plan.artifact import Plan, read_plan, write_plan
 from taskc.plan.check import PlanChecker
 from taskc.plan.planner import plan_world
 from taskc.plan.timing import Profile, joint_limits
+from taskc.plan.trajectory import must_stop
 
 SPEC = Path(__file__).resolve().parents[1] / "specs" / "panda_pick_place.yaml"
 
@@ -103,12 +104,17 @@ def test_timing_respects_limits(world_graph, planned):
     _, outcome = planned
     vmax, amax = joint_limits(world)
     limited = np.isfinite(vmax)
-    for segment in outcome.plan.segments:
+    segments = outcome.plan.segments
+    for k, segment in enumerate(segments):
         times, vs = segment.times, segment.v
         assert np.all(np.abs(vs[:, limited]) <= vmax[limited] * (1 + 1e-9))
         acc = np.diff(vs[:, limited], axis=0) / np.diff(times)[:, None]
         assert np.all(np.abs(acc) <= amax[limited] * (1 + 1e-6))
-        assert np.all(np.abs(vs[0]) < 1e-12) and np.all(np.abs(vs[-1]) < 1e-12)  # rest to rest
+        # at rest where the motion must stop (a gripper action, a contact change) and at both ends
+        if k == 0 or must_stop(segments[k - 1].kind, segment.kind):
+            assert np.all(np.abs(vs[0]) < 1e-12)
+        if k == len(segments) - 1 or must_stop(segment.kind, segments[k + 1].kind):
+            assert np.all(np.abs(vs[-1]) < 1e-12)
         assert np.all(np.diff(times) <= 0.01 + 1e-9)
 
 

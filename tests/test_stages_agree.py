@@ -22,6 +22,7 @@ from taskc.graph import build_graph
 from taskc.graph.tolerances import PolygonEdges, contact_radius, exceeds
 from taskc.plan.check import PlanChecker
 from taskc.plan.planner import plan_spec
+from taskc.plan.trajectory import must_stop
 from taskc.world import build_world
 
 SPECS = Path(__file__).resolve().parent.parent / "specs"
@@ -210,6 +211,17 @@ def _scene(tmp: Path, rng: np.random.Generator, index: int) -> Path:
     return path
 
 
+def _assert_timed_across_pieces(plan, where: str) -> None:
+    """The checked samples are the timed path: no slower than rest to rest, at rest exactly
+    where a gripper acts or a contact changes, the same velocity on both sides of a junction."""
+    metrics = plan.metrics
+    assert metrics.duration_s <= metrics.rest_to_rest_duration_s + 1e-9, where
+    for before, after in zip(plan.segments[:-1], plan.segments[1:], strict=True):
+        np.testing.assert_array_equal(before.v[-1], after.v[0], err_msg=where)
+        if must_stop(before.kind, after.kind):
+            assert not np.any(before.v[-1]), f"{where}: moving between {before.kind} and {after.kind}"
+
+
 def _assert_agree(spec: Path, seeds, out: Path, timeout_s: float) -> int:
     """Plan ``spec`` at ``seeds``; every returned plan must check clean and compile. Returns how many."""
     world = build_world(spec)
@@ -222,6 +234,7 @@ def _assert_agree(spec: Path, seeds, out: Path, timeout_s: float) -> int:
         planned += 1
         violations = PlanChecker(world, graph, outcome.plan).run()
         assert not violations, f"{spec.name} seed {seed}: " + "; ".join(v.format() for v in violations)
+        _assert_timed_across_pieces(outcome.plan, f"{spec.name} seed {seed}")
         compile_bundle(outcome.plan, graph, world=world)  # raises CompileError on disagreement
     return planned
 

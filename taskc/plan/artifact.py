@@ -96,7 +96,13 @@ class PlanStats(ArtifactModel):
 
 
 class PlanMetrics(ArtifactModel):
-    """Lengths of the final path (after shortcut) and its duration."""
+    """Lengths of the final path (after shortcut) and its duration.
+
+    ``duration_s``: as timed (chains of pieces without a required stop timed as one
+    trajectory); ``rest_to_rest_duration_s``: the same path with every piece timed rest to
+    rest under the same limits; ``chains``: chains of several pieces, ``chains_rest_to_rest``
+    those left rest to rest (no valid or faster trajectory found).
+    """
 
     arm_path_length_rad: float
     tcp_path_length_m: float
@@ -104,6 +110,9 @@ class PlanMetrics(ArtifactModel):
     raw_arm_path_length_rad: float
     shortcut_merges: int
     duration_s: float
+    rest_to_rest_duration_s: float = 0.0
+    chains: int = 0
+    chains_rest_to_rest: int = 0
 
 
 class PlanSegment(ArtifactModel):

@@ -25,6 +25,7 @@ from taskc.plan.artifact import (
 )
 from taskc.plan.shortcut import shortcut
 from taskc.plan.timing import joint_limits, time_piece
+from taskc.plan.trajectory import ChainPiece, RobotCoordinates, split_chains, time_chain
 from taskc.world.world import v_names
 
 
@@ -81,44 +82,89 @@ def finish_plan(world, graph, planner, pieces, spec_path, out_path) -> tuple[Pla
     start = time.perf_counter()
     raw_metrics = path_metrics(world, pieces, piece_follower(planner))
     pieces, merges = shortcut(planner, pieces, world.spec.planner.shortcut_iterations)
-    plan = _assemble(world, graph, planner, pieces, spec_path, out_path)
+    plan, counts, chain_time_s = _assemble(world, graph, planner, pieces, spec_path, out_path)
     optimize_time_s = time.perf_counter() - start
     metrics = path_metrics(world, pieces, piece_follower(planner))
     metrics["raw_arm_path_length_rad"] = raw_metrics["arm_path_length_rad"]
     metrics["shortcut_merges"] = merges
     metrics["duration_s"] = plan.duration_s
+    metrics.update(counts)
     plan = plan.model_copy(update={"metrics": PlanMetrics(**metrics)})
+    # wall clock, not in the plan file: what timing across pieces added to optimize_time_s
+    metrics["chain_timing_time_s"] = chain_time_s
     return plan, metrics, optimize_time_s
 
 
-def _assemble(world, graph, planner, pieces, spec_path, out_path) -> Plan:
-    vmax, amax = joint_limits(world)
-    segments = []
-    junctions = []
-    t = 0.0
-    q_start = pieces[0].qs[0] if pieces else planner.nodes[0].q
-    junctions.append(Junction(t=0.0, state=planner.start_state, q=q_start))
-    # group consecutive pieces on one transition into a segment
+def _timed_pieces(world, graph, planner, groups, vmax, amax):
+    """Per piece (in path order), its timed samples (times from the piece's start, qs, vs);
+    plus the rest-to-rest duration, the number of chains timed across pieces and that of
+    chains left rest to rest, and the wall time of the chain timing alone.
+
+    Every piece is first timed rest to rest (:func:`time_piece`: the fallback, and the
+    reference duration); then each chain of several pieces (:mod:`taskc.plan.trajectory`) is
+    timed as one trajectory, kept when valid and faster.
+    """
+    chain_pieces, timed = [], []
+    for index, group in enumerate(groups):
+        transition = graph.transitions[group[0].transition]
+        for piece in group:
+            leaf = planner._leaf(transition, piece.qs[0])
+            chain_pieces.append(ChainPiece(index, transition.kind, leaf, piece.qs))
+            rest = time_piece(world, leaf, piece.qs, piece.ss, vmax, amax)
+            timed.append((rest.times, rest.qs, rest.vs))
+    rest_duration = float(sum(t[0][-1] for t in timed))
+    start = time.perf_counter()
+    coords = RobotCoordinates(world, planner.context.robot_v_index)
+    kinds = [graph.transitions[group[0].transition].kind for group in groups]
+    chains = [c for c in split_chains(chain_pieces, kinds, coords) if len(c) > 1] if coords.ok else []
+    fallbacks = 0
+    for chain in chains:
+        result = time_chain(world, [chain_pieces[k] for k in chain], coords, vmax, amax, planner.validator)
+        if result is None or sum(r[0][-1] for r in result) >= sum(timed[k][0][-1] for k in chain):
+            fallbacks += 1
+            continue
+        for k, piece in zip(chain, result, strict=True):
+            timed[k] = piece
+    counts = {"rest_to_rest_duration_s": rest_duration, "chains": len(chains),
+              "chains_rest_to_rest": fallbacks}
+    return timed, counts, time.perf_counter() - start
+
+
+def _segments_of(pieces) -> list[list]:
+    """Consecutive pieces on one transition: one segment each."""
     groups: list[list] = []
     for piece in pieces:
         if groups and groups[-1][-1].transition == piece.transition:
             groups[-1].append(piece)
         else:
             groups.append([piece])
+    return groups
+
+
+def _assemble(world, graph, planner, pieces, spec_path, out_path) -> tuple[Plan, dict, float]:
+    """The plan of ``pieces``; with the timing counts and the chain timing's wall time."""
+    vmax, amax = joint_limits(world)
+    segments = []
+    junctions = []
+    t = 0.0
+    q_start = pieces[0].qs[0] if pieces else planner.nodes[0].q
+    junctions.append(Junction(t=0.0, state=planner.start_state, q=q_start))
+    groups = _segments_of(pieces)
+    timed_pieces, counts, chain_time_s = _timed_pieces(world, graph, planner, groups, vmax, amax)
+    timed_iter = iter(timed_pieces)
     for index, group in enumerate(groups):
         transition = graph.transitions[group[0].transition]
         times, qs, vs, piece_bounds = [], [], [], []
         t_start = t
-        for piece in group:
-            leaf = planner._leaf(transition, piece.qs[0])
-            timed = time_piece(world, leaf, piece.qs, piece.ss, vmax, amax)
+        for _piece in group:
+            piece_times, piece_qs, piece_vs = next(timed_iter)
             first = len(times)
             skip = 1 if times else 0  # the junction sample of two pieces appears once
-            times.extend((t + timed.times[skip:]).tolist())
-            qs.extend(timed.qs[skip:])
-            vs.extend(timed.vs[skip:])
+            times.extend((t + piece_times[skip:]).tolist())
+            qs.extend(piece_qs[skip:])
+            vs.extend(piece_vs[skip:])
             piece_bounds.append([max(first - skip, 0), len(times) - 1])
-            t += timed.duration
+            t += float(piece_times[-1])
         segments.append(PlanSegment(
             index=index, transition=transition.name, kind=transition.kind,
             source_state=transition.source, target_state=transition.target,
@@ -127,7 +173,7 @@ def _assemble(world, graph, planner, pieces, spec_path, out_path) -> Plan:
             pieces=piece_bounds, times=times, q=np.asarray(qs), v=np.asarray(vs),
         ))
         junctions.append(Junction(t=t, state=transition.target, q=group[-1].qs[-1]))
-    return Plan(
+    plan = Plan(
         spec=spec_reference(spec_path, out_path),
         graph_hash=graph.hash,
         seed=planner.seed,
@@ -141,3 +187,4 @@ def _assemble(world, graph, planner, pieces, spec_path, out_path) -> Plan:
         junctions=junctions,
         stats=PlanStats(**planner.stats.to_json()),
     )
+    return plan, counts, chain_time_s

@@ -1,0 +1,78 @@
+"""Evidence for the humanoid (issue 12): plan, check and compile a legged spec on many seeds.
+
+    nice -n 10 .venv/bin/python benchmarks/humanoid_evidence.py specs/talos_box_flip.yaml \
+        --seeds 0-19 -o out/humanoid
+
+For each seed: ``taskc plan`` (the spec's timeout), ``taskc check`` on the plan file, ``taskc compile``
+of it. Prints one line per seed and a summary; writes ``results.json`` in the output directory.
+Wall-clock and CPU times are both recorded: the machine is shared, and a plan's wall time there
+says as much about the load as about the planner.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+from pathlib import Path
+
+
+def seed_range(text: str) -> list[int]:
+    """``"0-19"`` or ``"3,5,8"`` -> seeds."""
+    if "-" in text:
+        first, last = (int(x) for x in text.split("-", 1))
+        return list(range(first, last + 1))
+    return [int(x) for x in text.split(",")]
+
+
+def one_seed(spec: Path, seed: int, out: Path) -> dict:
+    from taskc.control import compile_bundle, write_bundle
+    from taskc.plan.check import check_plan
+    from taskc.plan.planner import plan_spec
+
+    plan_path = out / f"plan-{seed}.json"
+    wall, cpu = time.perf_counter(), time.process_time()
+    outcome = plan_spec(spec, plan_path, seed=seed)
+    row = {"seed": seed, "success": bool(outcome.success), "search_s": outcome.result.plan_time_s,
+           "plan_wall_s": time.perf_counter() - wall, "plan_cpu_s": time.process_time() - cpu,
+           "iterations": outcome.result.stats.iterations}
+    if not outcome.success:
+        row["message"] = str(getattr(outcome.result, "message", ""))[:300]
+        return row
+    row["segments"] = len(outcome.plan.segments)
+    start = time.perf_counter()
+    violations, _ = check_plan(plan_path)
+    row["check_s"] = time.perf_counter() - start
+    row["violations"] = [v.format() for v in violations][:5]
+    start = time.perf_counter()
+    write_bundle(compile_bundle(plan_path), out / f"bundle-{seed}")
+    row["compile_s"] = time.perf_counter() - start
+    return row
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("spec", type=Path)
+    parser.add_argument("--seeds", default="0-19")
+    parser.add_argument("-o", "--out", type=Path, default=Path("out/humanoid"))
+    args = parser.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for seed in seed_range(args.seeds):
+        row = one_seed(args.spec, seed, args.out)
+        rows.append(row)
+        print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v) for k, v in row.items()}), flush=True)
+        (args.out / "results.json").write_text(json.dumps(rows, indent=1))
+    solved = [r for r in rows if r["success"]]
+    checked = [r for r in solved if not r["violations"]]
+    walls = [r["search_s"] for r in solved]
+    cpus = [r["plan_cpu_s"] for r in solved]
+    print(f"solved {len(solved)}/{len(rows)}, check clean {len(checked)}/{len(solved)}, compiled "
+          f"{sum('compile_s' in r for r in solved)}; search median {statistics.median(walls):.1f} s "
+          f"(max {max(walls):.1f}), plan_spec CPU median {statistics.median(cpus):.1f} s" if solved
+          else "nothing solved")
+
+
+if __name__ == "__main__":
+    main()

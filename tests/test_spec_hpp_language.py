@@ -5,6 +5,7 @@ from __future__ import annotations
 import sysconfig
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from taskc.errors import SpecError
@@ -97,3 +98,41 @@ def test_package_dirs_on_a_shape_warn():
                                           "shape: {type: box, size: [0.05, 0.05, 0.05]}\n    package_dirs: [x]", 1)
     (warning,) = load_spec_text(text, PICK_PLACE).warnings
     assert warning.path == "objects[0].package_dirs"
+
+
+@pytest.mark.parametrize("x, refused", [(0.78, True), (0.77, True), (0.76, False), (0.45, False)])
+def test_validate_refuses_a_placement_too_close_to_the_edge_as_graph_does(x, refused):
+    # the 5 cm cube's face has radius 0.0354: its centre must stay that far inside x <= 0.8
+    text = PICK_PLACE.read_text().replace("cube: {pose: {position: [0.45, 0.15, 0.025]}}",
+                                          f"cube: {{pose: {{position: [{x}, 0.15, 0.025]}}}}")
+    if not refused:
+        load_spec_text(text, PICK_PLACE)
+        return
+    (issue,) = _issues(text)
+    assert issue.path == "task.goal.objects.cube.pose.position" and issue.line is not None
+    assert "too close to the edge" in issue.message and "stay 0.03536 m" in issue.message
+
+
+@pytest.mark.parametrize("x, refused", [(0.78, True), (0.77, True), (0.76, False)])
+def test_graph_refuses_what_validate_refuses(x, refused):
+    import pinocchio as pin
+
+    from taskc.graph import GraphError, _check_placements, build_graph
+    from taskc.world import build_world
+
+    world = build_world(PICK_PLACE)
+    graph = build_graph(world, prune=False)
+    q = world.initial_configuration()
+    world.set_object_pose(q, "cube", pin.SE3(np.eye(3), np.array([x, 0.15, 0.025])))
+    tolerance = max(graph.threshold, world.spec.task.goal.position_tolerance)
+    if refused:
+        with pytest.raises(GraphError, match="outside the support polygon shrunk"):
+            _check_placements(graph, q, ["cube"], "goal", tolerance)
+    else:
+        _check_placements(graph, q, ["cube"], "goal", tolerance)
+
+
+def test_a_placement_on_no_surface_is_left_to_the_graph():
+    text = PICK_PLACE.read_text().replace("cube: {pose: {position: [0.45, 0.15, 0.025]}}",
+                                          "cube: {pose: {position: [0.45, 0.15, 0.3]}}")
+    assert load_spec_text(text, PICK_PLACE).warnings == []

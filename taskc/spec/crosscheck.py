@@ -63,6 +63,7 @@ def crosscheck(spec: Spec, base_dir: Path, source_map: SourceMap, file: str) -> 
     check_polygons(spec, report)
     normalize_quaternions(spec, report)
     check_task(spec, urdfs, report)
+    check_placement_margins(spec, report)
     if check_grasp_rules(spec, report):
         decisions = grasp_decisions(spec)
         check_handles_graspable(spec, decisions, report)
@@ -337,6 +338,20 @@ def check_task(spec: Spec, urdfs: dict[str, UrdfInfo], report: Report) -> None:
             if not model.contact_surfaces:
                 report.warning(("objects", index), f"object `{obj}` has a goal but no contact "
                                "surfaces: it cannot be placed", "add `contact_surfaces`")
+
+
+def check_placement_margins(spec: Spec, report: Report) -> None:
+    """Initial and goal placements keep the whole contact polygon on its support (see spec.placements)."""
+    from taskc.spec.placements import edge_excess
+
+    for section in ("initial", "goal"):
+        for name, placement in getattr(spec.task, section).objects.items():
+            for surface, support, excess, radius in edge_excess(spec, name, placement.pose)[:1]:
+                report.error(("task", section, "objects", name, "pose", "position"),
+                             f"the {section} placement of `{name}` puts its surface `{surface}` on `env/{support}` "
+                             f"{excess:.4g} m too close to the edge: its centre must stay {radius:.4g} m (the "
+                             "contact polygon's radius) inside the support polygon, so that the whole polygon "
+                             "lies on it", "move the object inwards, or enlarge the support polygon")
 
 
 def check_grasp_rules(spec: Spec, report: Report) -> bool:

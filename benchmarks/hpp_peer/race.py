@@ -79,15 +79,20 @@ def _q(values, q):
     return float(np.quantile(values, q)) if values else float("nan")
 
 
+def _median(rows: list[dict], key: str) -> float:
+    """Median of ``key`` over the rows that have it (NaN when none does: HPP's suite rows have no box length)."""
+    return _q([r[key] for r in rows if r.get(key) is not None], 0.5)
+
+
 def summary(rows: list[dict]) -> dict:
     ok = [r for r in rows if r.get("success")]
     t = [r["plan_time_s"] for r in ok]
     return {"runs": len(rows), "success_rate": len(ok) / max(len(rows), 1), "median_time_s": _q(t, 0.5),
             "p90_time_s": _q(t, 0.9),
-            "median_optimize_time_s": _q([r["optimize_time_s"] for r in ok], 0.5),
-            "median_arm_path_length_rad": _q([r["arm_path_length_rad"] for r in ok], 0.5),
-            "median_tcp_path_length_m": _q([r["tcp_path_length_m"] for r in ok], 0.5),
-            "median_box_path_length_m": _q([r["box_path_length_m"] for r in ok], 0.5),
+            "median_optimize_time_s": _median(ok, "optimize_time_s"),
+            "median_arm_path_length_rad": _median(ok, "arm_path_length_rad"),
+            "median_tcp_path_length_m": _median(ok, "tcp_path_length_m"),
+            "median_box_path_length_m": _median(ok, "box_path_length_m"),
             "lift_cuts": sum(1 for r in ok if r.get("lift_cut")),
             "useless_regrasps": sum(1 for r in ok if r.get("useless_regrasp"))}
 

@@ -1,4 +1,4 @@
-"""Shortcut on the HPP reference scene: a useless place-and-regrasp is removed, plans still pass the checker."""
+"""Shortcut on the HPP reference scene: plans still pass the checker (detours: tests/test_plan_detours.py)."""
 
 from __future__ import annotations
 
@@ -7,12 +7,10 @@ from pathlib import Path
 import pytest
 
 from taskc.plan.check import PlanChecker
-from taskc.plan.mrrt import ManipulationRRT
 from taskc.plan.planner import plan_world
-from taskc.plan.shortcut import skip_detours
 
 SPEC = Path(__file__).resolve().parents[1] / "specs" / "hpp_panda_box.yaml"
-REGRASP_SEED = 24  # this seed's raw path puts the box down on the way and grasps it again
+REGRASP_SEED = 24  # this seed's raw path once put the box down on the way and grasped it again
 
 
 @pytest.fixture(scope="module")
@@ -22,22 +20,6 @@ def world_graph():
 
     world = build_world(SPEC)
     return world, build_graph(world)
-
-
-def _grasps(graph, pieces):
-    return sum(1 for p in pieces if graph.transitions[p.transition].kind == "grasp")
-
-
-def test_skip_detours_removes_the_regrasp(world_graph):
-    world, graph = world_graph
-    planner = ManipulationRRT(world, graph, seed=REGRASP_SEED)
-    result = planner.solve()
-    assert result.success
-    assert _grasps(graph, result.pieces) == 2
-    pieces, skips = skip_detours(planner, result.pieces)
-    assert skips >= 1 and _grasps(graph, pieces) == 1
-    kinds = [graph.transitions[p.transition].kind for p in pieces]
-    assert kinds.count("lift") == 1 and kinds.count("put") == 1  # the vertical moves are kept
 
 
 def test_plan_after_shortcut_passes_check(world_graph, tmp_path):

@@ -101,7 +101,8 @@ class PlanMetrics(ArtifactModel):
     ``duration_s``: as timed (chains of pieces without a required stop timed as one
     trajectory); ``rest_to_rest_duration_s``: the same path with every piece timed rest to
     rest under the same limits; ``chains``: chains of several pieces, ``chains_rest_to_rest``
-    those left rest to rest (no valid or faster trajectory found).
+    those left rest to rest (no valid or faster trajectory found); ``detours_removed``: cycles
+    through other states cut before the shortcut (:mod:`taskc.plan.detours`).
     """
 
     arm_path_length_rad: float
@@ -113,6 +114,7 @@ class PlanMetrics(ArtifactModel):
     rest_to_rest_duration_s: float = 0.0
     chains: int = 0
     chains_rest_to_rest: int = 0
+    detours_removed: int = 0
 
 
 class PlanSegment(ArtifactModel):

@@ -23,6 +23,7 @@ from taskc.plan.artifact import (
     PlanStats,
     spec_reference,
 )
+from taskc.plan.detours import remove_detours
 from taskc.plan.shortcut import shortcut
 from taskc.plan.timing import joint_limits, time_piece
 from taskc.plan.trajectory import ChainPiece, RobotCoordinates, split_chains, time_chain
@@ -81,12 +82,14 @@ def finish_plan(world, graph, planner, pieces, spec_path, out_path) -> tuple[Pla
     in), the metrics and the wall time spent here (the plan's ``optimize_time_s``)."""
     start = time.perf_counter()
     raw_metrics = path_metrics(world, pieces, piece_follower(planner))
+    pieces, detours = remove_detours(planner, pieces)
     pieces, merges = shortcut(planner, pieces, world.spec.planner.shortcut_iterations)
     plan, counts, chain_time_s = _assemble(world, graph, planner, pieces, spec_path, out_path)
     optimize_time_s = time.perf_counter() - start
     metrics = path_metrics(world, pieces, piece_follower(planner))
     metrics["raw_arm_path_length_rad"] = raw_metrics["arm_path_length_rad"]
     metrics["shortcut_merges"] = merges
+    metrics["detours_removed"] = detours
     metrics["duration_s"] = plan.duration_s
     metrics.update(counts)
     plan = plan.model_copy(update={"metrics": PlanMetrics(**metrics)})

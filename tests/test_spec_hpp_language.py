@@ -136,3 +136,83 @@ def test_a_placement_on_no_surface_is_left_to_the_graph():
     text = PICK_PLACE.read_text().replace("cube: {pose: {position: [0.45, 0.15, 0.025]}}",
                                           "cube: {pose: {position: [0.45, 0.15, 0.3]}}")
     assert load_spec_text(text, PICK_PLACE).warnings == []
+
+
+BAXTER = ROOT / "specs" / "hpp_benchmark" / "baxter_boxes.yaml"
+BALL_URDF = ('<robot name="ball"><link name="base_link"><collision><geometry><sphere radius="0.02"/>'
+             "</geometry></collision></link></robot>")
+BALL_SRDF = """<robot name="ball">
+  <handle name="top" clearance="0.03">
+    <position>0 0 0.02 0.7071067811865476 0 0.7071067811865476 0</position>
+    <link name="{link}"/>
+    <mask>true true true false true true</mask>
+  </handle>
+  <contact name="bottom">
+    <link name="base_link"/>
+    <point>-0.01 -0.01 -0.02  -0.01 0.01 -0.02  0.01 0.01 -0.02  0.01 -0.01 -0.02</point>
+    <shape>4 0 1 2 3</shape>
+  </contact>
+</robot>
+"""
+
+
+def _ball_spec(tmp_path, link="base_link", extra=""):
+    (tmp_path / "ball.urdf").write_text(BALL_URDF)
+    (tmp_path / "ball.srdf").write_text(BALL_SRDF.format(link=link))
+    text = UR3.read_text()
+    start, end = text.index("  - name: sphere0\n"), text.index("environment:")
+    objects = ("  - name: sphere0\n    urdf: ball.urdf\n    srdf: ball.srdf\n" + extra
+               + "  - name: sphere1\n    urdf: ball.urdf\n    srdf: ball.srdf\n\n")
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(text[:start] + objects + text[end:])
+    return spec
+
+
+@needs_hpp_environments
+def test_handles_and_contacts_come_from_the_srdf_as_hpp_reads_them(tmp_path):
+    (ball, _) = load_spec(_ball_spec(tmp_path)).spec.objects
+    (handle,) = ball.handles
+    assert handle.name == "top" and handle.clearance == 0.03
+    assert handle.pose.position == [0, 0, 0.02]
+    assert handle.pose.orientation == pytest.approx([0, 0.7071067811865476, 0, 0.7071067811865476])  # w last
+    assert handle.mask == [True, True, True, False, True, True]
+    (bottom,) = ball.contact_surfaces
+    assert bottom.name == "bottom" and bottom.polygon[1] == [-0.01, 0.01, -0.02]
+
+
+@needs_hpp_environments
+def test_the_baxter_box_srdf_gives_handle2_and_two_polygons():
+    box = load_spec(BAXTER).spec.objects[0]
+    assert [h.name for h in box.handles] == ["handle2"]  # srdf_handles: [handle2]
+    assert box.handles[0].pose.quaternion() == pytest.approx([0, 0.7071067811865476, 0.7071067811865476, 0])
+    assert [s.name for s in box.contact_surfaces] == ["box_surface_0", "box_surface_1"]
+    assert {p[0] for p in box.contact_surfaces[0].polygon} == {-0.015}
+    assert {p[0] for p in box.contact_surfaces[1].polygon} == {0.015}
+
+
+@needs_hpp_environments
+def test_a_handle_written_in_the_spec_replaces_the_srdf_one(tmp_path):
+    extra = "    handles:\n      - {name: top, clearance: 0.01}\n"
+    (ball, _) = load_spec(_ball_spec(tmp_path, extra=extra)).spec.objects
+    assert [(h.name, h.clearance, h.mask) for h in ball.handles] == [("top", 0.01, [True] * 6)]
+
+
+@needs_hpp_environments
+def test_srdf_errors_are_positioned(tmp_path):
+    with pytest.raises(SpecError) as caught:
+        load_spec(_ball_spec(tmp_path, link="finger"))
+    (issue,) = [i for i in caught.value.issues if i.severity == "error"][:1]
+    assert issue.path == "objects[0].srdf" and issue.line is not None
+    assert "on link `finger`, not on the object's root link `base_link`" in issue.message
+    with pytest.raises(SpecError) as caught:
+        load_spec(_ball_spec(tmp_path, extra="    srdf_handles: [tpo]\n"))
+    (issue,) = [i for i in caught.value.issues if i.severity == "error"]
+    assert issue.path == "objects[0].srdf_handles[0]" and "no handle `tpo`" in issue.message
+    assert "top" in issue.hint
+
+
+def test_srdf_needs_a_urdf():
+    text = PICK_PLACE.read_text().replace("shape: {type: box, size: [0.05, 0.05, 0.05]}",
+                                          "shape: {type: box, size: [0.05, 0.05, 0.05]}\n    srdf: box.srdf", 1)
+    (issue,) = _issues(text)
+    assert issue.path.startswith("objects[0]") and "give `urdf` too" in issue.message

@@ -23,6 +23,7 @@ from taskc.spec.polygons import polygon_problem
 from taskc.spec.reach import chain_reach
 from taskc.spec.resolve import mesh_package_dirs, resolve_path, resolve_urdf_mesh
 from taskc.spec.rules import grasp_decisions, gripper_names, handle_names
+from taskc.spec.srdf import SrdfError, read_object_srdf
 from taskc.spec.suggest import did_you_mean
 from taskc.spec.urdf_info import UrdfInfo, UrdfParseError, read_urdf
 from taskc.spec.yamlsource import DocPath, SourceMap, dotted
@@ -57,6 +58,7 @@ class Report:
 def crosscheck(spec: Spec, base_dir: Path, source_map: SourceMap, file: str) -> list[SpecIssue]:
     """Every cross-check issue of ``spec`` (errors and warnings), ordered by position."""
     report = Report(file, source_map)
+    import_object_srdfs(spec, base_dir, report)
     check_unique_names(spec, report)
     urdfs = check_robot_models(spec, base_dir, report)
     check_geometry_files(spec, base_dir, report)
@@ -240,6 +242,61 @@ def _check_joint_values(info: UrdfInfo, values: dict[str, float], base: DocPath,
     for joint, value in values.items():
         if _check_joint(info, joint, base + (joint,), report, at_key=True):
             _check_limits(info, joint, value, base + (joint,), report)
+
+
+def import_object_srdfs(spec: Spec, base_dir: Path, report: Report) -> None:
+    """Append each object's SRDF handles and contacts (:mod:`taskc.spec.srdf`) to the spec's own.
+
+    A handle or surface the spec writes under the same name replaces the SRDF's (to change
+    a mask, say); the imported ones come after the written ones, so positions stay valid.
+    """
+    for i, obj in enumerate(spec.objects):
+        if obj.srdf is None:
+            continue
+        where = ("objects", i, "srdf")
+        srdf_path = _resolve(obj.srdf, base_dir, obj.package_dirs, "SRDF", where, report)
+        try:
+            urdf_path = resolve_path(obj.urdf, base_dir, obj.package_dirs, what="URDF")
+            root_link = _root_link(read_urdf(urdf_path))
+        except (ResolveError, UrdfParseError):
+            continue  # check_geometry_files reports the URDF
+        if srdf_path is None:
+            continue
+        try:
+            handles, contacts = read_object_srdf(srdf_path, root_link)
+        except SrdfError as error:
+            report.error(where, str(error), "fix the SRDF, or write the handles and contact surfaces in the spec")
+            continue
+        handles = _select(handles, [h.name for h in handles], obj.srdf_handles, ("objects", i, "srdf_handles"),
+                          "handle", report)
+        contacts = _select([s for _, s in contacts], [n for n, _ in contacts], obj.srdf_contacts,
+                           ("objects", i, "srdf_contacts"), "contact", report)
+        written = {h.name for h in obj.handles}
+        obj.handles = obj.handles + [h for h in handles if h.name not in written]
+        written = {s.name for s in obj.contact_surfaces}
+        obj.contact_surfaces = obj.contact_surfaces + [s for s in contacts if s.name not in written]
+        if not handles and not contacts:
+            report.warning(where, f"{srdf_path.name} has no <handle> or <contact> for object `{obj.name}`")
+
+
+def _select(items: list, names: list[str], wanted: list[str] | None, path: DocPath, what: str,
+            report: Report) -> list:
+    """The ``items`` whose SRDF name is in ``wanted`` (all when None); a name not in the SRDF is an error."""
+    if wanted is None:
+        return items
+    for k, name in enumerate(wanted):
+        if name not in names:
+            known = sorted(set(names))
+            report.error(path + (k,), f"the SRDF has no {what} `{name}`",
+                         did_you_mean(name, known) or f"{what}s: {', '.join(known) or 'none'}")
+    return [item for item, name in zip(items, names, strict=True) if name in wanted]
+
+
+def _root_link(info: UrdfInfo) -> str:
+    """The URDF's root link: the one link that is no joint's child."""
+    children = {joint.child for joint in info.joints.values()}
+    roots = sorted(link for link in info.links if link not in children)
+    return roots[0] if roots else ""
 
 
 def check_geometry_files(spec: Spec, base_dir: Path, report: Report) -> None:

@@ -300,6 +300,13 @@ class Object(StrictModel):
     urdf: str | None = None
     package_dirs: list[str] = Field(
         default_factory=list, description="Where `package://` URIs of its URDF are looked up (relative to the spec).")
+    srdf: str | None = Field(
+        default=None, description="SRDF (HPP's convention) whose handles and contact surfaces are added to "
+                                  "`handles` and `contact_surfaces`; one written here of the same name wins.")
+    srdf_handles: list[Name] | None = Field(
+        default=None, description="Which of the SRDF's handles to use (default: all), as HPP's handlesPerObject.")
+    srdf_contacts: list[Name] | None = Field(
+        default=None, description="Which of the SRDF's contacts to use (default: all).")
     shape: Shape | None = None
     mass: float = Field(default=0.1, gt=0, description="Mass (kg) of a shape.")
     inertia: Vec3 | None = Field(
@@ -321,6 +328,10 @@ class Object(StrictModel):
     def _one_geometry(self):
         if (self.urdf is None) == (self.shape is None):
             raise ValueError("give exactly one of `urdf` or `shape`")
+        if self.srdf is not None and self.urdf is None:
+            raise ValueError("`srdf` describes a URDF object: give `urdf` too (a shape has no SRDF)")
+        if self.srdf is None and (self.srdf_handles is not None or self.srdf_contacts is not None):
+            raise ValueError("`srdf_handles` and `srdf_contacts` select from an `srdf`: give it")
         if self.urdf is not None and self.inertia is not None:
             raise ValueError("`inertia` is for a shape: a URDF object's inertia comes from its <inertial>")
         return self

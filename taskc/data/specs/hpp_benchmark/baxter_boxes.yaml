@@ -4,8 +4,7 @@
 # future/baxter-manipulation-boxes): Baxter, two grippers, exchanges two 3 cm boxes
 # lying 10 cm apart on a table. Either gripper may take either box; the swap needs a
 # buffer placement or a handover.
-# Assets: example-robot-data (Baxter), hpp-environments (the box: its handle `handle2`
-# and contact surface `box_surface` are written from baxter_benchmark/box.srdf), and
+# Assets: example-robot-data (Baxter), hpp-environments (the box, with its SRDF), and
 # hpp_tutorial's table, written as shapes (hpp_tutorial pulls HPP itself: see
 # specs/hpp_panda_box.yaml for the same table 0.3 m closer and 0.73 m lower).
 # World frame = the table's root; Baxter's base at z = 0.926. Lengths in m, angles in
@@ -36,25 +35,17 @@ robots:
         clearance: 0.025
 
 objects:
+  # hpp-environments' box: its handle `handle2` (the only one the script uses; wxyz
+  # (0, 0, 0.7071, 0.7071)) and its contact `box_surface` (two squares, the faces x = -0.015
+  # and x = +0.015: surfaces box_surface_0 and _1) are read from its SRDF, as HPP reads them.
   - name: box0
     urdf: package://hpp_environments/urdf/baxter_benchmark/box.urdf
-    handles: &box_handles
-      # box.srdf `handle2`: at the centre, wxyz (0, 0, 0.7071, 0.7071).
-      - name: handle2
-        pose: {orientation: [0, 0.7071067811865476, 0.7071067811865476, 0]}
-        clearance: 0.025
-    contact_surfaces: &box_contacts
-      # box.srdf `box_surface`: two squares, the faces x = -0.015 and x = +0.015 (normals out).
-      - name: box_surface_minus_x
-        polygon: [[-0.015, -0.015, -0.015], [-0.015, -0.015, 0.015], [-0.015, 0.015, 0.015],
-                  [-0.015, 0.015, -0.015]]
-      - name: box_surface_plus_x
-        polygon: [[0.015, -0.015, -0.015], [0.015, 0.015, -0.015], [0.015, 0.015, 0.015],
-                  [0.015, -0.015, 0.015]]
+    srdf: package://hpp_environments/srdf/baxter_benchmark/box.srdf
+    srdf_handles: [handle2]
   - name: box1
     urdf: package://hpp_environments/urdf/baxter_benchmark/box.urdf
-    handles: *box_handles
-    contact_surfaces: *box_contacts
+    srdf: package://hpp_environments/srdf/baxter_benchmark/box.srdf
+    srdf_handles: [handle2]
 
 environment:
   obstacles:

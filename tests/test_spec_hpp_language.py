@@ -216,3 +216,44 @@ def test_srdf_needs_a_urdf():
                                           "shape: {type: box, size: [0.05, 0.05, 0.05]}\n    srdf: box.srdf", 1)
     (issue,) = _issues(text)
     assert issue.path.startswith("objects[0]") and "give `urdf` too" in issue.message
+
+
+CABINET = """<robot name="cabinet">
+  <link name="body"><collision><origin xyz="0 0 0.2"/><geometry><box size="0.4 0.4 0.4"/></geometry>
+  </collision></link>
+  <link name="drawer"><collision><origin xyz="0 0 0.3"/><geometry><box size="0.3 0.3 0.1"/></geometry>
+  </collision></link>
+  <joint name="drawer_joint" type="prismatic"><parent link="body"/><child link="drawer"/>
+    <axis xyz="1 0 0"/><limit lower="0" upper="0.3" effort="1" velocity="1"/></joint>
+</robot>
+"""
+
+
+def _cabinet_spec(tmp_path, joints: str) -> Path:
+    (tmp_path / "cabinet.urdf").write_text(CABINET)
+    text = PICK_PLACE.read_text().replace("../schemas/", str(ROOT / "schemas") + "/")
+    anchor = "environment:\n  obstacles:\n"
+    assert anchor in text
+    cabinet = f"    - name: cabinet\n      urdf: cabinet.urdf\n      pose: {{position: [-0.6, 0.6, 0]}}\n{joints}"
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(text.replace(anchor, anchor + cabinet, 1))
+    return spec
+
+
+def test_a_jointed_obstacle_is_held_at_its_joint_values(tmp_path):
+    from taskc.world import build_world
+
+    world = build_world(_cabinet_spec(tmp_path, "      joints: {drawer_joint: 0.2}\n"))
+    assert world.model.nq == build_world(PICK_PLACE).model.nq  # no joint of the cabinet is planned
+    (drawer,) = [g for g in world.collision_model.geometryObjects if "drawer" in g.name]
+    assert drawer.placement.translation == pytest.approx([-0.6 + 0.2, 0.6, 0.3])
+
+
+def test_obstacle_joint_values_are_checked_against_its_urdf(tmp_path):
+    for joints, message in (("      joints: {drawer_jiont: 0.2}\n", "not in the URDF"),
+                            ("      joints: {drawer_joint: 0.5}\n", "outside the limits")):
+        with pytest.raises(SpecError) as caught:
+            load_spec(_cabinet_spec(tmp_path, joints))
+        (issue,) = [i for i in caught.value.issues if i.severity == "error"]
+        assert issue.path.startswith("environment.obstacles[0].joints.drawer_")
+        assert message in issue.message and issue.line is not None

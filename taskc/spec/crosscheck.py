@@ -292,6 +292,15 @@ def _select(items: list, names: list[str], wanted: list[str] | None, path: DocPa
     return [item for item, name in zip(items, names, strict=True) if name in wanted]
 
 
+def _check_obstacle_joints(urdf_path: Path, values: dict[str, float], path: DocPath, report: Report) -> None:
+    try:
+        info = read_urdf(urdf_path)
+    except UrdfParseError as error:
+        report.error(path, str(error))
+        return
+    _check_joint_values(info, values, path, report)
+
+
 def _root_link(info: UrdfInfo) -> str:
     """The URDF's root link: the one link that is no joint's child."""
     children = {joint.child for joint in info.joints.values()}
@@ -305,8 +314,13 @@ def check_geometry_files(spec: Spec, base_dir: Path, report: Report) -> None:
     owners += [(("environment", "obstacles", i), o) for i, o in enumerate(spec.environment.obstacles)]
     for base, owner in owners:
         if owner.urdf is not None:
-            _resolve(owner.urdf, base_dir, owner.package_dirs, "URDF", base + ("urdf",), report)
-        elif owner.package_dirs:
+            path = _resolve(owner.urdf, base_dir, owner.package_dirs, "URDF", base + ("urdf",), report)
+            if path is not None and getattr(owner, "joints", None):
+                _check_obstacle_joints(path, owner.joints, base + ("joints",), report)
+        elif getattr(owner, "joints", None):
+            report.error(base + ("joints",), "`joints` hold the joints of a URDF obstacle: a shape has none",
+                         "remove `joints`, or give the obstacle as a `urdf`")
+        if owner.urdf is None and owner.package_dirs:
             report.warning(base + ("package_dirs",), "`package_dirs` is for a URDF: a shape does not use it",
                            "remove it")
         if owner.shape is not None and owner.shape.type == "mesh":

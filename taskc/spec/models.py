@@ -354,6 +354,10 @@ class Obstacle(StrictModel):
         default_factory=list, description="Where `package://` URIs of its URDF are looked up (relative to the spec).")
     shape: Shape | None = None
     pose: Pose = Field(default_factory=Pose, description="Obstacle frame in the world frame.")
+    joints: dict[str, float] = Field(
+        default_factory=dict,
+        description="A jointed URDF (furniture: drawers, doors): the values its movable joints are held at "
+                    "(others: 0, or the middle of limits that exclude 0). Planning sees one rigid body.")
     friction: Friction | None = Field(
         default=None, description="Contact friction of the obstacle and so of the surfaces it carries (default: "
                                   "lateral 1.0, spinning 0.001, rolling 0 for a shape; the URDF's own for a URDF).")

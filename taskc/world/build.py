@@ -139,6 +139,27 @@ def _set_joint_limits(model: pin.Model, limits: dict[str, list[float]]) -> None:
         model.upperPositionLimit[q_index] = upper
 
 
+def _held_fixed(model: pin.Model, collision, visual, values: dict[str, float]):
+    """A jointed obstacle as one rigid body: every joint locked at ``obstacles[].joints`` (validated).
+
+    A joint not given is held at 0, or at the middle of its limits when they exclude 0 (as a
+    robot's initial joints); a continuous joint's angle ``a`` is ``q = (cos a, sin a)``.
+    Pinocchio's reduced model keeps each geometry at its place for that configuration.
+    """
+    q = pin.neutral(model)
+    for joint in range(1, model.njoints):
+        index, width = model.idx_qs[joint], model.nqs[joint]
+        value = values.get(model.names[joint])
+        lower, upper = model.lowerPositionLimit[index], model.upperPositionLimit[index]
+        if width == 2:  # continuous: unit complex number
+            angle = 0.0 if value is None else value
+            q[index:index + 2] = [np.cos(angle), np.sin(angle)]
+        elif width == 1:
+            q[index] = value if value is not None else (0.0 if lower <= 0.0 <= upper else (lower + upper) / 2)
+    reduced, (collision, visual) = pin.buildReducedModel(model, [collision, visual], list(range(1, model.njoints)), q)
+    return reduced, collision, visual
+
+
 #: Display colours (RGBA) of primitive objects and obstacles.
 OBJECT_COLOR = np.array([0.95, 0.55, 0.15, 1.0])
 OBSTACLE_COLOR = np.array([0.6, 0.45, 0.3, 1.0])
@@ -242,7 +263,7 @@ class _Assembler:
             return _primitive_body(obstacle.name, obstacle.shape, 1.0, self.base_dir, free_flyer=False)
         _, model, collision, visual = _load_urdf(obstacle.urdf, self.base_dir, obstacle.package_dirs)
         if model.njoints > 1:
-            raise WorldError(f"obstacle `{obstacle.name}`: its URDF has movable joints; obstacles must be rigid")
+            return _held_fixed(model, collision, visual, obstacle.joints)
         return model, collision, visual
 
     def frame_id(self, name: str, what: str) -> int:

@@ -1,4 +1,5 @@
-"""A failed plan tells the user what to change: an unreachable goal placement is named as such."""
+"""A failed plan tells the user what to change: an unreachable goal placement is named as such,
+before any search (taskc.graph.reachability), with the spec line."""
 
 from __future__ import annotations
 
@@ -18,10 +19,12 @@ def test_goal_out_of_reach_is_reported_with_a_hint(tmp_path):
     assert GOAL in text
     spec = tmp_path / "far.yaml"
     spec.write_text(text.replace(GOAL, OUT_OF_REACH))
-    result = CliRunner().invoke(app, ["plan", str(spec), "-o", str(tmp_path / "plan.json"), "--timeout", "1.5"])
+    result = CliRunner().invoke(app, ["plan", str(spec), "-o", str(tmp_path / "plan.json"), "--timeout", "30"])
     assert result.exit_code == 1
-    assert "no path within the timeout" in result.output
-    assert "tree 1 (from the goal configuration): 1 node in 1 state" in result.output
-    assert "out of the grippers' reach" in result.output
+    line = next(i for i, row in enumerate(spec.read_text().splitlines(), 1) if OUT_OF_REACH in row)
+    output = " ".join(result.output.split())  # rich wraps long lines
+    assert f"far.yaml:{line}:" in output
+    assert "object `cube` cannot be grasped at its goal placement (position [0.76, 0.56, 0.025]" in output
+    assert "iterations" not in output  # refused before the search, not after its timeout
     assert "Traceback" not in result.output
     assert not (tmp_path / "plan.json").exists()  # a failed plan writes nothing

@@ -28,10 +28,12 @@ def graph_command(
     with guarded(json_output):
         from taskc.graph import build_graph
         from taskc.graph.diagram import draw, to_dot
+        from taskc.graph.reachability import check_reachability
         from taskc.world import build_world
 
         world = build_world(spec)
         graph = build_graph(world, prune=not no_prune, rng_seed=seed, tries=tries)
+        check_reachability(graph)  # a goal no gripper can grasp: an error naming it, before anything is written
         # Each file is whole or absent (old content kept) if taskc stops while writing.
         write_atomically(out / "graph.json", json.dumps(graph.to_json(), indent=2) + "\n")
         write_atomically(out / "graph.dot", to_dot(graph))

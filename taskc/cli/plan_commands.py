@@ -56,6 +56,12 @@ def plan(
                 f"tree {t['tree']} (from the {t['from']}): {_count(t['nodes'], 'node')} in "
                 f"{_count(len(t['states']), 'state')}"
                 + (f"\n  {t['hint']}" if "hint" in t else "") for t in outcome.planner.tree_report())
+            apart = result["leaves_never_joined"]
+            if apart:
+                trees += "\nstates reached by several trees on leaves never joined (placements differ):\n" + \
+                    "\n".join(f"  `{a['state']}`: " + ", ".join(f"tree {t} on {n} {'leaf' if n == 1 else 'leaves'}"
+                                                             for t, n in a["leaves_per_tree"].items())
+                               for a in apart[:10])
             raise PlanningError(f"{outcome.result.message}\n{report}\n{trees}")
         console.print(f"wrote {output}: {len(result['segments'])} segments, "
                       f"{outcome.metrics['duration_s']:.2f} s of motion")

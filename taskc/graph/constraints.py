@@ -298,6 +298,10 @@ class Placement(Constraint):
             jac[3] = 0.0
         return value, jac
 
+    def pair_rows(self, index: int, data):
+        """Value and Jacobian on pair ``index`` whatever its error (the planner aims at a pair)."""
+        return self._finish(*self._pair_value(self.pairs[index], data))
+
     def active_pair(self, data) -> int:
         """Index of the pair the constraint uses at the configuration of ``data``."""
         norms = [float(np.dot(v, v)) for v in (self._pair_value(p, data)[0] for p in self.pairs)]
@@ -341,7 +345,11 @@ class PlacementComplement(Constraint):
 
     def compute(self, data):
         placement = self.placement
-        index = placement.active_pair(data) if self.multi else 0
+        return self.pair_rows(placement.active_pair(data) if self.multi else 0, data)
+
+    def pair_rows(self, index: int, data):
+        """Value and Jacobian on pair ``index`` (the active one in :meth:`compute`)."""
+        placement = self.placement
         M, J = placement.pairs[index].relative(self.model, data)
         R, p = M.rotation, M.translation
         dp = R @ J[:3]

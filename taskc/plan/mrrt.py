@@ -41,8 +41,10 @@ import pinocchio as pin
 
 from taskc.errors import PlanningError
 from taskc.plan.context import PlanningContext
+from taskc.plan.node_index import NodeIndex
 from taskc.plan.path import Leaf, PathResult, grasped_objects, interpolate
 from taskc.plan.stats import PlannerStats
+from taskc.plan.targets import PlacementTargets
 from taskc.plan.validation import PathValidator
 
 
@@ -139,11 +141,11 @@ class ManipulationRRT:
         for index in world.locked_q:
             self.robot_q_mask[index] = False
         self._grasped = {name: grasped_objects(world, s) for name, s in graph.states.items()}
-        # robot joints of every node, for nearest queries
-        self._robot_q = np.zeros((0, int(self.robot_q_mask.sum())))
+        self.index = NodeIndex(world, graph, self.robot_q_mask)  # nearest and connection queries
         self.validator.prepare([self._grasped[t.containing_state]
                                 for t in graph.transitions.values()])
         self._moves = self._explorable_moves()
+        self.targets = PlacementTargets(graph, self.rng)
         self._reverse = self._reverse_transitions()
         self._goal_objects = world.goal_object_poses()
         self._goal_fixes_robots = bool(world.spec.task.goal.robots)
@@ -183,14 +185,15 @@ class ManipulationRRT:
             tree = self.parent[tree]
         return tree
 
-    def _add_node(self, q: np.ndarray, state: str, tree: int) -> Node:
+    def _add_node(self, q: np.ndarray, state: str, tree: int, parent: Node | None = None) -> Node:
         node = Node(len(self.nodes), q, [state], tree)
+        placed = self.graph.states[state].placed
+        before = () if parent is None else self.graph.states[parent.states[0]].placed
+        for obj in placed:
+            if obj not in before:  # a root, or the end of a put: a placement other trees may aim at
+                self.targets.record(obj, tree, q)
         self.nodes.append(node)
-        if len(self.nodes) > len(self._robot_q):  # grow the (nodes x joints) array geometrically
-            grown = np.zeros((2 * len(self._robot_q) + 16, self._robot_q.shape[1]))
-            grown[:len(self.nodes) - 1] = self._robot_q[:len(self.nodes) - 1]
-            self._robot_q = grown
-        self._robot_q[node.id] = q[self.robot_q_mask]
+        self.index.add(q, state)
         self.adjacency[node.id] = []
         self.stats.nodes += 1
         self.stats.reached_states.add(state)
@@ -268,14 +271,22 @@ class ManipulationRRT:
         return Leaf(self.context, transition, q0, grasped, self.threshold,
                     self.settings.max_projection_iterations, constraints)
 
-    def _step(self, transition, q0: np.ndarray, guesses: list[np.ndarray]):
-        """One elementary transition from ``q0``: (target q, path) or (None, reason)."""
+    def _step(self, transition, q0: np.ndarray, guesses: list[np.ndarray], tree: int):
+        """One elementary transition from ``q0``: (target q, path) or (None, reason).
+
+        A transition that sets an object down aims at a placement leaf drawn by
+        :class:`~taskc.plan.targets.PlacementTargets` (another tree's, or uniform on a support)."""
         stats = self.stats
         stats.transition(transition.name).tried += 1
         target_state = self.graph.states[transition.target]
         rhs = transition.leaf_of(q0)
         target_constraints = [(c, None) for c in target_state.constraints] + \
             transition.split_leaf(rhs)
+        leaf = self._leaf(transition, q0)
+        put = self.targets.put_object(transition)
+        aim = None if put is None else self.targets.draw(put, self._find(tree), self._find)
+        if aim is not None:
+            target_constraints = self.targets.target_constraints(put, aim, target_constraints)
         target_leaf = self._leaf(transition, q0, target_constraints)
         start = time.perf_counter()
         q_target = None
@@ -289,7 +300,6 @@ class ManipulationRRT:
         if q_target is None:
             stats.failure(transition.name, "projection")
             return None, "projection"
-        leaf = self._leaf(transition, q0)
         self.validator.use_leaf(leaf.grasped)
         start = time.perf_counter()
         free = self.validator.is_free_fast(q_target)
@@ -323,6 +333,7 @@ class ManipulationRRT:
             if last and self._residual(transition.target, q) < self.threshold:
                 # the last waypoint is already in the final state
                 current.states.append(transition.target)
+                self.index.add_state(current.id, transition.target)
                 self.stats.reached_states.add(transition.target)
                 break
             if i == 0:
@@ -332,10 +343,10 @@ class ManipulationRRT:
                 guesses = [near, q_rand] if self.rng.random() < 0.7 else [q_rand, near]
             else:
                 guesses = [q, q_rand]
-            q_target, path = self._step(transition, q, guesses)
+            q_target, path = self._step(transition, q, guesses, current.tree)
             if q_target is None:
                 break
-            new = self._add_node(q_target, transition.target, current.tree)
+            new = self._add_node(q_target, transition.target, current.tree, current)
             self._add_edge(current, new, name, path)
             created.append(new)
             current, q = new, q_target
@@ -394,8 +405,7 @@ class ManipulationRRT:
 
     def _distances(self, q: np.ndarray) -> np.ndarray:
         """Squared robot-joint distance from ``q`` to every node (node id order)."""
-        d = self._robot_q[:len(self.nodes)] - q[self.robot_q_mask]
-        return np.einsum("ij,ij->i", d, d)
+        return self.index.distances(q)
 
     def _roots(self) -> np.ndarray:
         return np.array([self._find(node.tree) for node in self.nodes])
@@ -405,10 +415,11 @@ class ManipulationRRT:
             roots = self._roots()
             distances = self._distances(a.q)
             own = self._find(a.tree)
+            candidates = self.index.candidates(a.id)
             for root in sorted(set(roots.tolist()) - {own}):
                 if self._find(a.tree) == root:
                     continue
-                ids = np.flatnonzero(roots == root)
+                ids = np.flatnonzero((roots == root) & candidates)
                 order = ids[np.argsort(distances[ids], kind="stable")[:k]]  # ties: smaller id first
                 for b in (self.nodes[i] for i in order.tolist()):
                     if self._try_connect(a, b) or self._try_connect(b, a):
@@ -431,6 +442,24 @@ class ManipulationRRT:
                                  "the goal placement may be out of the grippers' reach or blocked")
             report.append(entry)
         return report
+
+    def leaves_never_joined(self) -> list[dict]:
+        """States that several trees reached, each only on leaves no other tree reached: per state,
+        the trees and how many placement leaves (placed objects' positions, to the mm) each holds.
+        Trees that meet in a state on different leaves cannot connect there (a connection stays on
+        one leaf): the search needs a move that sets an object down on another tree's leaf."""
+        by_state: dict[str, dict[int, set]] = {}
+        for node in self.nodes:
+            by_state.setdefault(node.states[0], {}).setdefault(self._find(node.tree), set()).add(
+                self.index.placement_keys(node.id))
+        out = []
+        for state, trees in by_state.items():
+            if len(trees) < 2:
+                continue
+            shared = set.intersection(*trees.values())
+            if not shared:
+                out.append({"state": state, "leaves_per_tree": {str(t): len(v) for t, v in sorted(trees.items())}})
+        return out
 
     # ---------------------------------------------------------------- main loop
 

@@ -32,7 +32,12 @@ def plan_world(world, graph, spec_path: str | Path, out_path: str | Path, seed: 
     (a configuration in the world layout and the name of the graph state it lies in, e.g. the
     configuration estimated during a run), to the spec's goal; the plan records ``start``.
     ``max_iterations`` without ``timeout_s`` bounds the search by iterations only (reproducible
-    anywhere); see :class:`~taskc.plan.mrrt.ManipulationRRT`."""
+    anywhere); see :class:`~taskc.plan.mrrt.ManipulationRRT`. An object no gripper can grasp at
+    its goal (or initial) placement is a ``GraphError`` before the search
+    (:mod:`taskc.graph.reachability`)."""
+    from taskc.graph.reachability import check_reachability
+
+    check_reachability(graph, None if start is None else start[0], from_spec=start is None)
     planner = ManipulationRRT(world, graph, seed=seed, timeout_s=timeout_s, progress=progress,
                               context=PlanningContext(world), start=start,
                               max_iterations=max_iterations)
@@ -84,4 +89,5 @@ def summary(outcome: PlanOutcome) -> dict:
         out["stats"] = stats.to_json()
         out["states_never_reached"] = [s for s in outcome.planner.graph.states if s not in stats.reached_states]
         out["trees"] = outcome.planner.tree_report()
+        out["leaves_never_joined"] = outcome.planner.leaves_never_joined()
     return out

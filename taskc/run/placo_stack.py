@@ -14,8 +14,8 @@ URDF text (``urdf_content``) is extended with massless virtual links:
 Visual and collision elements are dropped (no collision avoidance in the stack; meshes
 need not resolve). The floating base PlaCo always prepends is set to the robot's base
 pose and masked (``fixed_base``), so PlaCo's world frame is taskc's world frame. A legged
-robot's base is not masked: its feet are hard frame tasks at their placements on the
-ground and its CoM is held over their support polygon (``feet_contact``,
+robot's base is not masked: its feet are hard frame tasks (at their placements on the
+ground, as measured at segment start) and its CoM is held over their support polygon (``feet_contact``,
 ``com_in_support``), so the base moves as the legs do.
 
 Level mapping: system tasks switch solver constraints (``mask_fbase``,
@@ -209,6 +209,7 @@ class SegmentStack:
         self.solver.enable_velocity_limits(False)
         self.relative: list[_RelativeTask] = []
         self.balance: list = []  # a legged robot's foot tasks and CoM constraint (PlaCo objects, kept alive)
+        self.feet: list[tuple[str, object]] = []  # (sole frame, its placo.FrameTask)
         self.posture = None
         self.posture_gain = None
         self.posture_ref = None
@@ -269,6 +270,7 @@ class SegmentStack:
                 task = self.solver.add_frame_task(foot.frame, xyzquat_to_se3(foot.placement).homogeneous)
                 task.configure(f"{entry.name}:{foot.frame}", "hard", 1.0, 1.0)
                 self.balance.append(task)
+                self.feet.append((foot.frame, task))
         for support in entry.support or []:
             if support.robot == name:
                 vertices = [np.asarray(v, dtype=float) for v in reversed(support.vertices)]  # PlaCo: clockwise
@@ -317,6 +319,10 @@ class SegmentStack:
         for rel in self.relative:
             if rel.frozen:
                 rel.frozen_value = pin.SE3(self.robot.wrapper.get_T_a_b(rel.frame_a, rel.frame_b))
+        for frame, task in self.feet:
+            # held where they stand: the bundle's placement, up to what the soles settled or slid since
+            # (a hard task on a millimetre's error would be closed in one tick, beyond the velocity limits)
+            task.T_world_frame = self.robot.wrapper.get_T_world_frame(frame)
 
     def refresh_held(self, measured_q: np.ndarray, world_pose_of) -> None:
         """Visual servoing on a held object (put/lift on vision, eq. 7): the grasp is re-measured every tick.
@@ -338,7 +344,9 @@ class SegmentStack:
         dt = float(self.times[k + 1] - self.times[k])
         if dt <= 0:
             return
-        self.solver.dt = dt
+        # A segment's last tick is shortened to end on time; with hard foot tasks (closed in one tick)
+        # the velocity limits over a 0.1 ms tick would forbid closing even a micrometre of foot error.
+        self.solver.dt = max(dt, float(self.times[1] - self.times[0])) if self.feet else dt
         # The error is measured now (t[k]); the target is set for t[k+1] with the measured frames predicted there.
         self._measure(measured_q, world_pose_of)
         self.robot.wrapper.update_kinematics()

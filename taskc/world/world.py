@@ -39,7 +39,7 @@ BASE_POSITION_RANGE = (np.array([-0.25, -0.25, -0.35]), np.array([0.25, 0.25, 0.
 #: its base_pose's (a legged robot standing on its feet leans, it does not somersault).
 BASE_TILT = np.array([0.25, 0.25, 0.5])
 #: Velocity limits of a floating base: m/s (linear), rad/s (angular).
-BASE_VELOCITY = (0.5, 1.0)
+BASE_VELOCITY = (0.2, 0.5)
 
 
 @dataclass(frozen=True)

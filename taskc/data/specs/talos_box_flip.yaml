@@ -26,6 +26,10 @@ robots:
     # The half-sitting base height: both soles at z = 0 (the SRDF posture, ankle roll 0 instead of its
     # -0.0017 rad, which tilts the soles).
     base_pose: {position: [0, 0, 1.01927]}
+    # Quasi-static balance holds for slow motions only: a base accelerating at a moves the zero-moment
+    # point a·h/g (h ~ 0.9 m) away from the CoM's projection; 0.3 m/s² keeps that under 3 cm.
+    acceleration_limit: 0.3
+    velocity_scale: 0.5
     # Grippers open during planning; the head looks down at the table.
     locked_joints: {gripper_left_joint: -0.5, gripper_right_joint: -0.5, head_1_joint: 0.0,
                     head_2_joint: 0.45}

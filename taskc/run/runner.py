@@ -335,6 +335,9 @@ def run_bundle(bundle_dir: str | Path, options: RunOptions | None = None, out_di
     options = options or RunOptions()
     bundle = load_bundle(bundle_dir)
     world = build_world(bundle_spec(bundle))
+    if world.bases:  # legged robots stand in their own simulation (issue 12)
+        raise RunError(f"bundle {bundle.path}: robot(s) {', '.join(world.bases)} stand on their feet; this runtime "
+                       "runs fixed-base robots: run it with taskc.run.legged.run_legged_bundle (docs/humanoid.md)")
     graph = build_graph(world)
     if bundle.manifest.plan.graph_hash and bundle.manifest.plan.graph_hash != graph.hash:
         raise ArtifactError(f"bundle {bundle.path}: its plan was made on graph {bundle.manifest.plan.graph_hash[:12]},"

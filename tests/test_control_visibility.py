@@ -25,8 +25,14 @@ STRAIGHT = "pose: {position: [0.05, 0, 0.03], rpy: [0, 0, -1.5707963267948966]}"
 TILTED = "pose: {position: [0.05, 0, 0.03], rpy: [0.6, 0, -1.5707963267948966]}"
 
 
+def _without_table_tags(text: str) -> str:
+    """The example without the tags on its table (these cases test the cube's tag alone)."""
+    start = text.index("      tags:\n", text.index("    - name: table"))
+    return text[:start] + text[text.index("  contact_surfaces:", start):]
+
+
 def _variant(tmp_path_factory, name: str, camera: str, blocker: bool = False) -> Path:
-    text = (ROOT / "specs" / "panda_pick_place.yaml").read_text()
+    text = _without_table_tags((ROOT / "specs" / "panda_pick_place.yaml").read_text())
     assert TILTED in text  # the example's camera
     text = text.replace(TILTED, camera)
     if blocker:
@@ -41,10 +47,10 @@ def _variant(tmp_path_factory, name: str, camera: str, blocker: bool = False) ->
 
 
 @pytest.fixture(scope="module")
-def cases(tmp_path_factory, pick_place_world):
+def cases(tmp_path_factory):
     worlds = {
         "straight": build_world(_variant(tmp_path_factory, "straight", STRAIGHT)),
-        "tilted": pick_place_world,
+        "tilted": build_world(_variant(tmp_path_factory, "tilted", TILTED)),
         "occluded": build_world(_variant(tmp_path_factory, "occluded", TILTED, blocker=True)),
     }
     plan = synthetic_plan(worlds["tilted"])  # one trajectory, three cameras/scenes

@@ -49,9 +49,12 @@ def _tag(tag_id: int, position: str, rpy: str | None = None, size: float = 0.04)
 
 
 def _with_table(tag_lines: str, *, table: str = TABLE, camera: str | None = None) -> str:
-    """The example spec, its table replaced by ``table`` followed by ``tag_lines``."""
+    """The example spec, its table (and the table's own tags) replaced by ``table`` followed by
+    ``tag_lines``."""
     text = EXAMPLE.read_text()
     assert TABLE in text
+    end = text.index(TABLE) + len(TABLE)
+    text = text[:end] + text[text.index("  contact_surfaces:", end):]
     text = text.replace(TABLE, table + tag_lines, 1)
     if camera is not None:
         text = text.replace(NARROW, camera, 1)

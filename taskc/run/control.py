@@ -7,6 +7,13 @@ places the measured frames from the estimate's ``q_measured`` (objects seen by v
 other robots' grippers from their encoders), solves, and reads the robot's new joint
 values as the position targets ``q*``; the velocity targets are ``(q* - q_encoders) / dt``.
 
+With a calibration estimate (``calibration``: per robot, joint → offset ``δ̂``, from
+:mod:`taskc.run.estimation`), each PlaCo robot is set to its *corrected* joints
+``encoders + δ̂`` instead, so that its frames are where the estimate's measured frames (seen
+through the same corrected kinematics) put them, and the posture task drives the arm to the
+planned joints as they truly are; the targets are turned back into encoder values
+(``q* - δ̂``) for the motors.
+
 :class:`CommandGuard` stands between the solver and the motors: a target that is not
 finite stops the run (:class:`UnsafeCommand`); positions are clamped to the joint limits
 and velocities to the velocity limits (times the robot's ``velocity_scale``), and every
@@ -121,26 +128,40 @@ class SegmentController:
         for name, robot in self.robots.items():
             robot.set_joints(self.within_limits(name, encoders[name]))
 
-    def start(self, q_measured: np.ndarray, encoders: dict[str, dict[str, float]]) -> None:
-        """Segment entry: the robots at their encoders, held frames at the measured grasps, frozen references."""
-        self._set_encoders(encoders)
+    @staticmethod
+    def corrected(encoders: dict[str, dict[str, float]], calibration: dict | None) -> dict[str, dict[str, float]]:
+        """Per robot, ``encoders + δ̂`` (``calibration``: robot -> joint -> offset; none: the encoders)."""
+        if not calibration:
+            return encoders
+        return {robot: {joint: value + calibration.get(robot, {}).get(joint, 0.0) for joint, value in joints.items()}
+                for robot, joints in encoders.items()}
+
+    def start(self, q_measured: np.ndarray, encoders: dict[str, dict[str, float]],
+              calibration: dict | None = None) -> None:
+        """Segment entry: the robots at their (corrected) encoders, held frames at the measured grasps,
+        frozen references."""
+        self._set_encoders(self.corrected(encoders, calibration))
         for stack in self.stacks.values():
             stack.start(q_measured, self.pose)
 
-    def targets(self, k: int, q_measured: np.ndarray, encoders: dict[str, dict[str, float]]) -> np.ndarray:
-        """Position targets of the commanded joints for ``t[min(k + 1, N - 1)]``.
+    def targets(self, k: int, q_measured: np.ndarray, encoders: dict[str, dict[str, float]],
+                calibration: dict | None = None) -> np.ndarray:
+        """Position targets (encoder values) of the commanded joints for ``t[min(k + 1, N - 1)]``.
 
         Past the last tick the final reference is held (``k`` is clamped to ``N - 2``).
         """
         k = min(k, self.ticks - 2)
+        joints = self.corrected(encoders, calibration)
         for name, stack in self.stacks.items():
             stack.refresh_held(q_measured, self.pose)
             try:
-                stack.step(k, q_measured, self.pose, self.within_limits(name, encoders[name]))
+                stack.step(k, q_measured, self.pose, self.within_limits(name, joints[name]))
             except RuntimeError as error:  # PlaCo's QPError
                 raise InfeasibleStack(f"robot `{name}`, segment {self.segment.index} ({self.segment.transition})"
                                       f", tick {k}: {error}") from None
-        return np.array([self.robots[robot].wrapper.get_joint(joint) for robot, joint in self.command_map])
+        calibration = calibration or {}
+        return np.array([self.robots[robot].wrapper.get_joint(joint) - calibration.get(robot, {}).get(joint, 0.0)
+                         for robot, joint in self.command_map])
 
     def task_errors(self) -> dict[str, tuple[float, float]]:
         """Position (m) and orientation (rad) error of every relative-pose task, by task name."""

@@ -113,11 +113,16 @@ def _true_initial(world: World, q_plan: np.ndarray, faults: list) -> np.ndarray:
     return q
 
 
-def _sim_settings(options: RunOptions, faults: list) -> SimSettings:
+def _sim_settings(options: RunOptions, faults: list, world: World) -> SimSettings:
+    """The simulation's settings; a joint offset's short name (``panda_joint2``) is resolved to its
+    scoped one (``panda/panda_joint2``), as the cross-check allowed."""
     offsets: dict[str, float] = {}
+    names = None
     for fault in faults:
         if isinstance(fault, fault_types.JointOffset):
-            offsets[fault.joint] = offsets.get(fault.joint, 0.0) + fault.offset_rad
+            names = names or fault_types.FaultNames.of(world)
+            joint = names.resolve("joint", fault.joint) or fault.joint
+            offsets[joint] = offsets.get(joint, 0.0) + fault.offset_rad
     return SimSettings(physics_hz=options.physics_hz, grasp_mode=options.grasp_mode, gui=options.gui,
                        joint_offsets=offsets)
 
@@ -351,7 +356,7 @@ def run_bundle(bundle_dir: str | Path, options: RunOptions | None = None, out_di
     use_vision = not options.no_vs
     started = time.perf_counter()
     with contextlib.ExitStack() as stack:
-        sim = stack.enter_context(Simulation(world, _sim_settings(options, faults)))
+        sim = stack.enter_context(Simulation(world, _sim_settings(options, faults, world)))
         on_record = None
         if options.meshcat:
             from taskc.world.viewer import meshcat_visualizer

@@ -561,6 +561,10 @@ class Simulation:
 
     # ------------------------------------------------------------------ ground truth
 
+    def true_positions(self) -> np.ndarray:
+        """The simulated joints where they are (calibration offsets included, unlike :meth:`measure`)."""
+        return self.measure().positions + self._offsets
+
     def object_poses(self) -> dict[str, pin.SE3]:
         """True ``T_world_object`` of every object (its frame: URDF root link or shape centre)."""
         return {name: root_pose(self.client, self._bodies[name]) for name in self.world.objects}

@@ -189,7 +189,7 @@ class Supervisor:
         if not self._gripper_actions(index, segment.gripper_actions.at_start, candidates):
             return False
         self._tick_estimate(candidates)
-        controller.start(self.estimate.q_measured, self._encoders())
+        controller.start(self.estimate.q_measured, self._encoders(), self.estimate.calibration)
         last_measured = {task.name: self.sim.time for task in controller.servoed}
         for k in range(controller.ticks - 1):
             if self.on_tick is not None:
@@ -245,7 +245,7 @@ class Supervisor:
         """One tick; its wall time (estimation + PlaCo solve + guard, without rendering) goes to the log."""
         estimation_s = self._tick_estimate(candidates)
         started = time.perf_counter()
-        targets = controller.targets(k, self.estimate.q_measured, self._encoders())
+        targets = controller.targets(k, self.estimate.q_measured, self._encoders(), self.estimate.calibration)
         current = self.measurement.positions[self._commanded_rows]
         positions, velocities = self.guard.apply(targets, (targets - current) / self.dt)
         self.sim.apply(JointCommand(positions, velocities))
@@ -308,7 +308,7 @@ class Supervisor:
     def _true_configuration(self) -> np.ndarray:
         """The simulated world configuration (ground truth; for logs and reports only, never for control)."""
         q = self.estimate.q_measured.copy() if self.estimate is not None else self.world.initial_configuration()
-        q[self.sim.q_index] = self.sim.measure().positions
+        q[self.sim.q_index] = self.sim.true_positions()
         for name, pose in self.sim.object_poses().items():
             self.world.set_object_pose(q, name, pose)
         return q
@@ -330,7 +330,8 @@ class Supervisor:
     def _entry_ok(self, index: int, segment: BundleSegment, controller: SegmentController) -> bool:
         self._tick_estimate([segment.source_state], project=True)
         reference = controller.reference(0)[self.sim.q_index]
-        gap = np.abs(self.measurement.positions - reference)[self._commanded_rows]
+        joints = self.estimate.q_measured[self.sim.q_index]  # the encoders, calibration estimate added
+        gap = np.abs(joints - reference)[self._commanded_rows]
         tolerance = segment.entry_condition.q_tolerance
         if gap.max(initial=0.0) > tolerance:
             joint = self.sim.commanded_joints[int(np.argmax(gap))]

@@ -57,6 +57,15 @@ environment:
     - name: table
       shape: {type: box, size: [0.6, 1.2, 0.05]}
       pose: {position: [0.5, 0, -0.025]}
+      # AprilTags on the top face (z = 0.025 in the table frame), where the wrist camera sees one
+      # of them beside the cube while it lifts it at A or puts it at B, whichever of the two
+      # handles holds it (about 0.27 m away, 15 cm along the camera's offset): lift and put
+      # servo on the cube's pose in the table top, so an error of the arm's own joints cancels.
+      tags:
+        - {id: 1, size: 0.04, pose: {position: [0.05, 0.0, 0.025]}}     # put at B, top_y
+        - {id: 2, size: 0.04, pose: {position: [-0.2, 0.05, 0.025]}}    # put at B, top_x
+        - {id: 3, size: 0.04, pose: {position: [-0.2, -0.05, 0.025]}}   # lift at A, top_x
+        - {id: 4, size: 0.04, pose: {position: [0.05, -0.3, 0.025]}}    # lift at A, top_y
   contact_surfaces:
     - name: table_top   # normal +z
       polygon: [[0.2, -0.6, 0], [0.8, -0.6, 0], [0.8, 0.6, 0], [0.2, 0.6, 0]]

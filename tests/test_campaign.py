@@ -92,6 +92,30 @@ def test_a_directory_of_another_campaign_is_refused(tmp_path):
         open_campaign(tmp_path / "other", campaign_settings(SPEC, None, seed=0, vision="oracle"))
 
 
+def test_a_campaign_made_by_other_code_is_not_resumed(tmp_path):
+    """campaign.json records taskc's version and the sha256 of its sources; a resume by other code
+    (or into a directory from before the record) is refused, naming both versions."""
+    import json
+
+    from taskc.run.campaign import code_fingerprint
+
+    settings = campaign_settings(SPEC, None, seed=0, vision="oracle")
+    open_campaign(tmp_path / "c", settings)
+    path = tmp_path / "c" / "campaign.json"
+    stored = json.loads(path.read_text())
+    running = code_fingerprint()
+    assert stored["taskc"] == running and len(running["code_sha256"]) == 64
+    open_campaign(tmp_path / "c", settings)  # same code: resumes
+    stored["taskc"]["code_sha256"] = "0" * 64
+    path.write_text(json.dumps(stored))
+    with pytest.raises(CampaignError, match=r"made by taskc .* \(code 000000000000\).*mix trials of two versions"):
+        open_campaign(tmp_path / "c", settings)
+    del stored["taskc"]
+    path.write_text(json.dumps(stored))
+    with pytest.raises(CampaignError, match="did not record its code"):
+        open_campaign(tmp_path / "c", settings)
+
+
 def test_a_line_cut_short_by_a_crash_is_dropped(tmp_path):
     (tmp_path / "results.jsonl").write_text('{"trial": 0}\n{"trial": 1, "vs": {"succ')
     assert list(read_results(tmp_path)) == [0]

@@ -10,7 +10,9 @@ the executor (local process pool or Ray) only decides where it runs.
 ``DIR`` holds:
 
 * ``campaign.json``, the settings that define the campaign (spec and its sha256, ranges, seed,
-  vision, grasp). Rerunning into ``DIR`` with other settings is refused.
+  vision, grasp) and the code that runs it (``taskc``: the package version and a sha256 of its
+  sources, :func:`code_fingerprint`). Rerunning into ``DIR`` with other settings, or with
+  other code (a trial is a function of the code too), is refused.
 * ``results.jsonl``, one JSON line per finished trial (:func:`run_trial`'s record), appended
   and flushed as each finishes; trials already in it are skipped on a rerun, and a last line
   cut short by a crash is dropped. Everything in a line but ``timing`` is deterministic.
@@ -22,6 +24,8 @@ the executor (local process pool or Ray) only decides where it runs.
 from __future__ import annotations
 
 import contextlib
+import functools
+import hashlib
 import json
 import os
 import shutil
@@ -82,15 +86,50 @@ def campaign_settings(spec: str | Path, ranges: FaultRangesFile | None, seed: in
                             vision, grasp, recover)
 
 
+@functools.cache
+def code_fingerprint() -> dict:
+    """``{"version", "code_sha256"}`` of the running taskc: the sha256 of its Python sources and
+    controller templates (relative path and bytes of each, in path order), which decide a trial.
+
+    Computed once per process, the first time it is needed: the code this process runs with,
+    not whatever the files hold later."""
+    import taskc
+
+    root = Path(taskc.__file__).resolve().parent
+    files = sorted(p for p in root.rglob("*.py") if "__pycache__" not in p.parts)
+    files += sorted((root / "data" / "templates").glob("*.yaml"))
+    digest = hashlib.sha256()
+    for path in files:
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return {"version": taskc.__version__, "code_sha256": digest.hexdigest()}
+
+
+def _check_code(path: Path, stored: dict, running: dict) -> None:
+    made = stored.get("taskc")
+    if made == running:
+        return
+    if made is None:
+        made_by = "a taskc that did not record its code (before campaign.json held it)"
+    else:
+        made_by = f"taskc {made.get('version')} (code {str(made.get('code_sha256'))[:12]})"
+    raise CampaignError(f"{path}: the campaign was made by {made_by}; this is taskc {running['version']} (code "
+                        f"{running['code_sha256'][:12]}): resuming would mix trials of two versions. Rerun with "
+                        "the code that made it, or into a fresh -o")
+
+
 def open_campaign(directory: Path, settings: CampaignSettings) -> None:
-    """Create ``directory`` for the campaign, or check that it holds this same campaign."""
+    """Create ``directory`` for the campaign, or check that it holds this same campaign, made by
+    this same code (:func:`code_fingerprint`)."""
     path = directory / CAMPAIGN_JSON
-    wanted = settings.document()
+    running = code_fingerprint()
+    wanted = {**settings.document(), "taskc": running}
     if path.is_file():
         try:
             stored = json.loads(path.read_text(encoding="utf-8"))
         except (OSError, ValueError) as error:
             raise CampaignError(f"{path}: unreadable ({error}); remove {directory} or use another -o") from None
+        wanted.pop("taskc")
+        code = stored.pop("taskc", None)
         differ = sorted(k for k in set(wanted) | set(stored) if stored.get(k) != wanted.get(k))
         if differ:
             raise CampaignError(
@@ -98,6 +137,7 @@ def open_campaign(directory: Path, settings: CampaignSettings) -> None:
                 f"{'differs' if len(differ) == 1 else 'differ'}, see {path}): "
                 "rerun it with the same spec, faults ranges, seed and vision to resume it, "
                 "or pick another -o")
+        _check_code(path, {"taskc": code} if code is not None else {}, running)
         return
     if directory.exists() and any(directory.iterdir()):
         raise CampaignError(f"{directory} is not empty and holds no {CAMPAIGN_JSON}: pick another -o")

@@ -59,3 +59,12 @@ def test_the_goal_two_metres_away_is_refused_by_validate():
     assert "object `cube` at [2, 0, 0.025] (goal pose) is out of reach" in result.output
     with pytest.raises(SpecError, match="out of reach"):
         build_world(GENERALITY / "unreachable.yaml")  # `graph` and `plan` load the spec the same way
+
+
+def test_a_search_that_stops_early_names_the_leaves_never_joined(tmp_path):
+    from taskc.plan.planner import plan_spec, summary
+
+    outcome = plan_spec(GENERALITY / "swap.yaml", tmp_path / "p.json", seed=0, max_iterations=2)
+    assert not outcome.success
+    apart = {a["state"]: a["leaves_per_tree"] for a in summary(outcome)["leaves_never_joined"]}
+    assert set(apart["free"]) == {"0", "1"}  # both trees are in `free`, the cubes elsewhere in each

@@ -257,3 +257,32 @@ def test_obstacle_joint_values_are_checked_against_its_urdf(tmp_path):
         (issue,) = [i for i in caught.value.issues if i.severity == "error"]
         assert issue.path.startswith("environment.obstacles[0].joints.drawer_")
         assert message in issue.message and issue.line is not None
+
+
+TABLE_TOP = "polygon: [[0.2, -0.6, 0], [0.8, -0.6, 0], [0.8, 0.6, 0], [0.2, 0.6, 0]]"
+TWO_HALVES = ("polygons: [[[0.2, -0.6, 0], [0.8, -0.6, 0], [0.8, 0, 0], [0.2, 0, 0]],\n"
+              "                 [[0.2, 0, 0], [0.8, 0, 0], [0.8, 0.6, 0], [0.2, 0.6, 0]]]")
+
+
+def test_a_surface_of_several_polygons_is_one_surface_per_polygon(tmp_path):
+    from taskc.graph import build_graph
+    from taskc.world import build_world
+
+    text = PICK_PLACE.read_text()
+    assert TABLE_TOP in text
+    spec = tmp_path / "halves.yaml"
+    spec.write_text(text.replace(TABLE_TOP, TWO_HALVES).replace("../schemas/", str(ROOT / "schemas") + "/"))
+    surfaces = load_spec(spec).spec.environment.contact_surfaces
+    assert [s.name for s in surfaces] == ["table_top_0", "table_top_1"]
+    graph = build_graph(build_world(spec), prune=False)
+    pairs = {p.support_surface for p in graph.constraints["place_cube"].pairs}
+    assert pairs == {"env/table_top_0", "env/table_top_1"}
+
+
+def test_each_polygon_of_a_surface_is_checked_at_its_position():
+    bad = TWO_HALVES.replace("[0.8, 0.6, 0], [0.2, 0.6, 0]]]", "[0.8, 0, 0], [0.2, 0.6, 0]]]")
+    issue = _issues(PICK_PLACE.read_text().replace(TABLE_TOP, bad))[0]  # then: the goal is on no half
+    assert issue.path == "environment.contact_surfaces[0].polygons[1]" and issue.line is not None
+    assert "repeats" in issue.message
+    (issue,) = _issues(PICK_PLACE.read_text().replace(TABLE_TOP, TABLE_TOP + "\n      " + TWO_HALVES))
+    assert "exactly one of `polygon` or `polygons`" in issue.message

@@ -18,7 +18,7 @@ from pathlib import Path
 from pydantic import BaseModel
 
 from taskc.errors import ResolveError, SpecIssue
-from taskc.spec.models import Pose, Spec
+from taskc.spec.models import ContactSurface, Pose, Spec
 from taskc.spec.polygons import polygon_problem
 from taskc.spec.reach import chain_reach
 from taskc.spec.resolve import mesh_package_dirs, resolve_path, resolve_urdf_mesh
@@ -59,6 +59,7 @@ def crosscheck(spec: Spec, base_dir: Path, source_map: SourceMap, file: str) -> 
     """Every cross-check issue of ``spec`` (errors and warnings), ordered by position."""
     report = Report(file, source_map)
     import_object_srdfs(spec, base_dir, report)
+    split_multi_polygon_surfaces(spec, report)
     check_unique_names(spec, report)
     urdfs = check_robot_models(spec, base_dir, report)
     check_geometry_files(spec, base_dir, report)
@@ -242,6 +243,37 @@ def _check_joint_values(info: UrdfInfo, values: dict[str, float], base: DocPath,
     for joint, value in values.items():
         if _check_joint(info, joint, base + (joint,), report, at_key=True):
             _check_limits(info, joint, value, base + (joint,), report)
+
+
+def split_multi_polygon_surfaces(spec: Spec, report: Report) -> None:
+    """A surface of several ``polygons`` becomes one surface per polygon, ``<name>_<k>``.
+
+    Each polygon is checked here, at its own position; the first valid one takes the
+    surface's place in its list and the others go at the end (positions of the surfaces
+    written after it stay valid).
+    """
+    owners = [(("objects", i, "contact_surfaces"), o) for i, o in enumerate(spec.objects)]
+    owners.append((("environment", "contact_surfaces"), spec.environment))
+    for base, owner in owners:
+        kept, appended = [], []
+        for j, surface in enumerate(owner.contact_surfaces):
+            if surface.polygons is None:
+                kept.append(surface)
+                continue
+            parts = []
+            if len(surface.name) > 61:
+                report.error(base + (j, "name"), f"`{surface.name}` is too long for a surface of several "
+                             "polygons (`<name>_<k>` must fit in 64 characters)", "shorten the name")
+                continue
+            for k, polygon in enumerate(surface.polygons):
+                problem = polygon_problem(polygon)
+                if problem is not None:
+                    report.error(base + (j, "polygons", k), *problem)
+                    continue
+                parts.append(ContactSurface(name=f"{surface.name}_{k}", polygon=polygon))
+            kept.extend(parts[:1])
+            appended.extend(parts[1:])
+        owner.contact_surfaces = kept + appended
 
 
 def import_object_srdfs(spec: Spec, base_dir: Path, report: Report) -> None:

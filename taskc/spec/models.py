@@ -258,7 +258,17 @@ class ContactSurface(StrictModel):
     """
 
     name: Name
-    polygon: Annotated[list[Vec3], Field(min_length=3)] = Field(description="Vertices in the parent frame, in order.")
+    polygon: Annotated[list[Vec3], Field(min_length=3)] | None = Field(
+        default=None, description="Vertices in the parent frame, in order.")
+    polygons: Annotated[list[Annotated[list[Vec3], Field(min_length=3)]], Field(min_length=1)] | None = Field(
+        default=None, description="Instead of `polygon`: several polygons, one surface (HPP: one contact); each "
+                                  "becomes a surface `<name>_<k>` and a placement on any of them counts.")
+
+    @model_validator(mode="after")
+    def _one_polygon_key(self):
+        if (self.polygon is None) == (self.polygons is None):
+            raise ValueError("give exactly one of `polygon` or `polygons`")
+        return self
 
 
 class Friction(StrictModel):

@@ -6,9 +6,10 @@ Usage (repo root): ``.venv/bin/python benchmarks/hpp_peer/race.py [--scene NAME|
 a scene of HPP's benchmark suite (``suite.SCENES``: ``specs/hpp_benchmark/<name>.yaml`` against
 ``hpp_suite.py``) or ``all`` (every scene, one after the other) races there. taskc's search
 time is ``plan_time_s``, what HPP's ``solve()`` measures. Prints one table per scene with
-success rates, medians, p90, path lengths and the time ratio; ``--json`` prints
-``{"scene", "taskc", "hpp", "ratio"}`` per scene (a list for ``all``), ``--json FILE`` writes
-that plus every seed's row to FILE.
+success rates, medians, p90, path lengths (arm, box, TCP: ``median_*_path_length_*`` on each
+side) and the time ratio, and per path length the number of seeds on which taskc's is longer
+than HPP's; ``--json`` prints ``{"scene", "taskc", "hpp", "ratio", "longer_than_hpp"}`` per
+scene (a list for ``all``), ``--json FILE`` writes that plus every seed's row to FILE.
 """
 
 from __future__ import annotations
@@ -124,8 +125,23 @@ def race(scene: str, seeds: list[int], check: bool, with_hpp: bool) -> tuple[dic
         hpp_rows = run_hpp_suite(scene, seeds)
     a, b = summary(taskc_rows), summary(hpp_rows) if hpp_rows else None
     ratio = a["median_time_s"] / b["median_time_s"] if b and b["median_time_s"] == b["median_time_s"] else None
-    return ({"scene": scene, "taskc": a, "hpp": b, "ratio": ratio},
+    return ({"scene": scene, "taskc": a, "hpp": b, "ratio": ratio,
+             "longer_than_hpp": longer_than_hpp(taskc_rows, hpp_rows) if hpp_rows else None},
             {"scene": scene, "taskc": taskc_rows, "hpp": hpp_rows})
+
+
+PATH_KEYS = ("arm_path_length_rad", "box_path_length_m", "tcp_path_length_m")
+
+
+def longer_than_hpp(taskc_rows: list[dict], hpp_rows: list[dict]) -> dict:
+    """Per path length, on how many seeds both solved taskc's path is longer than HPP's (same seed)."""
+    hpp = {r["seed"]: r for r in hpp_rows if r.get("success")}
+    both = [(r, hpp[r["seed"]]) for r in taskc_rows if r.get("success") and r["seed"] in hpp]
+    out = {"seeds_compared": len(both)}
+    for key in PATH_KEYS:
+        pairs = [(t[key], h[key]) for t, h in both if t.get(key) is not None and h.get(key) is not None]
+        out[key] = sum(1 for t, h in pairs if t > h)
+    return out
 
 
 ROWS = ("runs", "success_rate", "median_time_s", "p90_time_s", "median_optimize_time_s",
@@ -143,6 +159,10 @@ def print_table(result: dict, taskc_rows: list[dict], check: bool) -> None:
         print(f"median plan time ratio taskc / HPP: {result['ratio']:.2f}")
         if b["p90_time_s"] == b["p90_time_s"] and b["p90_time_s"] > 0:
             print(f"p90 plan time ratio taskc / HPP: {a['p90_time_s'] / b['p90_time_s']:.2f}")
+    longer = result.get("longer_than_hpp")
+    if longer:
+        print(f"seeds where taskc's path is longer than HPP's (of {longer['seeds_compared']}): "
+              + ", ".join(f"{key} {longer[key]}" for key in PATH_KEYS))
     if check:
         checked = [r for r in taskc_rows if r.get("success")]
         print(f"taskc check: {sum(1 for r in checked if r.get('check_ok'))}/{len(checked)} plans pass")

@@ -102,7 +102,8 @@ class PlanMetrics(ArtifactModel):
     trajectory); ``rest_to_rest_duration_s``: the same path with every piece timed rest to
     rest under the same limits; ``chains``: chains of several pieces, ``chains_rest_to_rest``
     those left rest to rest (no valid or faster trajectory found); ``detours_removed``: cycles
-    through other states cut before the shortcut (:mod:`taskc.plan.detours`).
+    through other states cut before the shortcut (:mod:`taskc.plan.detours`);
+    ``transports_straightened``: transports carried along a Cartesian line (:mod:`taskc.plan.straighten`).
     """
 
     arm_path_length_rad: float
@@ -115,6 +116,7 @@ class PlanMetrics(ArtifactModel):
     chains: int = 0
     chains_rest_to_rest: int = 0
     detours_removed: int = 0
+    transports_straightened: int = 0
 
 
 class PlanSegment(ArtifactModel):

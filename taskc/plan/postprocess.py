@@ -1,9 +1,13 @@
-"""After the search: shortcut, timing and the plan artifact, with the path metrics.
+"""After the search: detours, shortcut, straightening, timing and the plan artifact, with the path metrics.
 
 ``finish_plan`` turns the pieces the Manipulation RRT found (straight pieces on the leaves of
-the constraint graph, in the world's configuration layout) into a :class:`Plan`: it shortens
-them (random shortcut), groups consecutive pieces of one transition into a segment, times each
-piece under the joint velocity and acceleration limits and measures the path before and after.
+the constraint graph, in the world's configuration layout) into a :class:`Plan`: it removes
+useless cycles through other states (:mod:`taskc.plan.detours`), shortens runs of pieces
+(random shortcut, :mod:`taskc.plan.shortcut`), carries transports along Cartesian lines
+(:mod:`taskc.plan.straighten`), groups consecutive pieces of one transition into a segment,
+times the pieces under the joint velocity and acceleration limits (chains of pieces without a
+required stop as one trajectory, :mod:`taskc.plan.trajectory`; the rest rest to rest,
+:mod:`taskc.plan.timing`) and measures the path before and after.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ from taskc.plan.artifact import (
 )
 from taskc.plan.detours import remove_detours
 from taskc.plan.shortcut import shortcut
+from taskc.plan.straighten import straighten_transports
 from taskc.plan.timing import joint_limits, time_piece
 from taskc.plan.trajectory import ChainPiece, RobotCoordinates, split_chains, time_chain
 from taskc.world.world import v_names
@@ -84,12 +89,14 @@ def finish_plan(world, graph, planner, pieces, spec_path, out_path) -> tuple[Pla
     raw_metrics = path_metrics(world, pieces, piece_follower(planner))
     pieces, detours = remove_detours(planner, pieces)
     pieces, merges = shortcut(planner, pieces, world.spec.planner.shortcut_iterations)
+    pieces, straightened = straighten_transports(planner, pieces, piece_follower(planner))
     plan, counts, chain_time_s = _assemble(world, graph, planner, pieces, spec_path, out_path)
     optimize_time_s = time.perf_counter() - start
     metrics = path_metrics(world, pieces, piece_follower(planner))
     metrics["raw_arm_path_length_rad"] = raw_metrics["arm_path_length_rad"]
     metrics["shortcut_merges"] = merges
     metrics["detours_removed"] = detours
+    metrics["transports_straightened"] = straightened
     metrics["duration_s"] = plan.duration_s
     metrics.update(counts)
     plan = plan.model_copy(update={"metrics": PlanMetrics(**metrics)})
@@ -119,7 +126,10 @@ def _timed_pieces(world, graph, planner, groups, vmax, amax):
     start = time.perf_counter()
     coords = RobotCoordinates(world, planner.context.robot_v_index)
     kinds = [graph.transitions[group[0].transition].kind for group in groups]
-    chains = [c for c in split_chains(chain_pieces, kinds, coords) if len(c) > 1] if coords.ok else []
+    # chains of several pieces, and a lone piece of many points on a leaf that needs no projection
+    # (a Cartesian transport: one rest-to-rest profile over all its points would be slow)
+    chains = [c for c in split_chains(chain_pieces, kinds, coords)
+              if len(c) > 1 or _lone_curve(chain_pieces[c[0]])] if coords.ok else []
     fallbacks = 0
     for chain in chains:
         result = time_chain(world, [chain_pieces[k] for k in chain], coords, vmax, amax, planner.validator)
@@ -131,6 +141,10 @@ def _timed_pieces(world, graph, planner, groups, vmax, amax):
     counts = {"rest_to_rest_duration_s": rest_duration, "chains": len(chains),
               "chains_rest_to_rest": fallbacks}
     return timed, counts, time.perf_counter() - start
+
+
+def _lone_curve(piece: ChainPiece) -> bool:
+    return len(piece.qs) > 2 and not piece.leaf.needs_projection
 
 
 def _segments_of(pieces) -> list[list]:

@@ -59,7 +59,7 @@ BLEND_SHARE = 0.45
 #: Leg of the whole-piece Bezier, as a share of the piece length.
 LEG = 1 / 4
 #: Gridpoints of TOPP-RA at most this far apart in ``s`` (rad).
-GRID_STEP = 0.01
+GRID_STEP = 0.02
 #: TOPP-RA is given the limits times this (its constraints hold at gridpoints only; the samples
 #: between them then rarely need the chain slowed down).
 LIMIT_MARGIN = 0.99
@@ -289,19 +289,24 @@ def _sample(world, chain, coords, spline, law: _Parameterization, knot_s, scale:
     out = []
     for k, piece in enumerate(chain):
         times = _piece_times(scale * knot_t[k], scale * knot_t[k + 1], max_dt)
+        at = [law.at(float(t) / scale) for t in times]
+        ss = np.array([a[0] for a in at])
+        xs, tangents = spline(ss), spline(ss, 1)
         qs = np.empty((len(times), model.nq))
         vs = np.zeros((len(times), model.nv))
+        vs[:, coords.v_index] = tangents * (np.array([a[1] for a in at]) / scale)[:, None]
         for i, t in enumerate(times):
-            s, sdot = law.at(float(t) / scale)
             if i == 0 or i == len(times) - 1:
                 qs[i] = piece.qs[0] if i == 0 else piece.qs[-1]
-            else:
-                q = np.array(piece.qs[0], dtype=float)
-                q[coords.q_index] = spline(s)
-                q = piece.leaf.follow(q)
-                qs[i] = _on_leaf(piece.leaf, q, float(t)) if piece.leaf.needs_projection else q
-            chain_end = (k == 0 and i == 0) or (k == len(chain) - 1 and i == len(times) - 1)
-            vs[i, coords.v_index] = 0.0 if chain_end else spline(s, 1) * (sdot / scale)
+                continue
+            q = np.array(piece.qs[0], dtype=float)
+            q[coords.q_index] = xs[i]
+            q = piece.leaf.follow(q)
+            qs[i] = _on_leaf(piece.leaf, q, float(t)) if piece.leaf.needs_projection else q
+        if k == 0:
+            vs[0] = 0.0  # the chain starts and ends at rest
+        if k == len(chain) - 1:
+            vs[-1] = 0.0
         out.append((times, qs, vs))
     _object_velocities(world, out)
     return out

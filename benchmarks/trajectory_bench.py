@@ -1,0 +1,87 @@
+"""Trajectory quality of the example plans: executed duration against rest to rest, the extra
+compute, and the independent check of the timed path, per spec and seed.
+
+    python benchmarks/trajectory_bench.py [--seeds 10] [--json OUT]
+
+Per plan: ``duration_s`` (chains of pieces without a required stop timed as one trajectory),
+``rest_to_rest_duration_s`` (every piece rest to rest, same limits), the reduction, chains timed
+and left rest to rest, arm / TCP / object path lengths, ``optimize_time_s`` (detours, shortcut,
+straightening, timing), ``chain_timing_time_s`` (the timing across pieces alone: the extra
+compute over rest-to-rest timing; toppra's first import, about 1.5 s, is paid before the first
+plan) and whether ``taskc check`` passes on the stored timed samples.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import tempfile
+from pathlib import Path
+
+from taskc.graph import build_graph
+from taskc.plan.check import PlanChecker
+from taskc.plan.planner import plan_world
+from taskc.world import build_world
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = ("panda_pick_place", "hpp_panda_box", "dual_panda_box_flip")
+
+
+def measure(name: str, seeds: range) -> list[dict]:
+    import toppra  # noqa: F401  (its import, ~1.5 s, is not a plan's compute)
+
+    spec = ROOT / "specs" / f"{name}.yaml"
+    world = build_world(spec)
+    graph = build_graph(world)
+    out = Path(tempfile.gettempdir()) / "trajectory_bench.json"
+    rows = []
+    for seed in seeds:
+        outcome = plan_world(world, graph, spec, out, seed=seed, timeout_s=60.0)
+        if not outcome.success:
+            rows.append({"spec": name, "seed": seed, "success": False})
+            continue
+        m = outcome.metrics
+        violations = PlanChecker(world, graph, outcome.plan).run()
+        rows.append({"spec": name, "seed": seed, "success": True, "duration_s": m["duration_s"],
+                     "rest_to_rest_duration_s": m["rest_to_rest_duration_s"],
+                     "reduction": 1.0 - m["duration_s"] / m["rest_to_rest_duration_s"],
+                     "chains": m["chains"], "chains_rest_to_rest": m["chains_rest_to_rest"],
+                     "segments": len(outcome.plan.segments), "arm_path_length_rad": m["arm_path_length_rad"],
+                     "tcp_path_length_m": m["tcp_path_length_m"], "objects_m": m["object_path_length_m"],
+                     "optimize_time_s": outcome.timing["optimize_time_s"],
+                     "chain_timing_time_s": m["chain_timing_time_s"], "check_ok": not violations,
+                     "check": [v.format() for v in violations[:2]]})
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--specs", nargs="*", default=list(EXAMPLES))
+    parser.add_argument("--json", type=Path)
+    args = parser.parse_args()
+    report = {}
+    for name in args.specs:
+        rows = measure(name, range(args.seeds))
+        report[name] = rows
+        ok = [r for r in rows if r["success"]]
+        print(f"\n{name}: {len(ok)}/{len(rows)} planned, {sum(r['check_ok'] for r in ok)} pass taskc check")
+        print("seed  segments  duration s  rest-to-rest s  reduction  chains (r2r)  optimize ms  chain timing ms")
+        for r in ok:
+            print(f"{r['seed']:4d}  {r['segments']:8d}  {r['duration_s']:10.3f}  {r['rest_to_rest_duration_s']:14.3f}"
+                  f"  {100 * r['reduction']:8.1f}%  {r['chains']:6d} ({r['chains_rest_to_rest']})"
+                  f"  {1e3 * r['optimize_time_s']:11.0f}  {1e3 * r['chain_timing_time_s']:15.0f}")
+        if ok:
+            print(f"median reduction {100 * statistics.median(r['reduction'] for r in ok):.1f}% "
+                  f"(min {100 * min(r['reduction'] for r in ok):.1f}%), median duration "
+                  f"{statistics.median(r['duration_s'] for r in ok):.3f} s vs "
+                  f"{statistics.median(r['rest_to_rest_duration_s'] for r in ok):.3f} s rest to rest; "
+                  f"median extra compute {1e3 * statistics.median(r['chain_timing_time_s'] for r in ok):.0f} ms,"
+                  f" optimize {1e3 * statistics.median(r['optimize_time_s'] for r in ok):.0f} ms")
+    if args.json:
+        args.json.write_text(json.dumps(report, indent=1))
+
+
+if __name__ == "__main__":
+    main()

@@ -286,3 +286,39 @@ def test_each_polygon_of_a_surface_is_checked_at_its_position():
     assert "repeats" in issue.message
     (issue,) = _issues(PICK_PLACE.read_text().replace(TABLE_TOP, TABLE_TOP + "\n      " + TWO_HALVES))
     assert "exactly one of `polygon` or `polygons`" in issue.message
+
+
+def _weighted_spec(tmp_path, rules: str) -> Path:
+    text = PICK_PLACE.read_text().replace("../schemas/", str(ROOT / "schemas") + "/")
+    assert text.endswith("planner:\n  seed: 0\n  timeout_s: 60\n")
+    spec = tmp_path / "weights.yaml"
+    spec.write_text(text + "  transition_weights:\n" + rules)
+    return spec
+
+
+def test_transition_weights_set_what_the_planner_samples(tmp_path):
+    from taskc.graph import build_graph
+    from taskc.world import build_world
+
+    rules = ('    - {transitions: ["panda/gripper > cube/top_x \\\\| f"], weight: 5}\n'
+             '    - {transitions: ["Loop \\\\| f"], weight: 2}\n'
+             '    - {transitions: ["panda/gripper > cube/top_x \\\\| f_12"], weight: 0.5}\n')
+    graph = build_graph(build_world(_weighted_spec(tmp_path, rules)), prune=False)
+    weights = {name: t.weight for name, t in graph.transitions.items()}
+    assert weights["Loop | f"] == 2.0
+    assert weights["panda/gripper > cube/top_x | f_01"] == 5.0  # the HPP edge's name covers its pieces
+    assert weights["panda/gripper > cube/top_x | f_12"] == 0.5  # the last matching rule decides
+    assert weights["Loop | 0-0"] == 0.0  # loops keep 0 unless a rule names them
+
+
+def test_transition_weight_patterns_are_checked(tmp_path):
+    from taskc.errors import GraphError
+    from taskc.graph import build_graph
+    from taskc.world import build_world
+
+    with pytest.raises(SpecError) as caught:
+        load_spec(_weighted_spec(tmp_path, '    - {transitions: ["Loop (f"], weight: 1}\n'))
+    (issue,) = caught.value.issues
+    assert issue.path == "planner.transition_weights[0].transitions[0]" and issue.line is not None
+    with pytest.raises(GraphError, match=r"weights.yaml:\d+:\d+: .*'Lop .* matches no transition"):
+        build_graph(build_world(_weighted_spec(tmp_path, '    - {transitions: ["Lop \\\\| f"], weight: 1}\n')))

@@ -27,6 +27,7 @@ from taskc.graph.constraints import (
 from taskc.graph.graph import ConstraintGraph, PrunedState, State, Transition
 from taskc.graph.projector import ProjectionResult, Projector
 from taskc.graph.prune import prune as prune_graph
+from taskc.graph.weights import apply_transition_weights
 
 __all__ = [
     "Constraint", "ConstraintGraph", "GraphError", "Placement", "PlacementComplement", "ProjectionResult",
@@ -88,6 +89,7 @@ def build_graph(world, *, prune: bool = True, rng_seed: int = 0, tries: int | No
     check_handles(world)
     start = time.perf_counter()
     graph = GraphBuilder(world).build()
+    apply_transition_weights(graph, world)
     graph.timings["build"] = time.perf_counter() - start
     spec = world.spec
     tolerance = max(graph.threshold, spec.task.goal.position_tolerance)

@@ -72,6 +72,7 @@ def crosscheck(spec: Spec, base_dir: Path, source_map: SourceMap, file: str) -> 
         check_handles_graspable(spec, decisions, report)
         check_reach(spec, urdfs, decisions, report)
     check_tags(spec, report)
+    check_transition_weights(spec, report)
     return sorted(report.issues, key=lambda i: (i.line or 0, i.column or 0))
 
 
@@ -455,6 +456,18 @@ def check_placement_margins(spec: Spec, report: Report) -> None:
                              f"{excess:.4g} m too close to the edge: its centre must stay {radius:.4g} m (the "
                              "contact polygon's radius) inside the support polygon, so that the whole polygon "
                              "lies on it", "move the object inwards, or enlarge the support polygon")
+
+
+def check_transition_weights(spec: Spec, report: Report) -> None:
+    """Each pattern compiles (which transitions it matches, ``taskc graph`` knows)."""
+    for i, rule in enumerate(spec.planner.transition_weights):
+        for j, pattern in enumerate(rule.transitions):
+            try:
+                re.compile(pattern)
+            except re.error as error:
+                report.error(("planner", "transition_weights", i, "transitions", j),
+                             f"invalid regular expression {pattern!r}: {error}",
+                             "patterns are Python regexes matched against whole transition names")
 
 
 def check_grasp_rules(spec: Spec, report: Report) -> bool:

@@ -442,6 +442,19 @@ class GraspRule(StrictModel):
 # --------------------------------------------------------------------------- settings
 
 
+class TransitionWeight(StrictModel):
+    """Weight of the graph transitions a pattern names (HPP's ``setWeight``).
+
+    ``transitions`` are full regexes (``re.fullmatch``) over a transition's name or the name
+    of the HPP waypoint edge it belongs to (``"r/g > box/h | f"``); the last rule that matches
+    decides. Default weights: 1, loops 0. The planner picks a move with probability
+    proportional to its weight; 0 never explores along it.
+    """
+
+    transitions: list[str] = Field(min_length=1)
+    weight: float = Field(ge=0)
+
+
 class PlannerSettings(StrictModel):
     seed: int = Field(default=0, ge=0)
     timeout_s: float = Field(default=60.0, gt=0)
@@ -454,6 +467,8 @@ class PlannerSettings(StrictModel):
     shortcut_iterations: int = Field(default=100, ge=0)
     preplacement_distance: float = Field(default=0.05, gt=0)
     placement_margin: float = Field(default=1e-4, ge=0)
+    transition_weights: list[TransitionWeight] = Field(
+        default_factory=list, description="Weights of transitions by name pattern (last match decides).")
 
 
 class RecoverySettings(StrictModel):

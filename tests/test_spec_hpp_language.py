@@ -322,3 +322,14 @@ def test_transition_weight_patterns_are_checked(tmp_path):
     assert issue.path == "planner.transition_weights[0].transitions[0]" and issue.line is not None
     with pytest.raises(GraphError, match=r"weights.yaml:\d+:\d+: .*'Lop .* matches no transition"):
         build_graph(build_world(_weighted_spec(tmp_path, '    - {transitions: ["Lop \\\\| f"], weight: 1}\n')))
+
+
+def test_the_attribute_form_of_an_srdf_handle(tmp_path):
+    from taskc.spec.srdf import read_object_srdf
+
+    srdf = tmp_path / "box.srdf"
+    srdf.write_text('<robot name="box"><handle name="handle" clearance="0.025" approaching_direction="0 0 1">'
+                    '<position xyz="0 0 0.01" wxyz="0 0 1 0"/><link name="base_link"/></handle></robot>')
+    (handle,), contacts = read_object_srdf(srdf, "base_link")
+    assert contacts == [] and handle.approach_axis == [0, 0, 1]
+    assert handle.pose.position == [0, 0, 0.01] and handle.pose.orientation == [0, 1, 0, 0]  # pi about y

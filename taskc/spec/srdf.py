@@ -2,9 +2,10 @@
 
 HPP's SRDF extension (hpp-manipulation-urdf) describes, inside ``<robot>``:
 
-* ``<handle name clearance>`` with ``<position>x y z w qx qy qz</position>`` (the handle
-  frame in the frame of ``<link name>``; the quaternion is written **w first**), an optional
-  ``<mask>`` of 6 booleans and an optional ``<approaching_direction>`` (default x);
+* ``<handle name clearance>`` with ``<position>x y z w qx qy qz</position>`` or
+  ``<position xyz="x y z" wxyz="w qx qy qz"/>`` (the handle frame in the frame of
+  ``<link name>``; the quaternion is written **w first**), an optional ``<mask>`` of 6
+  booleans and an optional approaching direction (element or attribute; default x);
 * ``<contact name>`` with ``<link name>``, ``<point>`` (3 N coordinates in the link frame)
   and ``<shape>``: for each polygon its vertex count then its vertex indices, in order
   (the normal follows the right-hand rule of that order, out of the object).
@@ -53,7 +54,7 @@ def _handle(element: ET.Element, root_link: str) -> Handle:
     name = element.get("name", "")
     what = f"handle `{name}`"
     _link(element, what, root_link)
-    x, y, z, w, qx, qy, qz = _floats(element.find("position"), f"{what} <position>", 7)
+    x, y, z, w, qx, qy, qz = _position(element.find("position"), what)
     fields = {"name": name, "pose": Pose(position=[x, y, z], orientation=[qx, qy, qz, w])}
     if element.get("clearance") is not None:
         fields["clearance"] = float(element.get("clearance"))
@@ -66,7 +67,23 @@ def _handle(element: ET.Element, root_link: str) -> Handle:
     direction = element.find("approaching_direction")
     if direction is not None:
         fields["approach_axis"] = _floats(direction, f"{what} <approaching_direction>", 3)
+    elif element.get("approaching_direction") is not None:
+        fields["approach_axis"] = _numbers(element.get("approaching_direction"), f"{what} approaching_direction", 3)
     return Handle(**fields)
+
+
+def _numbers(text: str, what: str, count: int) -> list[float]:
+    element = ET.Element("value")
+    element.text = text
+    return _floats(element, what, count)
+
+
+def _position(element: ET.Element | None, what: str) -> list[float]:
+    """``x y z w qx qy qz``: the text form, or the attributes ``xyz`` and ``wxyz`` (both HPP's)."""
+    if element is not None and element.get("xyz") is not None:
+        return (_numbers(element.get("xyz"), f"{what} <position xyz>", 3)
+                + _numbers(element.get("wxyz", "1 0 0 0"), f"{what} <position wxyz>", 4))
+    return _floats(element, f"{what} <position>", 7)
 
 
 def _contacts(element: ET.Element, root_link: str) -> list[ContactSurface]:

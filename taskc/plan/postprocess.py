@@ -30,7 +30,7 @@ from taskc.plan.artifact import (
 from taskc.plan.detours import remove_detours
 from taskc.plan.shortcut import shortcut
 from taskc.plan.straighten import straighten_transports
-from taskc.plan.timing import joint_limits, time_piece
+from taskc.plan.timing import joint_limits, rest_to_rest_duration, time_piece
 from taskc.plan.trajectory import ChainPiece, RobotCoordinates, split_chains, time_chain
 from taskc.world.world import v_names
 
@@ -110,19 +110,18 @@ def _timed_pieces(world, graph, planner, groups, vmax, amax):
     plus the rest-to-rest duration, the number of chains timed across pieces and that of
     chains left rest to rest, and the wall time of the chain timing alone.
 
-    Every piece is first timed rest to rest (:func:`time_piece`: the fallback, and the
-    reference duration); then each chain of several pieces (:mod:`taskc.plan.trajectory`) is
-    timed as one trajectory, kept when valid and faster.
+    Every piece's rest-to-rest duration is the reference (:func:`rest_to_rest_duration`); each
+    chain (:mod:`taskc.plan.trajectory`) is timed as one trajectory, kept when valid and
+    faster; the pieces no chain took are timed rest to rest (:func:`time_piece`).
     """
-    chain_pieces, timed = [], []
+    chain_pieces, durations, ss = [], [], []
     for index, group in enumerate(groups):
         transition = graph.transitions[group[0].transition]
         for piece in group:
             leaf = planner._leaf(transition, piece.qs[0])
             chain_pieces.append(ChainPiece(index, transition.kind, leaf, piece.qs))
-            rest = time_piece(world, leaf, piece.qs, piece.ss, vmax, amax)
-            timed.append((rest.times, rest.qs, rest.vs))
-    rest_duration = float(sum(t[0][-1] for t in timed))
+            durations.append(rest_to_rest_duration(world, leaf, piece.qs, piece.ss, vmax, amax))
+            ss.append(piece.ss)
     start = time.perf_counter()
     coords = RobotCoordinates(world, planner.context.robot_v_index)
     kinds = [graph.transitions[group[0].transition].kind for group in groups]
@@ -130,17 +129,23 @@ def _timed_pieces(world, graph, planner, groups, vmax, amax):
     # (a Cartesian transport: one rest-to-rest profile over all its points would be slow)
     chains = [c for c in split_chains(chain_pieces, kinds, coords)
               if len(c) > 1 or _lone_curve(chain_pieces[c[0]])] if coords.ok else []
+    timed: list = [None] * len(chain_pieces)
     fallbacks = 0
     for chain in chains:
         result = time_chain(world, [chain_pieces[k] for k in chain], coords, vmax, amax, planner.validator)
-        if result is None or sum(r[0][-1] for r in result) >= sum(timed[k][0][-1] for k in chain):
+        if result is None or sum(r[0][-1] for r in result) >= sum(durations[k] for k in chain):
             fallbacks += 1
             continue
         for k, piece in zip(chain, result, strict=True):
             timed[k] = piece
-    counts = {"rest_to_rest_duration_s": rest_duration, "chains": len(chains),
+    chain_time_s = time.perf_counter() - start
+    for k, piece in enumerate(chain_pieces):
+        if timed[k] is None:
+            rest = time_piece(world, piece.leaf, piece.qs, ss[k], vmax, amax)
+            timed[k] = (rest.times, rest.qs, rest.vs)
+    counts = {"rest_to_rest_duration_s": float(sum(durations)), "chains": len(chains),
               "chains_rest_to_rest": fallbacks}
-    return timed, counts, time.perf_counter() - start
+    return timed, counts, chain_time_s
 
 
 def _lone_curve(piece: ChainPiece) -> bool:

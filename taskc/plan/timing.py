@@ -111,6 +111,28 @@ def _tangents(model, qs, ss):
     return tangents
 
 
+def rest_to_rest_duration(world: World, leaf, qs: list[np.ndarray], ss: list[float], vmax: np.ndarray,
+                          amax: np.ndarray) -> float:
+    """What :func:`time_piece` gives as duration, without the samples where that is exact: a
+    straight piece on a leaf that needs no projection takes its trapezoid at once (its samples
+    always meet the limits); any other piece is timed."""
+    if len(qs) == 2 and (leaf is None or not leaf.needs_projection) and ss[-1] > 0:
+        V, A = _peak_rates(world.model, qs, ss, vmax, amax)
+        return Profile(V, A).duration
+    return time_piece(world, leaf, qs, ss, vmax, amax).duration
+
+
+def _peak_rates(model, qs, ss, vmax, amax, tangents=None) -> tuple[float, float]:
+    """``s_dot_max = min_i vmax_i / max|dq_i/ds|`` and ``s_ddot_max`` likewise (1, 1 when no
+    limited coordinate moves)."""
+    tangents = _tangents(model, qs, np.asarray(ss, dtype=float)) if tangents is None else tangents
+    peak = np.max(np.abs(np.array(tangents)), axis=0)
+    limited = np.isfinite(vmax) & (peak > 1e-12)
+    if not limited.any():
+        return 1.0, 1.0
+    return float(np.min(vmax[limited] / peak[limited])), float(np.min(amax[limited] / peak[limited]))
+
+
 def time_piece(world: World, leaf, qs: list[np.ndarray], ss: list[float], vmax: np.ndarray,
                amax: np.ndarray, max_dt: float = 0.01) -> TimedPiece:
     """Time one piece (dense points ``qs`` at parameters ``ss`` on ``leaf``) rest to rest."""
@@ -120,13 +142,7 @@ def time_piece(world: World, leaf, qs: list[np.ndarray], ss: list[float], vmax: 
         q = np.array(qs[0])
         return TimedPiece(np.array([0.0]), q[None, :], np.zeros((1, model.nv)), 0.0)
     tangents = _tangents(model, qs, ss)
-    peak = np.max(np.abs(np.array(tangents)), axis=0)
-    limited = np.isfinite(vmax) & (peak > 1e-12)
-    if not limited.any():
-        V = A = 1.0
-    else:
-        V = float(np.min(vmax[limited] / peak[limited]))
-        A = float(np.min(amax[limited] / peak[limited]))
+    V, A = _peak_rates(model, qs, ss, vmax, amax, tangents)
     scale = 1.0
     for _ in range(4):
         profile = Profile(V / scale, A / scale ** 2)

@@ -20,8 +20,9 @@ from taskc.graph import build_graph
 from taskc.plan.context import PlanningContext
 from taskc.plan.detours import remove_detours
 from taskc.plan.mrrt import ManipulationRRT
-from taskc.plan.postprocess import _assemble, _segments_of
+from taskc.plan.postprocess import _assemble, _segments_of, piece_follower
 from taskc.plan.shortcut import shortcut
+from taskc.plan.straighten import straighten_transports
 from taskc.world import build_world
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -33,7 +34,9 @@ def _kinds(graph, pieces) -> list[str]:
 
 
 def _duration(world, graph, planner, pieces, spec) -> tuple[int, float]:
+    """Segments and executed duration of ``pieces`` after what follows the detour pass in ``taskc plan``."""
     pieces, _ = shortcut(planner, pieces, world.spec.planner.shortcut_iterations)
+    pieces, _ = straighten_transports(planner, pieces, piece_follower(planner))
     plan, _, _ = _assemble(world, graph, planner, pieces, spec, ROOT / "out" / "detours.json")
     return len(plan.segments), plan.duration_s
 

@@ -7,17 +7,21 @@ gripper closes) and a ``put`` (contact made), before a ``release`` (the gripper 
 
 Geometry (robot joint coordinates ``x``, one per active robot joint; objects follow each
 segment's leaf). A piecewise-linear path can only be followed through a corner at rest, so
-the path is made C1 at every knot of a chain: at knot ``K`` with incoming unit direction
-``u_in`` and outgoing ``u_out``, a common direction ``d`` is chosen (the bisector when both
-neighbouring pieces are straight and on leaves that need no projection, "free" pieces; the
-direction of the other piece when only one is free) and each free neighbour has its end near
-``K`` replaced by a cubic Bezier ``B(l)`` from ``E = K -/+ r u`` (tangent ``u``) to ``K``
-(tangent ``d``): control points ``E, E + r u / 2, K - r d / 2, K``. ``r = min(radius, 0.4 L)``
-(``L`` the piece's length), so the path still passes through every knot (junctions stay in
-their states) and the blends of one piece never overlap. A projected piece (lift/put with a
-guide, closed chains) keeps its points. A knot where neither side is free, or where the path
-turns back (``u_in . u_out < -0.5`` with no free side able to turn), splits the chain there
-(rest).
+the path is made C1 at every knot of a chain while still passing through it (junctions stay
+in their states). At knot ``K`` with incoming unit direction ``u_in`` and outgoing ``u_out``
+a common tangent ``d`` is chosen: pieces that are straight and on leaves that need no
+projection are *free* (their shape may change); free motions and transports (kinds
+``other``/``loop``) *turn*, approaches, retreats, lifts and puts keep their direction. ``d``
+is the direction of the neighbour that keeps it, or the bisector ``(u_in + u_out)/|.|`` when
+both or neither of two free neighbours turn. Each free piece ``a -> b`` (length ``L``, unit
+``u``) is then replaced, for the first blend radius tried (``BLEND_RADII``), by one cubic
+Bezier over its whole length, control points ``a, a + LEG L t_a, b - LEG L t_b, b`` (``t_a``,
+``t_b`` the knot tangents, ``u`` at a chain end), the turn spread over the piece; for the
+next radii ``r`` by the straight line with its ends within ``min(r, BLEND_SHARE L)`` of a knot
+replaced by Bezier blends from ``E = K -/+ r u`` (tangent ``u``) to ``K`` (tangent ``d``),
+control points ``E, E + r u / 2, K - r d / 2, K``. A projected piece (lift/put with a guide,
+closed chains) keeps its points. A knot where neither side is free, or where two free pieces
+meet turning back (``u_in . u_out < -0.5``, no bisector), splits the chain there (rest).
 
 Timing: a cubic spline through the dense chain points, parameterized by chord length ``s``
 (collinear points give exactly the line), timed by TOPP-RA (toppra, ``seidel`` solver,
@@ -32,8 +36,8 @@ accelerations ``/k^2``) until they hold.
 
 Validity: the timed samples (the polyline ``taskc check`` verifies) of each segment are
 certified collision-free by the planner's continuous validator on the segment's leaf, within
-joint limits and on the leaf; a chain that fails is retried with a blend radius three and ten
-times smaller, then left to :func:`~taskc.plan.timing.time_piece` (rest to rest per piece).
+joint limits and on the leaf; a chain that fails is retried with the next blend radius, then
+left to :func:`~taskc.plan.timing.time_piece` (rest to rest per piece).
 """
 
 from __future__ import annotations
@@ -53,7 +57,7 @@ STOP_BEFORE = frozenset({"release", "lift"})
 #: Kinds of segment whose pieces take the blends when they can.
 TURNING_KINDS = frozenset({"other", "loop"})
 #: Blend radii tried in turn (rad, in robot joint space), then rest to rest.
-BLEND_RADII = (math.inf, 0.3, 0.1)
+BLEND_RADII = (math.inf, 0.3, 0.1)  # inf: one Bezier over the whole piece
 #: A blend takes at most this share of its piece (two blends of one piece never overlap).
 BLEND_SHARE = 0.45
 #: Leg of the whole-piece Bezier, as a share of the piece length.

@@ -13,7 +13,9 @@ returns, with their finite-difference velocities, are the motor targets.
 
 Grasps are fixed constraints (``taskc run --grasp fixed``'s model): made when a segment
 ends with a ``close`` gripper action on a grasp, removed when a segment starts with
-``open``; the fingers are driven to their spec values.
+``open``; while an object is welded its contacts with the robot are off (fingers closing on
+it would push it out of the weld); the fingers are driven to their spec values with
+:data:`FINGER_FORCE`.
 
 Fall: the base more than :data:`FALL_DROP` below its initial height, or tilted more than
 :data:`FALL_TILT` from upright, ends the run as a failure naming the cause and the time.
@@ -50,6 +52,8 @@ from taskc.world.build import se3_from_pose
 
 PHYSICS_HZ = 1000.0
 JOINT_FORCE = 300.0  # N·m
+FINGER_FORCE = 5.0  # N·m
+POSITION_GAIN, VELOCITY_GAIN = 0.5, 1.0  # PyBullet's position-control gains (stiff: a sagging hip tips TALOS)
 LATERAL_FRICTION = 1.0
 SPINNING_FRICTION = 0.01
 FALL_DROP = 0.25  # m below the initial base height
@@ -115,6 +119,8 @@ class LeggedSimulation:
         self.q_index = world.robot_q[robot]
         self.base_slice = world.bases[robot].q_slice
         self.targets = np.zeros(len(self.joints))
+        fingers = {j.joint for g in description.grippers for j in g.joints}
+        self.forces = np.array([FINGER_FORCE if j in fingers else JOINT_FORCE for j in self.joints])
         self.constraints: dict[str, tuple[str, int]] = {}  # gripper -> (object, constraint id)
 
     def reset(self, q: np.ndarray) -> None:
@@ -130,7 +136,8 @@ class LeggedSimulation:
         self.targets = np.asarray(positions, dtype=float).copy()
         pybullet.setJointMotorControlArray(
             self.body.body, self.indices, pybullet.POSITION_CONTROL, targetPositions=self.targets.tolist(),
-            targetVelocities=np.asarray(velocities, dtype=float).tolist(), forces=[JOINT_FORCE] * len(self.indices),
+            targetVelocities=np.asarray(velocities, dtype=float).tolist(), forces=self.forces.tolist(),
+            positionGains=[POSITION_GAIN] * len(self.indices), velocityGains=[VELOCITY_GAIN] * len(self.indices),
             physicsClientId=self.client)
 
     def set_targets(self, values: dict[str, float]) -> None:
@@ -171,11 +178,21 @@ class LeggedSimulation:
             T_parent_child.translation.tolist(), [0, 0, 0],
             pin.Quaternion(T_parent_child.rotation).coeffs().tolist(), [0, 0, 0, 1], physicsClientId=self.client)
         pybullet.changeConstraint(constraint, maxForce=1000.0, physicsClientId=self.client)
+        self._collide(obj, False)  # welded: the fingers closing on it must not push it out of the weld
         self.constraints[gripper] = (obj, constraint)
+
+    def _collide(self, obj: str, enable: bool) -> None:
+        """Contacts between ``obj`` and every link of the robot on or off."""
+        for link in self.body.links.values():
+            pybullet.setCollisionFilterPair(self.body.body, self.bodies[obj].body, link, -1, int(enable),
+                                            physicsClientId=self.client)
 
     def detach(self, gripper: str) -> None:
         if gripper in self.constraints:
-            pybullet.removeConstraint(self.constraints.pop(gripper)[1], physicsClientId=self.client)
+            obj, constraint = self.constraints.pop(gripper)
+            pybullet.removeConstraint(constraint, physicsClientId=self.client)
+            if all(held != obj for held, _ in self.constraints.values()):
+                self._collide(obj, True)
 
     def _com_pose(self, link: str) -> pin.SE3:
         """World pose of the inertial frame of ``link``."""
@@ -310,3 +327,31 @@ def run_legged_bundle(bundle_dir: str | Path, world: World | None = None) -> Leg
     bundle = load_bundle(bundle_dir)
     world = world or build_world(bundle.manifest.spec.path)
     return LeggedRunner(bundle, world).run()
+
+
+def write_legged_report(report: LeggedRunReport, out_dir: str | Path) -> Path:
+    """``report.json`` and ``first_relative.png`` (the paper's Fig. 9 layout: the error of the first
+    relative-pose segment's task, position and orientation, against time) in ``out_dir``."""
+    import json
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "report.json").write_text(json.dumps(report.to_json(), indent=1) + "\n")
+    series = report.first_relative
+    if series:
+        figure, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(6, 4.5))
+        top.plot(series["t"], np.asarray(series["position_m"]) * 1e3)
+        top.set_ylabel("position error (mm)")
+        bottom.plot(series["t"], np.degrees(series["orientation_rad"]))
+        bottom.set_ylabel("orientation error (deg)")
+        bottom.set_xlabel("time in segment (s)")
+        top.set_title(f"segment {series['segment']}: {series['transition']}", fontsize=9)
+        figure.tight_layout()
+        figure.savefig(out / "first_relative.png", dpi=120)
+        plt.close(figure)
+    return out

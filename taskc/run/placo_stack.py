@@ -15,7 +15,8 @@ Visual and collision elements are dropped (no collision avoidance in the stack; 
 need not resolve). The floating base PlaCo always prepends is set to the robot's base
 pose and masked (``fixed_base``), so PlaCo's world frame is taskc's world frame. A legged
 robot's base is not masked: its feet are hard frame tasks (at their placements on the
-ground, as measured at segment start) and its CoM is held over their support polygon (``feet_contact``,
+ground, as measured at segment start) and its CoM is held over their support polygon (moved
+with them at segment start when the soles slid) (``feet_contact``,
 ``com_in_support``), so the base moves as the legs do.
 
 Level mapping: system tasks switch solver constraints (``mask_fbase``,
@@ -171,6 +172,12 @@ def _set_limits(wrapper: placo.RobotWrapper, joints: list[str], scale: float) ->
             wrapper.set_velocity_limit(joint, float(wrapper.model.velocityLimit[v_index]) * scale)
 
 
+def _planar(T: pin.SE3) -> pin.SE3:
+    """``T`` reduced to its ground-plane part: x, y and the yaw of its x axis."""
+    yaw = float(np.arctan2(T.rotation[1, 0], T.rotation[0, 0]))
+    return pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, yaw), np.array([T.translation[0], T.translation[1], 0.0]))
+
+
 def _decay(gain: float | None, dt: float) -> float:
     """Fraction of the error left after one tick (0: dead-beat)."""
     if gain is None:
@@ -209,7 +216,8 @@ class SegmentStack:
         self.solver.enable_velocity_limits(False)
         self.relative: list[_RelativeTask] = []
         self.balance: list = []  # a legged robot's foot tasks and CoM constraint (PlaCo objects, kept alive)
-        self.feet: list[tuple[str, object]] = []  # (sole frame, its placo.FrameTask)
+        self.feet: list[tuple[str, object, pin.SE3]] = []  # (sole frame, its placo.FrameTask, its placement)
+        self.support: tuple[object, list[np.ndarray]] | None = None  # CoM constraint, planned polygon (clockwise)
         self.posture = None
         self.posture_gain = None
         self.posture_ref = None
@@ -270,13 +278,14 @@ class SegmentStack:
                 task = self.solver.add_frame_task(foot.frame, xyzquat_to_se3(foot.placement).homogeneous)
                 task.configure(f"{entry.name}:{foot.frame}", "hard", 1.0, 1.0)
                 self.balance.append(task)
-                self.feet.append((foot.frame, task))
+                self.feet.append((foot.frame, task, xyzquat_to_se3(foot.placement)))
         for support in entry.support or []:
             if support.robot == name:
                 vertices = [np.asarray(v, dtype=float) for v in reversed(support.vertices)]  # PlaCo: clockwise
                 constraint = self.solver.add_com_polygon_constraint(vertices, float(support.margin))
                 constraint.configure(entry.name, "hard", 1.0)
                 self.balance.append(constraint)
+                self.support = (constraint, vertices)
 
     def _frame(self, ref: FrameRef) -> str:
         """The PlaCo frame standing for ``ref``: the robot's own, a measured or a held virtual frame."""
@@ -319,10 +328,21 @@ class SegmentStack:
         for rel in self.relative:
             if rel.frozen:
                 rel.frozen_value = pin.SE3(self.robot.wrapper.get_T_a_b(rel.frame_a, rel.frame_b))
-        for frame, task in self.feet:
+        for frame, task, _ in self.feet:
             # held where they stand: the bundle's placement, up to what the soles settled or slid since
             # (a hard task on a millimetre's error would be closed in one tick, beyond the velocity limits)
             task.T_world_frame = self.robot.wrapper.get_T_world_frame(frame)
+        if self.support is not None and self.feet:
+            self._move_support()
+
+    def _move_support(self) -> None:
+        """The support polygon moved with the feet: by the planar motion (x, y, yaw) of the first foot from
+        its placement to where it stands now (the same for every foot unless they slid apart)."""
+        frame, _, planned = self.feet[0]
+        now = pin.SE3(self.robot.wrapper.get_T_world_frame(frame))
+        delta = _planar(now) * _planar(planned).inverse()
+        constraint, vertices = self.support
+        constraint.polygon = [delta.act(np.array([v[0], v[1], 0.0]))[:2] for v in vertices]
 
     def refresh_held(self, measured_q: np.ndarray, world_pose_of) -> None:
         """Visual servoing on a held object (put/lift on vision, eq. 7): the grasp is re-measured every tick.

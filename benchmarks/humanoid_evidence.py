@@ -28,6 +28,7 @@ def seed_range(text: str) -> list[int]:
 
 def one_seed(spec: Path, seed: int, out: Path) -> dict:
     from taskc.control import compile_bundle, write_bundle
+    from taskc.plan.artifact import write_plan
     from taskc.plan.check import check_plan
     from taskc.plan.planner import plan_spec
 
@@ -41,6 +42,7 @@ def one_seed(spec: Path, seed: int, out: Path) -> dict:
         row["message"] = str(getattr(outcome.result, "message", ""))[:300]
         return row
     row["segments"] = len(outcome.plan.segments)
+    write_plan(plan_path, outcome.plan)
     start = time.perf_counter()
     violations, _ = check_plan(plan_path)
     row["check_s"] = time.perf_counter() - start

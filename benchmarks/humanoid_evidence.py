@@ -26,7 +26,7 @@ def seed_range(text: str) -> list[int]:
     return [int(x) for x in text.split(",")]
 
 
-def one_seed(spec: Path, seed: int, out: Path) -> dict:
+def one_seed(spec: Path, seed: int, out: Path, max_samples: int) -> dict:
     from taskc.control import compile_bundle, write_bundle
     from taskc.plan.artifact import write_plan
     from taskc.plan.check import check_plan
@@ -42,7 +42,12 @@ def one_seed(spec: Path, seed: int, out: Path) -> dict:
         row["message"] = str(getattr(outcome.result, "message", ""))[:300]
         return row
     row["segments"] = len(outcome.plan.segments)
+    row["samples"] = sum(len(s.times) for s in outcome.plan.segments)
+    row["duration_s"] = float(outcome.plan.segments[-1].times[-1] - outcome.plan.segments[0].times[0])
     write_plan(plan_path, outcome.plan)
+    if row["samples"] > max_samples:
+        row["violations"] = [f"not checked: {row['samples']} samples ({row['duration_s']:.0f} s of motion)"]
+        return row
     start = time.perf_counter()
     violations, _ = check_plan(plan_path)
     row["check_s"] = time.perf_counter() - start
@@ -58,11 +63,14 @@ def main() -> None:
     parser.add_argument("spec", type=Path)
     parser.add_argument("--seeds", default="0-19")
     parser.add_argument("-o", "--out", type=Path, default=Path("out/humanoid"))
+    parser.add_argument("--max-samples", type=int, default=20000,
+                        help="plans with more samples are not checked (nor compiled): counted as not checked")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
-    rows = []
-    for seed in seed_range(args.seeds):
-        row = one_seed(args.spec, seed, args.out)
+    rows = json.loads((args.out / "results.json").read_text()) if (args.out / "results.json").is_file() else []
+    done = {r["seed"] for r in rows}
+    for seed in [s for s in seed_range(args.seeds) if s not in done]:
+        row = one_seed(args.spec, seed, args.out, args.max_samples)
         rows.append(row)
         print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v) for k, v in row.items()}), flush=True)
         (args.out / "results.json").write_text(json.dumps(rows, indent=1))

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from taskc.control.bundle import Bundle, RelativePoseTask
+from taskc.control.bundle import Bundle, RelativePoseTask, SegmentData
 from taskc.errors import TaskcError
 from taskc.run.placo_stack import PlacoRobot, SegmentStack, build_placo_robot
 from taskc.run.replay import world_pose_function
@@ -90,14 +90,79 @@ def build_robots(bundle: Bundle) -> dict[str, PlacoRobot]:
     return {r.name: build_placo_robot(bundle.manifest, r.name) for r in bundle.manifest.robots}
 
 
+@dataclass(frozen=True)
+class Pace:
+    """The fastest relative motion a segment's relative-pose tasks are asked to follow, and the
+    largest slow-down allowed to keep to it (:func:`time_stretch`)."""
+
+    speed_m_s: float
+    angular_speed_rad_s: float
+    max_stretch: int
+
+
+def time_stretch(data: SegmentData, tasks: list[RelativePoseTask], pace: Pace) -> int:
+    """How many times slower than planned a segment should run (1: as planned).
+
+    ``ceil(max_k max(|Δp_k| / v_max, |Δθ_k| / ω_max) / Δt_k)`` over the references
+    ``T*_a_b(t)`` of the segment's relative-pose tasks, clamped to ``[1, max_stretch]``: a
+    visual-servoing task cannot follow a reference faster than its camera's rate and its gain
+    allow (paper Fig. 9), so a segment whose planned relative motion is faster runs slower.
+    """
+    worst = 0.0
+    dt = np.diff(data.t)
+    for task in tasks:
+        reference = data.array(task.reference.key)
+        if len(reference) < 2:
+            continue
+        linear = np.linalg.norm(np.diff(reference[:, :3], axis=0), axis=1)
+        dots = np.abs(np.sum(reference[1:, 3:] * reference[:-1, 3:], axis=1)).clip(0.0, 1.0)
+        angular = 2.0 * np.arccos(dots)
+        rate = np.maximum(linear / pace.speed_m_s, angular / pace.angular_speed_rad_s)
+        worst = max(worst, float(np.max(rate[dt > 0] / dt[dt > 0], initial=0.0)))
+    return int(min(pace.max_stretch, max(1, np.ceil(worst - 1e-9))))
+
+
+def slowed(data: SegmentData, factor: int) -> SegmentData:
+    """The segment's arrays re-timed ``factor`` times slower, at the same control rate.
+
+    Sample ``j`` of the result is at the fractional tick ``u = j / factor`` of the original:
+    times ``t0 + factor (t(u) - t0)``, every reference interpolated linearly in ``u`` (pose
+    series ``x y z qx qy qz qw``: quaternion renormalized), the planned configuration ``q`` held
+    at the tick before (an exact planned configuration).
+    """
+    times = data.t
+    n = len(times)
+    u = np.arange((n - 1) * factor + 1) / factor
+    ticks = np.arange(n)
+    arrays = {}
+    for key in data.names():
+        values = data.array(key)
+        if key == "t":
+            arrays[key] = times[0] + factor * (np.interp(u, ticks, times) - times[0])
+        elif key == "q":
+            arrays[key] = values[np.floor(u).astype(int)]
+        elif values.ndim == 2 and len(values) == n:
+            out = np.column_stack([np.interp(u, ticks, values[:, j]) for j in range(values.shape[1])])
+            if "__T_a_b" in key or "__planned_" in key:
+                out[:, 3:] /= np.linalg.norm(out[:, 3:], axis=1, keepdims=True)
+            arrays[key] = out
+        else:
+            arrays[key] = values
+    return SegmentData(arrays)
+
+
 class SegmentController:
     """The stacks of one bundle segment, one per robot, stepped tick by tick (module docstring)."""
 
     def __init__(self, world: World, bundle: Bundle, index: int, robots: dict[str, PlacoRobot],
-                 commanded_joints: tuple[str, ...]):
+                 commanded_joints: tuple[str, ...], pace: Pace | None = None):
         self.world = world
         self.segment = bundle.segments[index]
-        self.data = bundle.segment_data(index)
+        self.servoed = [t for t in self.segment.tasks if isinstance(t, RelativePoseTask)]
+        data = bundle.segment_data(index)
+        #: how many times slower than planned the segment runs (:func:`time_stretch`; 1: as planned)
+        self.stretch = 1 if pace is None else time_stretch(data, self.servoed, pace)
+        self.data = data if self.stretch == 1 else slowed(data, self.stretch)
         self.times = self.data.t
         self.robots = robots
         self.stacks = {name: SegmentStack(robot, self.segment, self.data, bundle.manifest)
@@ -105,7 +170,6 @@ class SegmentController:
         self.pose = world_pose_function(world)
         # commanded joint "<robot>/<joint>" -> (robot, joint)
         self.command_map = [tuple(name.split("/", 1)) for name in commanded_joints]
-        self.servoed = [t for t in self.segment.tasks if isinstance(t, RelativePoseTask)]
         self._limits: dict[str, dict[str, tuple[float, float]]] = {}
 
     @property

@@ -14,6 +14,11 @@ For each segment, in order (paper V, Fig. 7)::
   (estimation moves it with the gripper; ``grasp_mode="fixed"`` attaches it); after an open
   it waits for the fingers and the object is released;
 * **run**: one control tick per bundle tick (control rate), the physics stepped in between;
+  a segment whose relative-pose references move faster than ``relative_speed_m_s`` /
+  ``relative_angular_speed_rad_s`` is re-timed slower (at most ``max_time_stretch`` times,
+  :func:`taskc.run.control.time_stretch`): visual servoing cannot follow a reference faster than its camera's
+  rate and its gain allow (the paper's Fig. 9 remark), and a short approach planned in 0.13 s
+  leaves the gripper centimetres behind when the fingers close;
 * **settle**: the last reference is held until every relative-pose task error is within the
   end condition's tolerances, or ``settle_s`` has passed.
 
@@ -22,7 +27,8 @@ Failures, checked every tick: a held object's fingers moving off their grasp ope
 relative-pose task error beyond ``error_bound_m`` / ``error_bound_rad`` after settling
 (``error_beyond_bound``), a simulation blow-up, a non-finite command
 (``limit_violation``), an entry check failing (``entry_check_failed``), a visual-servoing
-task without a measurement for ``vision_timeout_s`` (``vision_lost``). Task and tracking errors
+task without a measurement for ``vision_timeout_s`` of an object it must find, one not held
+(``vision_lost``; a held object unseen follows its gripper at its last measured grasp). Task and tracking errors
 are logged every ``error_log_period_s`` (the plots), the true configuration every
 ``record_period_s`` (the HTML animation). On a failure the robot
 is commanded to hold its measured joints (zero velocity) and the run stops.
@@ -41,6 +47,7 @@ from taskc.control.bundle import Bundle, BundleSegment, GripperAction, RelativeP
 from taskc.run.control import (
     CommandGuard,
     InfeasibleStack,
+    Pace,
     SegmentController,
     UnsafeCommand,
     build_robots,
@@ -65,6 +72,11 @@ class SupervisorSettings:
     vision_timeout_s: float = 1.0
     record_period_s: float = 0.04
     error_log_period_s: float = 0.01
+    #: a segment with relative-pose tasks whose references move faster than these is re-timed
+    #: slower, at most ``max_time_stretch`` times
+    relative_speed_m_s: float = 0.1
+    relative_angular_speed_rad_s: float = 1.0
+    max_time_stretch: int = 8
 
 
 @dataclass
@@ -182,7 +194,10 @@ class Supervisor:
         vs = segment.visual_servoing.used and self.use_vision
         log = SegmentLog(index, segment.transition, segment.kind, segment.duration_s, vs, t_start=self.sim.time)
         self.log.segments.append(log)
-        controller = SegmentController(self.world, self.bundle, index, self.robots, self.sim.commanded_joints)
+        settings = self.settings
+        controller = SegmentController(self.world, self.bundle, index, self.robots, self.sim.commanded_joints,
+                                       Pace(settings.relative_speed_m_s, settings.relative_angular_speed_rad_s,
+                                            settings.max_time_stretch))
         candidates = [segment.source_state, segment.target_state]
         if not self._entry_ok(index, segment, controller):
             return False
@@ -193,7 +208,7 @@ class Supervisor:
         last_measured = {task.name: self.sim.time for task in controller.servoed}
         for k in range(controller.ticks - 1):
             if self.on_tick is not None:
-                self.on_tick(index, k)
+                self.on_tick(index, k // controller.stretch)  # the bundle's tick
             self._control_tick(controller, k, candidates, log)
             if not self._held_ok(index):
                 return False
@@ -357,7 +372,10 @@ class Supervisor:
         for task in controller.servoed:
             if task.measurement != "vision":
                 continue
-            objects = [f.name for f in (task.frame_a, task.frame_b) if f.name in self.world.objects]
+            # A held object unseen moves with its gripper at its last measured grasp (eq. 6): only
+            # an object the task must find (not in a hand) is lost without a measurement.
+            objects = [f.name for f in (task.frame_a, task.frame_b)
+                       if f.name in self.world.objects and f.name not in self.held]
             age = min((ages.get(o, np.inf) for o in objects), default=0.0)
             if age <= self.settings.vision_timeout_s:
                 last[task.name] = self.sim.time

@@ -15,7 +15,10 @@ from taskc.spec.rules import allowed_grasps, grasp_decisions
 from taskc.spec.urdf_info import read_urdf
 
 CORPUS = Path(__file__).resolve().parent / "spec_corpus"
-BASE = (CORPUS / "valid_base.yaml").read_text()
+#: The table top made 6 m wide, so that far placements rest on it (validate refuses an overhang).
+BASE = (CORPUS / "valid_base.yaml").read_text().replace(
+    "polygon: [[0.2, -0.6, 0], [0.8, -0.6, 0], [0.8, 0.6, 0], [0.2, 0.6, 0]]",
+    "polygon: [[-3, -3, 0], [3, -3, 0], [3, 3, 0], [-3, 3, 0]]")
 GOAL = "cube: {pose: {position: [0.45, 0.15, 0.025]}}"
 #: The Panda's joint origins from panda_link0 to panda_hand (URDF of pybullet_data).
 PANDA_CHAIN = 0.333 + 0.316 + 0.0825 + math.hypot(0.0825, 0.384) + 0.088 + 0.107

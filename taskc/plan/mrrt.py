@@ -47,6 +47,9 @@ from taskc.plan.stats import PlannerStats
 from taskc.plan.targets import PlacementTargets
 from taskc.plan.validation import PathValidator
 
+#: targets are projected to this fraction of ``error_threshold`` (see :meth:`ManipulationRRT._step`)
+TARGET_TOLERANCE = 0.25
+
 
 @dataclass
 class Node:
@@ -191,7 +194,7 @@ class ManipulationRRT:
         before = () if parent is None else self.graph.states[parent.states[0]].placed
         for obj in placed:
             if obj not in before:  # a root, or the end of a put: a placement other trees may aim at
-                self.targets.record(obj, tree, q)
+                self.targets.record(obj, tree, q, placed, parent is None)
         self.nodes.append(node)
         self.index.add(q, state)
         self.adjacency[node.id] = []
@@ -212,7 +215,9 @@ class ManipulationRRT:
     def _project_on_state(self, q: np.ndarray, state: str, what: str) -> np.ndarray:
         from taskc.graph import Projector
 
-        projector = Projector(self.world, self.threshold, self.settings.max_projection_iterations)
+        # a quarter of the threshold, as targets: a root is one end of connections and of the plan
+        projector = Projector(self.world, TARGET_TOLERANCE * self.threshold,
+                              self.settings.max_projection_iterations)
         result = projector.project(q, self.graph.states[state].constraints)
         if not result.success:
             raise PlanningError(f"the {what} configuration cannot be projected on state `{state}` "
@@ -284,10 +289,17 @@ class ManipulationRRT:
             transition.split_leaf(rhs)
         leaf = self._leaf(transition, q0)
         put = self.targets.put_object(transition)
-        aim = None if put is None else self.targets.draw(put, self._find(tree), self._find)
+        aim = None if put is None else self.targets.draw(
+            put, self._find(tree), self._find, q0, self.graph.states[transition.source].placed)
         if aim is not None:
             target_constraints = self.targets.target_constraints(put, aim, target_constraints)
+        # Targets are projected to a quarter of the threshold (the rows Newton solves; those the leaf
+        # keeps constant keep their error): two trees' nodes joined on "one"
+        # leaf then differ by well under it, and so does every sample between them (a connection
+        # accepts a node whose residual on the other's leaf is below the threshold; timing and
+        # the checker re-test the samples between at the threshold).
         target_leaf = self._leaf(transition, q0, target_constraints)
+        target_leaf.newton_tolerance = TARGET_TOLERANCE * self.threshold
         start = time.perf_counter()
         q_target = None
         for guess in guesses:

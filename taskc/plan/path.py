@@ -81,6 +81,9 @@ class Leaf:
             constraints = transition.constraints_with_rhs(transition.leaf_of(self.q0))
         self.items = list(constraints)
         self.threshold = float(threshold)
+        #: a tighter bound on the rows Newton solves (None: the threshold alone); the rows follow()
+        #: keeps constant keep the error they have at q0, which may be up to the threshold
+        self.newton_tolerance = None
         # object poses relative to their gripper (grasped) or the world (not grasped), at q0
         self._relative = {}
         self._fixed = {}
@@ -150,7 +153,10 @@ class Leaf:
         return float(sum(e @ e for e in errors))
 
     def _holds(self, newton_norm: float) -> bool:
-        """The whole leaf's residual (Newton's part and the constant part) passes the threshold."""
+        """The whole leaf's residual (Newton's part and the constant part) passes the threshold, and
+        Newton's part its own tolerance when one is set (targets: :attr:`newton_tolerance`)."""
+        if self.newton_tolerance is not None and not newton_norm < self.newton_tolerance:
+            return False
         return satisfied(math.sqrt(newton_norm * newton_norm + self._constant_sq), self.threshold)
 
     # ---------------------------------------------------------------- evaluation

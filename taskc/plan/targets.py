@@ -11,8 +11,9 @@ reached cluster near the current one. So the target of such a move is, by draw:
 
 - *another tree's placement* of the object (probability :data:`P_OTHER_TREE` when some other
   tree holds the object somewhere): the rhs of ``place_<o>/complement`` at a node of that
-  tree. The tree that reaches it then lies on that tree's leaf and the two can connect (a
-  goal tree's root holds every object at its goal; a pick tree's root at its start);
+  tree; by preference (½ each) one whose other placed objects lie where they lie now (the node
+  set down there is on that tree's leaf and can connect), else a root's (a goal tree's root
+  holds every object at its goal, the start tree's at its start), else any;
 - *a uniform placement* on a support (probability :data:`P_UNIFORM` of the rest): a surface
   pair (object face, support) drawn uniformly, a point uniform in
   the support polygon shrunk by the object polygon's radius (the placement's own margin,
@@ -31,6 +32,7 @@ onto another face. Everything is drawn from the planner's generator: determinist
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -39,6 +41,21 @@ from taskc.graph.constraints import Constraint
 P_OTHER_TREE = 0.5
 P_UNIFORM = 0.5
 UNIFORM_TRIES = 30
+SAME_PLACE = 1e-3  # m: two placements of the other objects agree (a leaf keeps them exactly)
+
+
+@dataclass
+class Placed:
+    """An object's placement reached in a tree: its leaf rhs, where the other placed objects lay."""
+
+    tree: int
+    rhs: np.ndarray
+    others: dict[str, np.ndarray]
+    root: bool
+
+
+def _same_places(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
+    return a.keys() == b.keys() and all(np.linalg.norm(a[o] - b[o]) <= SAME_PLACE for o in a)
 
 
 class OnPair(Constraint):
@@ -85,6 +102,7 @@ class PlacementTargets:
     def __init__(self, graph, rng: np.random.Generator):
         self.graph = graph
         self.rng = rng
+        self.slices = {name: info.q_slice for name, info in graph.world.objects.items()}
         self.complements = {}
         self.preplacements = {}
         for state in graph.states.values():
@@ -95,8 +113,8 @@ class PlacementTargets:
             for c in state.constraints:
                 if c.kind == "preplacement":
                     self.preplacements[c.object] = c
-        #: object -> [(tree, rhs)]: distinct placements in the order they were reached
-        self.known: dict[str, list[tuple[int, np.ndarray]]] = {o: [] for o in self.complements}
+        #: object -> distinct placements in the order they were reached
+        self.known: dict[str, list[Placed]] = {o: [] for o in self.complements}
         self._seen: set[tuple] = set()
         self._views: dict[tuple[str, int], tuple[OnPair, ComplementOnPair]] = {}
 
@@ -110,7 +128,9 @@ class PlacementTargets:
                 return obj
         return None
 
-    def record(self, obj: str, tree: int, q: np.ndarray) -> None:
+    def record(self, obj: str, tree: int, q: np.ndarray, placed: tuple[str, ...], root: bool) -> None:
+        """``obj`` set down (or, at a root, lying) at ``q`` in a tree, with ``placed`` the objects
+        in placement there: their positions make the leaf another tree's put may aim at."""
         complement = self.complements.get(obj)
         if complement is None:
             return
@@ -118,20 +138,35 @@ class PlacementTargets:
         key = (obj, tree, *np.round(rhs, 6).tolist())
         if key not in self._seen:
             self._seen.add(key)
-            self.known[obj].append((tree, rhs))
+            others = {o: self._position(q, o) for o in placed if o != obj}
+            self.known[obj].append(Placed(tree, rhs, others, root))
 
-    def draw(self, obj: str, own_root: int, root_of) -> tuple[int, np.ndarray] | None:
-        """A target placement ``(pair index, [x, y, yaw])`` for setting ``obj`` down, or None.
+    def draw(self, obj: str, own_root: int, root_of, q: np.ndarray,
+             placed: tuple[str, ...]) -> tuple[int, np.ndarray] | None:
+        """A target placement ``(pair index, [x, y, yaw])`` for setting ``obj`` down from ``q``
+        (``placed``: the objects lying there), or None.
 
-        ``root_of(tree)`` maps a tree to its current root (trees merge)."""
+        Among other trees' placements (``root_of(tree)`` maps a tree to its current root), by
+        draw: one whose other objects lie where they lie at ``q`` (setting ``obj`` down there
+        puts the node on that tree's leaf, ready to connect), else a root's (the goal's or the
+        start's placement), else any."""
         complement = self.complements[obj]
-        others = [rhs for tree, rhs in self.known[obj] if root_of(tree) != own_root]
+        others = [p for p in self.known[obj] if root_of(p.tree) != own_root]
         if others and self.rng.random() < P_OTHER_TREE:
-            rhs = others[int(self.rng.integers(len(others)))]
+            here = {o: self._position(q, o) for o in placed if o != obj}
+            matching = [p for p in others if _same_places(p.others, here)]
+            roots = [p for p in others if p.root]
+            pool = matching if matching and self.rng.random() < 0.5 else \
+                roots if roots and self.rng.random() < 0.5 else others
+            rhs = pool[int(self.rng.integers(len(pool)))].rhs
             return (int(round(rhs[0])), rhs[1:]) if complement.multi else (0, rhs)
         if self.rng.random() >= P_UNIFORM:
             return None
         return self._uniform(complement)
+
+    def _position(self, q: np.ndarray, obj: str) -> np.ndarray:
+        start = self.slices[obj].start
+        return np.array(q[start:start + 3])
 
     def target_constraints(self, obj: str, aim: tuple[int, np.ndarray], constraints: list) -> list:
         """``constraints`` (``(constraint, rhs)`` of a target) with ``obj``'s preplacement held to

@@ -30,9 +30,16 @@ HPP_BOX = ROOT / "specs" / "hpp_panda_box.yaml"
 BOX_FLIP = ROOT / "specs" / "dual_panda_box_flip.yaml"
 
 
+def pick_place_text() -> str:
+    """The example without the tags on its table: these tests look at the cube's tag alone."""
+    text = PICK_PLACE.read_text()
+    start = text.index("      tags:\n", text.index("    - name: table"))
+    return text[:start] + text[text.index("  contact_surfaces:", start):]
+
+
 @pytest.fixture(scope="module")
 def world():
-    return build_world(PICK_PLACE)
+    return build_world(load_spec_text(pick_place_text(), PICK_PLACE))
 
 
 def pose_error(measured: pin.SE3, true: pin.SE3) -> tuple[float, float]:
@@ -105,7 +112,7 @@ def test_cropped_rendering_gives_the_full_image_detections(world):
 
 
 def test_off_centre_principal_point_is_rendered_where_the_intrinsics_say():
-    text = PICK_PLACE.read_text().replace("cx: 320.5, cy: 239.5", "cx: 290.0, cy: 270.0")
+    text = pick_place_text().replace("cx: 320.5, cy: 239.5", "cx: 290.0, cy: 270.0")
     world = build_world(load_spec_text(text, PICK_PLACE))
     with Simulation(world) as sim:
         sim.reset(looking_down(world, 0.3, 0.0))
@@ -161,6 +168,17 @@ def test_oracle_does_not_see_a_tag_turned_away(world):
         assert oracle.observe(camera) == []
 
 
+def test_rendering_with_no_tag_facing_the_camera_sees_nothing(world):
+    """The cube turned over, its only tag faces the table: no window to render, no detection."""
+    with Simulation(world) as sim:
+        sim.reset(looking_down(world, 0.3, 0.0))
+        cube = sim.object_poses()["cube"]
+        sim.set_object_pose("cube", pin.SE3(pin.rpy.rpyToMatrix(math.pi, 0.0, 0.0), cube.translation))
+        vision = RenderedVision(sim)
+        (camera,) = vision.cameras
+        assert vision.tag_window(camera) is None and vision.update() == []
+
+
 def test_a_tag_under_the_table_is_hidden_from_both(world):
     with Simulation(world) as sim:
         sim.reset(looking_down(world, 0.3, 0.0))
@@ -180,7 +198,7 @@ BODIES = "bodies: [panda_hand, panda_leftfinger, panda_rightfinger]\n"
 
 
 def test_gripper_tag_decal_follows_the_hand():
-    text = PICK_PLACE.read_text().replace(BODIES, BODIES + GRIPPER_TAG, 1)
+    text = pick_place_text().replace(BODIES, BODIES + GRIPPER_TAG, 1)
     world = build_world(load_spec_text(text, PICK_PLACE))
     rng = np.random.default_rng(2)
     with Simulation(world) as sim:

@@ -410,10 +410,12 @@ class RenderedVision(_Vision):
             pixels = points @ camera.K.T
             pixels = pixels[:, :2] / pixels[:, 2:]
             low, high = np.minimum(low, pixels.min(axis=0)), np.maximum(high, pixels.max(axis=0))
+        if not np.all(np.isfinite(low)):
+            return None  # no tag faces the camera in front of it
         margin = self.crop_margin_px
         x0, y0 = max(math.floor(low[0]) - margin, 0), max(math.floor(low[1]) - margin, 0)
-        x1 = min(math.ceil(high[0]) + margin, i.width) if np.isfinite(high[0]) else -1
-        y1 = min(math.ceil(high[1]) + margin, i.height) if np.isfinite(high[1]) else -1
+        x1 = min(math.ceil(high[0]) + margin, i.width)
+        y1 = min(math.ceil(high[1]) + margin, i.height)
         if x1 <= x0 or y1 <= y0:
             return None
         return Window(x0, y0, x1 - x0, y1 - y0)

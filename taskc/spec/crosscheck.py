@@ -12,18 +12,18 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
-from dataclasses import dataclass, field
 from pathlib import Path
 
 from pydantic import BaseModel
 
-from taskc.errors import ResolveError, SpecIssue
-from taskc.spec.models import ContactSurface, Pose, Spec
+from taskc.errors import SpecIssue
+from taskc.spec.expand import import_object_srdfs, split_multi_polygon_surfaces
+from taskc.spec.models import Pose, Spec
 from taskc.spec.polygons import polygon_problem
 from taskc.spec.reach import chain_reach
-from taskc.spec.resolve import mesh_package_dirs, resolve_path, resolve_urdf_mesh
+from taskc.spec.report import Report, resolve_reported
+from taskc.spec.resolve import mesh_package_dirs, resolve_urdf_mesh
 from taskc.spec.rules import grasp_decisions, gripper_names, handle_names
-from taskc.spec.srdf import SrdfError, read_object_srdf
 from taskc.spec.suggest import did_you_mean
 from taskc.spec.urdf_info import UrdfInfo, UrdfParseError, read_urdf
 from taskc.spec.yamlsource import DocPath, SourceMap, dotted
@@ -32,27 +32,6 @@ from taskc.spec.yamlsource import DocPath, SourceMap, dotted
 QUATERNION_TOLERANCE = 1e-6
 #: Joint values may exceed URDF limits by this much (rounding in hand-written YAML).
 LIMIT_TOLERANCE = 1e-6
-
-
-@dataclass
-class Report:
-    """Collects positioned issues for one spec file."""
-
-    file: str
-    source_map: SourceMap
-    issues: list[SpecIssue] = field(default_factory=list)
-
-    def error(self, path: DocPath, message: str, hint: str | None = None, *, at_key: bool = False) -> None:
-        self._add(path, message, hint, "error", at_key)
-
-    def warning(self, path: DocPath, message: str, hint: str | None = None, *, at_key: bool = False) -> None:
-        self._add(path, message, hint, "warning", at_key)
-
-    def _add(self, path: DocPath, message: str, hint: str | None, severity: str, at_key: bool) -> None:
-        where = self.source_map.key(path) if at_key else self.source_map.value(path)
-        self.issues.append(SpecIssue(
-            self.file, where.line if where else None, where.column if where else None,
-            dotted(path), message, hint, severity))
 
 
 def crosscheck(spec: Spec, base_dir: Path, source_map: SourceMap, file: str) -> list[SpecIssue]:
@@ -117,23 +96,14 @@ def check_unique_names(spec: Spec, report: Report) -> None:
 # --------------------------------------------------------------------------- files and URDFs
 
 
-def _resolve(ref: str, base_dir: Path, package_dirs: list[str], what: str, path: DocPath,
-             report: Report) -> Path | None:
-    try:
-        return resolve_path(ref, base_dir, package_dirs, what=what)
-    except ResolveError as error:
-        report.error(path, str(error))
-        return None
-
-
 def check_robot_models(spec: Spec, base_dir: Path, report: Report) -> dict[str, UrdfInfo]:
     """Resolve and read each robot's URDF; check the links and joints the spec names."""
     urdfs: dict[str, UrdfInfo] = {}
     for i, robot in enumerate(spec.robots):
         base = ("robots", i)
         if robot.srdf is not None:
-            _resolve(robot.srdf, base_dir, robot.package_dirs, "SRDF", base + ("srdf",), report)
-        urdf_path = _resolve(robot.urdf, base_dir, robot.package_dirs, "URDF", base + ("urdf",), report)
+            resolve_reported(robot.srdf, base_dir, robot.package_dirs, "SRDF", base + ("srdf",), report)
+        urdf_path = resolve_reported(robot.urdf, base_dir, robot.package_dirs, "URDF", base + ("urdf",), report)
         if urdf_path is None:
             continue
         try:
@@ -246,85 +216,6 @@ def _check_joint_values(info: UrdfInfo, values: dict[str, float], base: DocPath,
             _check_limits(info, joint, value, base + (joint,), report)
 
 
-def split_multi_polygon_surfaces(spec: Spec, report: Report) -> None:
-    """A surface of several ``polygons`` becomes one surface per polygon, ``<name>_<k>``.
-
-    Each polygon is checked here, at its own position; the first valid one takes the
-    surface's place in its list and the others go at the end (positions of the surfaces
-    written after it stay valid).
-    """
-    owners = [(("objects", i, "contact_surfaces"), o) for i, o in enumerate(spec.objects)]
-    owners.append((("environment", "contact_surfaces"), spec.environment))
-    for base, owner in owners:
-        kept, appended = [], []
-        for j, surface in enumerate(owner.contact_surfaces):
-            if surface.polygons is None:
-                kept.append(surface)
-                continue
-            parts = []
-            if len(surface.name) > 61:
-                report.error(base + (j, "name"), f"`{surface.name}` is too long for a surface of several "
-                             "polygons (`<name>_<k>` must fit in 64 characters)", "shorten the name")
-                continue
-            for k, polygon in enumerate(surface.polygons):
-                problem = polygon_problem(polygon)
-                if problem is not None:
-                    report.error(base + (j, "polygons", k), *problem)
-                    continue
-                parts.append(ContactSurface(name=f"{surface.name}_{k}", polygon=polygon))
-            kept.extend(parts[:1])
-            appended.extend(parts[1:])
-        owner.contact_surfaces = kept + appended
-
-
-def import_object_srdfs(spec: Spec, base_dir: Path, report: Report) -> None:
-    """Append each object's SRDF handles and contacts (:mod:`taskc.spec.srdf`) to the spec's own.
-
-    A handle or surface the spec writes under the same name replaces the SRDF's (to change
-    a mask, say); the imported ones come after the written ones, so positions stay valid.
-    """
-    for i, obj in enumerate(spec.objects):
-        if obj.srdf is None:
-            continue
-        where = ("objects", i, "srdf")
-        srdf_path = _resolve(obj.srdf, base_dir, obj.package_dirs, "SRDF", where, report)
-        try:
-            urdf_path = resolve_path(obj.urdf, base_dir, obj.package_dirs, what="URDF")
-            root_link = _root_link(read_urdf(urdf_path))
-        except (ResolveError, UrdfParseError):
-            continue  # check_geometry_files reports the URDF
-        if srdf_path is None:
-            continue
-        try:
-            handles, contacts = read_object_srdf(srdf_path, root_link)
-        except SrdfError as error:
-            report.error(where, str(error), "fix the SRDF, or write the handles and contact surfaces in the spec")
-            continue
-        handles = _select(handles, [h.name for h in handles], obj.srdf_handles, ("objects", i, "srdf_handles"),
-                          "handle", report)
-        contacts = _select([s for _, s in contacts], [n for n, _ in contacts], obj.srdf_contacts,
-                           ("objects", i, "srdf_contacts"), "contact", report)
-        written = {h.name for h in obj.handles}
-        obj.handles = obj.handles + [h for h in handles if h.name not in written]
-        written = {s.name for s in obj.contact_surfaces}
-        obj.contact_surfaces = obj.contact_surfaces + [s for s in contacts if s.name not in written]
-        if not handles and not contacts:
-            report.warning(where, f"{srdf_path.name} has no <handle> or <contact> for object `{obj.name}`")
-
-
-def _select(items: list, names: list[str], wanted: list[str] | None, path: DocPath, what: str,
-            report: Report) -> list:
-    """The ``items`` whose SRDF name is in ``wanted`` (all when None); a name not in the SRDF is an error."""
-    if wanted is None:
-        return items
-    for k, name in enumerate(wanted):
-        if name not in names:
-            known = sorted(set(names))
-            report.error(path + (k,), f"the SRDF has no {what} `{name}`",
-                         did_you_mean(name, known) or f"{what}s: {', '.join(known) or 'none'}")
-    return [item for item, name in zip(items, names, strict=True) if name in wanted]
-
-
 def _check_obstacle_joints(urdf_path: Path, values: dict[str, float], path: DocPath, report: Report) -> None:
     try:
         info = read_urdf(urdf_path)
@@ -334,20 +225,13 @@ def _check_obstacle_joints(urdf_path: Path, values: dict[str, float], path: DocP
     _check_joint_values(info, values, path, report)
 
 
-def _root_link(info: UrdfInfo) -> str:
-    """The URDF's root link: the one link that is no joint's child."""
-    children = {joint.child for joint in info.joints.values()}
-    roots = sorted(link for link in info.links if link not in children)
-    return roots[0] if roots else ""
-
-
 def check_geometry_files(spec: Spec, base_dir: Path, report: Report) -> None:
     """URDFs of objects and obstacles, and mesh files of ``shape: {type: mesh}``, must exist."""
     owners = [(("objects", i), o) for i, o in enumerate(spec.objects)]
     owners += [(("environment", "obstacles", i), o) for i, o in enumerate(spec.environment.obstacles)]
     for base, owner in owners:
         if owner.urdf is not None:
-            path = _resolve(owner.urdf, base_dir, owner.package_dirs, "URDF", base + ("urdf",), report)
+            path = resolve_reported(owner.urdf, base_dir, owner.package_dirs, "URDF", base + ("urdf",), report)
             if path is not None and getattr(owner, "joints", None):
                 _check_obstacle_joints(path, owner.joints, base + ("joints",), report)
         elif getattr(owner, "joints", None):
@@ -357,7 +241,7 @@ def check_geometry_files(spec: Spec, base_dir: Path, report: Report) -> None:
             report.warning(base + ("package_dirs",), "`package_dirs` is for a URDF: a shape does not use it",
                            "remove it")
         if owner.shape is not None and owner.shape.type == "mesh":
-            _resolve(owner.shape.file, base_dir, owner.package_dirs, "mesh", base + ("shape", "file"), report)
+            resolve_reported(owner.shape.file, base_dir, owner.package_dirs, "mesh", base + ("shape", "file"), report)
 
 
 # --------------------------------------------------------------------------- geometry

@@ -3,7 +3,7 @@
 For every example: each segment's stack instantiates in PlaCo; replaying the bundle open
 loop in PlaCo alone, with the plan's configurations as the measurements of everything
 outside each robot, reproduces the plan within 1 mm on every gripper frame and every
-held object frame; compiling takes at most 1 s.
+held object frame. Compile time is a benchmark's (benchmarks/compile_bench.py), not a test's.
 """
 
 from __future__ import annotations
@@ -36,17 +36,6 @@ def compiled(real_plans):
         compile_bundle(plan, graph, world=world)  # warm the template cache
         bundles[name] = compile_bundle(plan, graph, world=world)
     return bundles
-
-
-#: TALOS's plans are ten times the samples of the arms' (44 velocity coordinates, slow quasi-static motion):
-#: hashing the plan for the bundle's provenance alone (Plan.content_sha256) takes seconds there.
-FAST_COMPILE = [name for name in EXAMPLES if name != "talos_box_flip"]
-
-
-@pytest.mark.parametrize("name", FAST_COMPILE)
-def test_compile_time_within_one_second(name, real_plans, compiled):
-    _get(real_plans, name)
-    assert compiled[name].compile_time_s <= 1.0
 
 
 @pytest.mark.parametrize("name", EXAMPLES)

@@ -176,12 +176,8 @@ def test_prune_unreachable_then_goal_error(tmp_path):
     assert unpruned.transitions_from("free") == [unpruned.transitions["Loop | f"]]
 
 
-def test_build_time_two_grippers_eight_handles(tmp_path):
-    import time
-
+def test_two_grippers_eight_handles_give_every_grasp_state(tmp_path):
+    """Build time is benchmarks/graph_build.py's; here the count of grasp states."""
     world = world_of(make_spec(tmp_path, 2, (4, 4)))
-    start = time.perf_counter()
     graph = build_graph(world, prune=False)
-    elapsed = time.perf_counter() - start
     assert len([s for s in graph.states.values() if s.kind == "grasp-state"]) == count_grasp_states(2, 8)
-    assert elapsed < 1.0

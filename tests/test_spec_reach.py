@@ -103,7 +103,8 @@ def test_a_floating_base_robot_is_not_judged():
     floating = BASE.replace("    urdf: pybullet_data:franka_panda/panda.urdf\n",
                             "    urdf: pybullet_data:franka_panda/panda.urdf\n"
                             "    base: floating\n    feet: [panda_link0]\n")
-    assert [i.severity for i in _issues(_with_goal(2.0, floating))] == ["warning"]  # the floating base
+    # its base moves: the reach bound of a fixed base does not apply (the planner's reachability does)
+    assert _issues(_with_goal(2.0, floating)) == []
 
 
 def test_only_the_grippers_the_rules_allow_count():

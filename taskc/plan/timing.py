@@ -144,14 +144,20 @@ def time_piece(world: World, leaf, qs: list[np.ndarray], ss: list[float], vmax: 
     tangents = _tangents(model, qs, ss)
     V, A = _peak_rates(model, qs, ss, vmax, amax, tangents)
     scale = 1.0
-    for _ in range(4):
+    for attempt in range(MAX_SLOWDOWNS):
         profile = Profile(V / scale, A / scale ** 2)
         piece = _sample(world, leaf, qs, ss, tangents, profile, max_dt)
         ratio = _limit_ratio(piece, vmax, amax, model)
         if ratio <= 1.0 + 1e-9:
             return piece
-        scale *= ratio * 1.001
-    return piece
+        # the sampled peaks move with the grid: past the first tries, overshoot the ratio a little
+        scale *= ratio * (1.001 if attempt < 4 else 1.02)
+    raise PlanningError(f"a piece of {len(qs)} points could not be timed within the joint limits "
+                        f"after {MAX_SLOWDOWNS} slow-downs (last excess ratio {ratio:.6g})")
+
+
+#: How many times :func:`time_piece` slows a piece down before giving up on it.
+MAX_SLOWDOWNS = 24
 
 
 #: Between two samples, the mean velocity of the positions and the mean of the two sampled

@@ -24,6 +24,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from taskc.spec.models import ContactSurface, Handle, Pose
+from taskc.spec.urdf_info import parse_robot_xml
 
 
 class SrdfError(ValueError):
@@ -110,14 +111,7 @@ def _contacts(element: ET.Element, root_link: str) -> list[ContactSurface]:
 
 def read_object_srdf(path: Path, root_link: str) -> tuple[list[Handle], list[tuple[str, ContactSurface]]]:
     """Handles, and (SRDF contact name, surface) pairs, of the SRDF at ``path`` on the object's ``root_link``."""
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as error:
-        raise SrdfError(f"{path} is not valid XML: {error}") from None
-    except OSError as error:
-        raise SrdfError(f"cannot read {path}: {error.strerror}") from None
-    if root.tag != "robot":
-        raise SrdfError(f"{path} is not an SRDF (root element <{root.tag}>, expected <robot>)")
+    root = parse_robot_xml(path, "an SRDF", SrdfError)
     try:
         handles = [_handle(e, root_link) for e in root.findall("handle")]
         contacts = [s for e in root.findall("contact") for s in _contacts(e, root_link)]

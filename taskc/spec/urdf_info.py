@@ -58,6 +58,20 @@ class UrdfParseError(ValueError):
     """The file is not a readable URDF; the message says why."""
 
 
+def parse_robot_xml(path: Path, kind: str, error: type[ValueError]) -> ET.Element:
+    """The ``<robot>`` root element of the file at ``path`` (``kind``: what it should be, "a URDF");
+    an unreadable file, invalid XML or another root element raises ``error`` naming the file."""
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as failure:
+        raise error(f"{path} is not valid XML: {failure}") from None
+    except OSError as failure:
+        raise error(f"cannot read {path}: {failure.strerror}") from None
+    if root.tag != "robot":
+        raise error(f"{path} is not {kind} (root element <{root.tag}>, expected <robot>)")
+    return root
+
+
 def read_urdf(path: Path) -> UrdfInfo:
     """Links and joints of the URDF at ``path`` (cached while the file is unchanged)."""
     path = Path(path).resolve()
@@ -66,14 +80,7 @@ def read_urdf(path: Path) -> UrdfInfo:
 
 @functools.lru_cache(maxsize=64)
 def _read_cached(path: Path, mtime_ns: int) -> UrdfInfo:
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as error:
-        raise UrdfParseError(f"{path} is not valid XML: {error}") from None
-    except OSError as error:
-        raise UrdfParseError(f"cannot read {path}: {error.strerror}") from None
-    if root.tag != "robot":
-        raise UrdfParseError(f"{path} is not a URDF (root element <{root.tag}>, expected <robot>)")
+    root = parse_robot_xml(path, "a URDF", UrdfParseError)
     links = frozenset(link.get("name", "") for link in root.findall("link"))
     joints = {}
     for element in root.findall("joint"):

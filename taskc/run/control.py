@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from taskc.control.bundle import Bundle, RelativePoseTask, SegmentData
+from taskc.control.bundle import Bundle, PostureTask, RelativePoseTask, SegmentData
 from taskc.errors import TaskcError
 from taskc.run.placo_stack import PlacoRobot, SegmentStack, build_placo_robot
 from taskc.run.replay import world_pose_function
@@ -151,25 +151,84 @@ def slowed(data: SegmentData, factor: int) -> SegmentData:
     return SegmentData(arrays)
 
 
+@dataclass(frozen=True)
+class Join:
+    """Where the arms start a segment against its plan, legitimately: ``offset`` (commanded-joint
+    order, rad or m) is what the visual servoing of the segment before moved them off the plan;
+    ``speed`` the joint speeds the joining motion may use (:func:`join_stretch`, :func:`joined`)."""
+
+    offset: np.ndarray
+    speed: np.ndarray
+
+
+#: the largest slow-down :func:`join_stretch` asks for without a :class:`Pace`
+MAX_JOIN_STRETCH = 8
+
+
+def join_stretch(data: SegmentData, join: Join | None, max_stretch: int) -> int:
+    """How many times slower the segment must run for :func:`joined` to bring the arms back to the plan
+    within ``join.speed``: the joining motion's peak speed is ``1.5 |δ_j| / T`` (smoothstep over the
+    segment's duration ``T``), so ``ceil(max_j 1.5 |δ_j| / (T v_j))``, clamped to ``[1, max_stretch]``."""
+    duration = float(data.t[-1] - data.t[0])
+    if join is None or duration <= 0:
+        return 1
+    worst = float(np.max(1.5 * np.abs(join.offset) / (duration * join.speed), initial=0.0))
+    return int(min(max_stretch, max(1, np.ceil(worst - 1e-9))))
+
+
+def joined(data: SegmentData, postures: list[PostureTask], offsets: dict[str, dict[str, float]]) -> SegmentData:
+    """The posture references starting where the arms are and joining the plan by the segment's end.
+
+    ``q*'(t) = q*(t) + (1 - s(τ)) δ`` with ``τ = (t - t0) / (t_N - t0)``, ``s(τ) = 3τ² - 2τ³``
+    (zero speed at both ends), ``δ`` per robot and joint (``offsets``): after a servoed segment
+    (a grasp that followed a slipped object) the arm stands legitimately off the plan; tracking
+    the plan itself from there would first snap back at the posture gain, object in hand.
+    """
+    times = data.t
+    span = float(times[-1] - times[0])
+    tau = (times - times[0]) / span if span > 0 else np.ones_like(times)
+    weight = 1.0 - (3.0 * tau**2 - 2.0 * tau**3)
+    arrays = dict(data.arrays)
+    for task in postures:
+        for robot in task.robots:
+            key = task.reference.keys[robot]
+            if key not in data.arrays or arrays[key] is not data.arrays[key]:
+                continue  # shared by two tasks: shifted once
+            shifted = data.array(key).copy()
+            for i, joint in enumerate(task.reference.joints[robot]):
+                shifted[:, i] += weight * offsets.get(robot, {}).get(joint, 0.0)
+            arrays[key] = shifted
+    return SegmentData(arrays)
+
+
 class SegmentController:
     """The stacks of one bundle segment, one per robot, stepped tick by tick (module docstring)."""
 
     def __init__(self, world: World, bundle: Bundle, index: int, robots: dict[str, PlacoRobot],
-                 commanded_joints: tuple[str, ...], pace: Pace | None = None):
+                 commanded_joints: tuple[str, ...], pace: Pace | None = None, join: Join | None = None):
         self.world = world
         self.segment = bundle.segments[index]
         self.servoed = [t for t in self.segment.tasks if isinstance(t, RelativePoseTask)]
+        # commanded joint "<robot>/<joint>" -> (robot, joint)
+        self.command_map = [tuple(name.split("/", 1)) for name in commanded_joints]
         data = bundle.segment_data(index)
-        #: how many times slower than planned the segment runs (:func:`time_stretch`; 1: as planned)
-        self.stretch = 1 if pace is None else time_stretch(data, self.servoed, pace)
-        self.data = data if self.stretch == 1 else slowed(data, self.stretch)
+        #: how many times slower than planned the segment runs (:func:`time_stretch`, :func:`join_stretch`)
+        self.stretch = max(1 if pace is None else time_stretch(data, self.servoed, pace),
+                           join_stretch(data, join, MAX_JOIN_STRETCH if pace is None else pace.max_stretch))
+        #: the planned arrays, re-timed (``reference`` and the entry check read this plan)
+        self.plan = data if self.stretch == 1 else slowed(data, self.stretch)
+        self.data = self.plan
+        if join is not None and np.any(join.offset):
+            offsets: dict[str, dict[str, float]] = {}
+            for (robot, joint), value in zip(self.command_map, join.offset, strict=True):
+                offsets.setdefault(robot, {})[joint] = float(value)
+            postures = [t for t in self.segment.tasks if isinstance(t, PostureTask)]
+            self.data = joined(self.plan, postures, offsets)
         self.times = self.data.t
         self.robots = robots
         self.stacks = {name: SegmentStack(robot, self.segment, self.data, bundle.manifest)
                        for name, robot in robots.items()}
         self.pose = world_pose_function(world)
-        # commanded joint "<robot>/<joint>" -> (robot, joint)
-        self.command_map = [tuple(name.split("/", 1)) for name in commanded_joints]
         self._limits: dict[str, dict[str, tuple[float, float]]] = {}
 
     @property

@@ -7,7 +7,12 @@ For each segment, in order (paper V, Fig. 7)::
       └────────────┴───────────┴─────────┴────────────┴──▶ STOP (failure: cause, segment, message)
 
 * **entry**: the estimated state is the segment's source state and the robots' joints lie
-  within the bundle's ``entry_condition.q_tolerance`` of the reference at ``t = 0``;
+  within the bundle's ``entry_condition.q_tolerance`` of the reference at ``t = 0``, shifted
+  by what the previous segment's visual servoing moved them (``servo_offset``: a grasp that
+  followed a slipped object ends legitimately off the plan, by up to ~0.7 rad on a joint near
+  a singular wrist or shoulder); the segment's posture references then start there and join
+  the plan by its end (:func:`taskc.run.control.joined`, re-timed slower if the joining would
+  exceed ``join_speed_fraction`` of a joint's velocity limit);
 * **pre-action / post-action**: the gripper actions of the bundle (open / close); after a
   close the supervisor waits until the fingers stop (contact wait) and checks that they
   stopped on something (not at their closed value): the object is then *held*
@@ -47,6 +52,7 @@ from taskc.control.bundle import Bundle, BundleSegment, GripperAction, RelativeP
 from taskc.run.control import (
     CommandGuard,
     InfeasibleStack,
+    Join,
     Pace,
     SegmentController,
     UnsafeCommand,
@@ -77,6 +83,9 @@ class SupervisorSettings:
     relative_speed_m_s: float = 0.1
     relative_angular_speed_rad_s: float = 1.0
     max_time_stretch: int = 8
+    #: the joining motion after a servoed segment (:class:`taskc.run.control.Join`) uses at most this
+    #: fraction of each joint's velocity limit (the segment is re-timed slower if needed)
+    join_speed_fraction: float = 0.5
 
 
 @dataclass
@@ -156,6 +165,8 @@ class Supervisor:
         self._last_error_log = -np.inf
         self.measurement: JointMeasurement = sim.measure()
         self.estimate: Estimate | None = None
+        #: commanded joints' offset from the plan that the last segment's visual servoing made (:meth:`_entry_ok`)
+        self.servo_offset = np.zeros(len(sim.commanded_joints))
 
     def _finger_rows(self, gripper: str) -> np.ndarray:
         robot, name = gripper.split("/", 1)
@@ -195,9 +206,10 @@ class Supervisor:
         log = SegmentLog(index, segment.transition, segment.kind, segment.duration_s, vs, t_start=self.sim.time)
         self.log.segments.append(log)
         settings = self.settings
+        join = Join(self.servo_offset, self.guard.velocity_limit * settings.join_speed_fraction)
         controller = SegmentController(self.world, self.bundle, index, self.robots, self.sim.commanded_joints,
                                        Pace(settings.relative_speed_m_s, settings.relative_angular_speed_rad_s,
-                                            settings.max_time_stretch))
+                                            settings.max_time_stretch), join)
         candidates = [segment.source_state, segment.target_state]
         if not self._entry_ok(index, segment, controller):
             return False
@@ -236,6 +248,8 @@ class Supervisor:
         if not self._gripper_actions(index, segment.gripper_actions.at_end, candidates):
             return False
         self._tick_estimate([segment.target_state, segment.source_state], project=True)
+        self.servo_offset = self._joint_gap(controller, controller.ticks - 1) if vs and controller.servoed \
+            else np.zeros_like(self.servo_offset)
         log.state_reached = self.estimate.state
         log.t_end = self.sim.time
         log.ok = True
@@ -342,17 +356,24 @@ class Supervisor:
 
     # ---------------------------------------------------------------- checks
 
+    def _joint_gap(self, controller: SegmentController, k: int) -> np.ndarray:
+        """Commanded joints (encoders, calibration estimate added) minus the plan at tick ``k``."""
+        joints = self.estimate.q_measured[self.sim.q_index]
+        return (joints - controller.reference(k)[self.sim.q_index])[self._commanded_rows]
+
     def _entry_ok(self, index: int, segment: BundleSegment, controller: SegmentController) -> bool:
+        """The arms within the entry tolerance of the plan, once what the last segment's visual servoing
+        moved them by (``servo_offset``: a grasp following a slipped object) is counted as intended;
+        the segment's posture then joins the plan from there (:func:`taskc.run.control.joined`)."""
         self._tick_estimate([segment.source_state], project=True)
-        reference = controller.reference(0)[self.sim.q_index]
-        joints = self.estimate.q_measured[self.sim.q_index]  # the encoders, calibration estimate added
-        gap = np.abs(joints - reference)[self._commanded_rows]
+        gap = np.abs(self._joint_gap(controller, 0) - self.servo_offset)
         tolerance = segment.entry_condition.q_tolerance
         if gap.max(initial=0.0) > tolerance:
             joint = self.sim.commanded_joints[int(np.argmax(gap))]
             self._fail(index, FailureCause.ENTRY_CHECK_FAILED,
                        f"segment {index} ({segment.transition}) starts with joint `{joint}` {gap.max():.3f} "
-                       f"from its reference (entry tolerance {tolerance:g})")
+                       f"from its reference{' shifted by the servoing before' if np.any(self.servo_offset) else ''} "
+                       f"(entry tolerance {tolerance:g})")
             return False
         return True
 

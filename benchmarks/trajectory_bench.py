@@ -5,7 +5,9 @@ compute, and the independent check of the timed path, per spec and seed.
 
 Per plan: ``duration_s`` (chains of pieces without a required stop timed as one trajectory),
 ``rest_to_rest_duration_s`` (every piece rest to rest, same limits), the reduction, chains timed
-and left rest to rest, arm / TCP / object path lengths, ``optimize_time_s`` (detours, shortcut,
+and left rest to rest, the lower bound on the duration of any trajectory through the same junctions
+with the same stops and limits (:mod:`taskc.plan.duration_bound`) and the reduction it allows, arm /
+TCP / object path lengths, ``optimize_time_s`` (detours, shortcut,
 straightening, timing), ``chain_timing_time_s`` (the timing across pieces alone: the extra
 compute over rest-to-rest timing; toppra's first import, about 1.5 s, is paid before the first
 plan) and whether ``taskc check`` passes on the stored timed samples.
@@ -21,7 +23,9 @@ from pathlib import Path
 
 from taskc.graph import build_graph
 from taskc.plan.check import PlanChecker
+from taskc.plan.duration_bound import duration_lower_bound
 from taskc.plan.planner import plan_world
+from taskc.plan.timing import joint_limits
 from taskc.world import build_world
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -36,6 +40,7 @@ def measure(name: str, seeds: range) -> list[dict]:
     graph = build_graph(world)
     out = Path(tempfile.gettempdir()) / "trajectory_bench.json"
     rows = []
+    vmax, amax = joint_limits(world)
     for seed in seeds:
         outcome = plan_world(world, graph, spec, out, seed=seed, timeout_s=60.0)
         if not outcome.success:
@@ -43,9 +48,11 @@ def measure(name: str, seeds: range) -> list[dict]:
             continue
         m = outcome.metrics
         violations = PlanChecker(world, graph, outcome.plan).run()
+        bound = duration_lower_bound(world.model, outcome.plan.segments, vmax, amax)
         rows.append({"spec": name, "seed": seed, "success": True, "duration_s": m["duration_s"],
                      "rest_to_rest_duration_s": m["rest_to_rest_duration_s"],
                      "reduction": 1.0 - m["duration_s"] / m["rest_to_rest_duration_s"],
+                     "lower_bound_s": bound, "bound_reduction": 1.0 - bound / m["rest_to_rest_duration_s"],
                      "chains": m["chains"], "chains_rest_to_rest": m["chains_rest_to_rest"],
                      "segments": len(outcome.plan.segments), "arm_path_length_rad": m["arm_path_length_rad"],
                      "tcp_path_length_m": m["tcp_path_length_m"], "objects_m": m["object_path_length_m"],
@@ -67,14 +74,18 @@ def main() -> None:
         report[name] = rows
         ok = [r for r in rows if r["success"]]
         print(f"\n{name}: {len(ok)}/{len(rows)} planned, {sum(r['check_ok'] for r in ok)} pass taskc check")
-        print("seed  segments  duration s  rest-to-rest s  reduction  chains (r2r)  optimize ms  chain timing ms")
+        print("seed  segments  duration s  rest-to-rest s  reduction  bound s (reduction)  chains (r2r)  optimize ms"
+              "  chain timing ms")
         for r in ok:
             print(f"{r['seed']:4d}  {r['segments']:8d}  {r['duration_s']:10.3f}  {r['rest_to_rest_duration_s']:14.3f}"
-                  f"  {100 * r['reduction']:8.1f}%  {r['chains']:6d} ({r['chains_rest_to_rest']})"
+                  f"  {100 * r['reduction']:8.1f}%  {r['lower_bound_s']:7.3f} ({100 * r['bound_reduction']:5.1f}%)"
+                  f"  {r['chains']:10d} ({r['chains_rest_to_rest']})"
                   f"  {1e3 * r['optimize_time_s']:11.0f}  {1e3 * r['chain_timing_time_s']:15.0f}")
         if ok:
             print(f"median reduction {100 * statistics.median(r['reduction'] for r in ok):.1f}% "
-                  f"(min {100 * min(r['reduction'] for r in ok):.1f}%), median duration "
+                  f"(min {100 * min(r['reduction'] for r in ok):.1f}%; the bound allows at most "
+                  f"{100 * statistics.median(r['bound_reduction'] for r in ok):.1f}% median, "
+                  f"{100 * max(r['bound_reduction'] for r in ok):.1f}% max), median duration "
                   f"{statistics.median(r['duration_s'] for r in ok):.3f} s vs "
                   f"{statistics.median(r['rest_to_rest_duration_s'] for r in ok):.3f} s rest to rest; "
                   f"median extra compute {1e3 * statistics.median(r['chain_timing_time_s'] for r in ok):.0f} ms,"

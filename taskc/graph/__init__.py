@@ -16,7 +16,14 @@ import numpy as np
 import pinocchio as pin
 
 from taskc.errors import GraphError
-from taskc.graph.builder import GraphBuilder, check_handles, count_grasp_states, spec_location
+from taskc.graph.builder import (
+    GraphBuilder,
+    attached_grasps,
+    check_handles,
+    count_grasp_states,
+    goal_states,
+    spec_location,
+)
 from taskc.graph.constraints import (
     Constraint,
     Placement,
@@ -95,7 +102,8 @@ def build_graph(world, *, prune: bool = True, rng_seed: int = 0, tries: int | No
     tolerance = max(graph.threshold, spec.task.goal.position_tolerance)
     q_init, q_goal = world.initial_configuration(), goal_configuration(world)
     _check_placements(graph, q_init, world.objects, "initial", tolerance)
-    _check_placements(graph, q_goal, spec.task.goal.objects, "goal", tolerance)
+    assembled = {world.handles[h].object for _, h in attached_grasps(graph, q_goal, tolerance)}
+    _check_placements(graph, q_goal, [o for o in spec.task.goal.objects if o not in assembled], "goal", tolerance)
     if prune:
         start = time.perf_counter()
         prune_graph(graph, tries or spec.planner.pruning_tries, rng_seed)
@@ -107,9 +115,7 @@ def build_graph(world, *, prune: bool = True, rng_seed: int = 0, tries: int | No
     except GraphError as error:
         raise GraphError(f"{spec_location(world, ('task', 'initial'))}: the initial configuration is in no state "
                          f"of the graph: {error}") from None
-    goal_objects = set(spec.task.goal.objects)
-    graph.goal_states = [s.name for s in graph.states.values()
-                         if not s.is_waypoint and goal_objects <= set(s.placed)]
+    graph.goal_states = goal_states(graph, q_goal, tolerance)
     _check_reachable(graph, q_init, q_goal, tolerance)
     return graph
 

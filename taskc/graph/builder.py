@@ -35,7 +35,7 @@ from taskc.graph.balance import balance_constraints
 from taskc.graph.constraints import Constraint, Placement, RelativePose, _SurfacePair
 from taskc.graph.graph import ConstraintGraph, State, Transition
 from taskc.graph.tolerances import PolygonEdges, contact_radius
-from taskc.spec.rules import allowed_grasps
+from taskc.spec.rules import StateRules, allowed_grasps
 
 # --------------------------------------------------------------------------- spec locations
 
@@ -79,6 +79,64 @@ def grasp_assignments(grippers: list[str], handles: list[str], allowed) -> list[
     gripper_index = {g: i for i, g in enumerate(grippers)}
     handle_index = {h: i for i, h in enumerate(handles)}
     out.sort(key=lambda a: (len(a), [(gripper_index[g], handle_index[h]) for g, h in a]))
+    return out
+
+
+def carries_itself(grasps, gripper_object: dict[str, str], handle_object: dict[str, str]) -> bool:
+    """True when objects' grippers hold each other's handles in a cycle (A holds B holds ... A).
+
+    ``gripper_object`` maps an object's gripper to its object (robots' grippers are absent).
+    """
+    carrier: dict[str, set[str]] = {}
+    for g, h in grasps:
+        if g in gripper_object:
+            carrier.setdefault(handle_object[h], set()).add(gripper_object[g])
+    for start in carrier:
+        seen, frontier = set(), set(carrier[start])
+        while frontier:
+            if start in frontier:
+                return True
+            seen |= frontier
+            frontier = {c for o in frontier for c in carrier.get(o, ())} - seen
+    return False
+
+
+def state_assignments(world, allowed) -> list[tuple[tuple[str, str], ...]]:
+    """The grasp states the graph has: the partial injections of allowed pairs (:func:`grasp_assignments`)
+    that the spec's state rules allow and in which no objects hold each other in a cycle."""
+    assignments = grasp_assignments(list(world.grippers), list(world.handles), allowed)
+    rules = StateRules(world.spec)
+    gripper_object = {g: info.object for g, info in world.grippers.items() if info.object is not None}
+    if not rules.active and not gripper_object:
+        return assignments
+    handle_object = {h: info.object for h, info in world.handles.items()}
+    return [a for a in assignments if rules(a) and not carries_itself(a, gripper_object, handle_object)]
+
+
+def attached_grasps(graph, q: np.ndarray, tolerance: float) -> set[tuple[str, str]]:
+    """The grasps by objects' grippers (magnets) of the graph's states that hold at ``q``."""
+    world = graph.world
+    pairs = {pair for state in graph.states.values() for pair in state.grasps
+             if world.grippers[pair[0]].object is not None}
+    return {(g, h) for g, h in pairs if np.linalg.norm(graph.constraints[f"{g} grasps {h}"].error(q)) <= tolerance}
+
+
+def goal_states(graph, q_goal: np.ndarray, tolerance: float) -> list[str]:
+    """Grasp states where each goal object rests: placed (no grasp of it), or held only by objects'
+    grippers whose grasps hold at ``q_goal`` (an assembly). Without objects' grippers: the states
+    where every goal object is placed."""
+    world = graph.world
+    goal = set(world.spec.task.goal.objects) & set(world.objects)
+    held = attached_grasps(graph, q_goal, tolerance)
+    attached = {world.handles[h].object for _, h in held}
+    out = []
+    for state in graph.states.values():
+        if state.is_waypoint:
+            continue
+        grasps_of = {o: [p for p in state.grasps if world.handles[p[1]].object == o] for o in goal}
+        if all((o in state.placed and o not in attached) if not grasps_of[o]
+               else all(p in held for p in grasps_of[o]) for o in goal):
+            out.append(state.name)
     return out
 
 
@@ -228,7 +286,7 @@ class GraphBuilder:
 
     def build(self) -> ConstraintGraph:
         allowed = allowed_pairs(self.world)
-        assignments = grasp_assignments(self.names.grippers, self.names.handles, allowed)
+        assignments = state_assignments(self.world, allowed)
         states: dict[str, State] = {}
         for grasps in assignments:
             placed = self._placed(grasps)
@@ -261,7 +319,9 @@ class GraphBuilder:
                     if h in used or (g, h) not in allowed:
                         continue
                     after_grasps = tuple(sorted(state.grasps + ((g, h),), key=lambda p: gripper_order[p[0]]))
-                    after = states[self.names.state(after_grasps)]
+                    after = states.get(self.names.state(after_grasps))
+                    if after is None:  # refused by the state rules
+                        continue
                     obj = self.object_of[h]
                     forward = f"{g} > {h} | {state.abbrev}"
                     backward = f"{g} < {h} | {after.abbrev}"

@@ -294,13 +294,29 @@ class SphereBounds:
         return float(np.max(np.linalg.norm(perp, axis=1) + self.sphere_radius[spheres]))
 
     def _object_radii(self) -> dict[str, float]:
-        """Per graspable object, its bounding radius about any of its handles."""
+        """Per graspable object, its bounding radius about any of its handles.
+
+        An object an object's gripper (a magnet on object ``p``) can hold moves with the robot
+        gripper that carries ``p``: its origin is then at most ``d(p) + |gripper| + |handle|``
+        from that gripper, ``d(p)`` being ``p``'s own such distance (one pass per object covers
+        every chain, chains being acyclic)."""
+        world = self.world
+        norm = {name: float(np.linalg.norm(self.model.frames[info.frame_id].placement.translation))
+                for name, info in list(world.handles.items()) + list(world.grippers.items())}
+        origin: dict[str, float] = {}
+        for handle in world.handles.values():
+            origin[handle.object] = max(origin.get(handle.object, 0.0), norm[handle.name])
+        magnets = [g for g in world.grippers.values() if g.object is not None]
+        for _ in range(len(magnets) and len(world.objects)):
+            for gripper in magnets:
+                for handle in world.handles.values():
+                    if handle.object != gripper.object:
+                        via = origin.get(gripper.object, 0.0) + norm[gripper.name] + norm[handle.name]
+                        origin[handle.object] = max(origin[handle.object], via)
         radii: dict[str, float] = {}
-        for handle in self.world.handles.values():
-            info = self.world.objects[handle.object]
-            offset = float(np.linalg.norm(self.model.frames[handle.frame_id].placement.translation))
-            reach = max((self.geom_radius[g] for g in info.geometries), default=0.0)
-            radii[handle.object] = max(radii.get(handle.object, 0.0), offset + reach)
+        for name, distance in origin.items():
+            reach = max((self.geom_radius[g] for g in world.objects[name].geometries), default=0.0)
+            radii[name] = distance + reach
         return radii
 
     def _body(self, g: int, grasped: dict[str, str], object_joint: dict[int, str],

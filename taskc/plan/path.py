@@ -36,9 +36,14 @@ from taskc.world import World
 
 
 def grasped_objects(world: World, state) -> dict[str, str]:
-    """``{object: gripper}`` of the grasps of a graph state (the first gripper listed wins for an
-    object)."""
-    out: dict[str, str] = {}
+    """``{object: robot gripper}`` of the grasps of a graph state (the first gripper listed wins for
+    an object).
+
+    An object held by an object's gripper (a magnet) moves with whatever carries that object:
+    it maps to the robot gripper holding the carrier (through a chain of such grasps), and is
+    left out, like the carrier, when the carrier rests in placement.
+    """
+    direct: dict[str, str] = {}
     grasps = getattr(state, "grasps", None) or ()
     if isinstance(grasps, dict):
         grasps = list(grasps.items())
@@ -48,7 +53,16 @@ def grasped_objects(world: World, state) -> dict[str, str]:
         else:
             gripper, handle = grasp.gripper, grasp.handle
         obj = world.handles[handle].object
-        out.setdefault(obj, gripper)
+        direct.setdefault(obj, gripper)
+    out: dict[str, str] = {}
+    for obj, gripper in direct.items():
+        seen = {obj}
+        while gripper is not None and world.grippers[gripper].object is not None:
+            carrier = world.grippers[gripper].object
+            gripper = None if carrier in seen else direct.get(carrier)
+            seen.add(carrier)
+        if gripper is not None:
+            out[obj] = gripper
     return dict(sorted(out.items()))
 
 

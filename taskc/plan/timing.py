@@ -10,9 +10,12 @@ the collision-checked path. The trajectory is C1 (continuous velocity,
 piecewise-constant acceleration); every piece starts and ends at rest.
 
 For projected pieces (the robot's joints also bend to keep a constraint, e.g.
-a vertical lift), ``dq/ds`` is taken from the dense projected points; the
+a vertical lift, or a whole-body motion), ``dq/ds`` is taken from the dense
+projected points, ``s`` from the time each step needs at the velocity limits
+(:func:`time_parameter`), and the law is TOPP-RA's along them
+(:mod:`taskc.plan.dense_timing`: it slows down only where the points need it); the
 sampled velocities and accelerations are then measured and the piece is slowed
-down (``s`` rescaled) until every limit holds on the samples.
+down (time stretched uniformly) until every limit holds on the samples.
 
 Limits: ``model.velocityLimit * robots[].velocity_scale`` and
 ``robots[].acceleration_limit`` on the robots' active joints; objects have none.
@@ -29,6 +32,7 @@ import pinocchio as pin
 
 from taskc.errors import PlanningError
 from taskc.graph.tolerances import exceeds, satisfied
+from taskc.plan.dense_timing import dense_law
 from taskc.world import World
 
 
@@ -122,6 +126,31 @@ def rest_to_rest_duration(world: World, leaf, qs: list[np.ndarray], ss: list[flo
     return time_piece(world, leaf, qs, ss, vmax, amax).duration
 
 
+def time_parameter(model, qs, ss, vmax: np.ndarray) -> np.ndarray:
+    """The parameter ``s`` in [0, 1] a piece of dense points ``qs`` is timed along.
+
+    The planner's ``ss`` is the parameter of the straight line the points were projected from:
+    where the projection lags and then catches up (a whole-body leaf's last point, reached in
+    a step thousands of times longer than the parameter's), ``dq/ds`` peaks there and the
+    trapezoid of the whole piece slows down to it. Instead, each step ``k`` gets the time its
+    slowest coordinate needs at its velocity limit, ``max_i |dq_ik| / vmax_i`` (the limited
+    coordinates, Pinocchio's ``difference``), normalized to 1, so that ``|dq_i/ds| <= vmax_i S``
+    on every chord (``S`` the sum). A straight piece (two points), or one whose limited
+    coordinates do not move, keeps ``ss``.
+    """
+    ss = np.asarray(ss, dtype=float)
+    limited = np.isfinite(vmax)
+    if len(qs) <= 2 or not limited.any():
+        return ss
+    steps = np.array([np.max(np.abs(pin.difference(model, qs[k], qs[k + 1])[limited]) / vmax[limited])
+                      for k in range(len(qs) - 1)])
+    if steps.sum() <= 0.0:
+        return ss
+    out = np.concatenate([[0.0], np.cumsum(steps) / steps.sum()])
+    out[-1] = 1.0
+    return out
+
+
 def _peak_rates(model, qs, ss, vmax, amax, tangents=None) -> tuple[float, float]:
     """``s_dot_max = min_i vmax_i / max|dq_i/ds|`` and ``s_ddot_max`` likewise (1, 1 when no
     limited coordinate moves)."""
@@ -135,17 +164,20 @@ def _peak_rates(model, qs, ss, vmax, amax, tangents=None) -> tuple[float, float]
 
 def time_piece(world: World, leaf, qs: list[np.ndarray], ss: list[float], vmax: np.ndarray,
                amax: np.ndarray, max_dt: float = 0.01) -> TimedPiece:
-    """Time one piece (dense points ``qs`` at parameters ``ss`` on ``leaf``) rest to rest."""
+    """Time one piece (dense points ``qs`` at parameters ``ss`` on ``leaf``) rest to rest: a
+    straight piece by its trapezoid, a piece of dense points by the TOPP-RA law along them
+    (:mod:`taskc.plan.dense_timing`; the trapezoid if TOPP-RA fails)."""
     model = world.model
-    ss = np.asarray(ss, dtype=float)
+    ss = time_parameter(model, qs, ss, vmax)
     if len(qs) < 2 or ss[-1] <= 0:
         q = np.array(qs[0])
         return TimedPiece(np.array([0.0]), q[None, :], np.zeros((1, model.nv)), 0.0)
     tangents = _tangents(model, qs, ss)
     V, A = _peak_rates(model, qs, ss, vmax, amax, tangents)
+    law = dense_law(ss, tangents, vmax, amax) if len(qs) > 2 else None
     scale = 1.0
     for attempt in range(MAX_SLOWDOWNS):
-        profile = Profile(V / scale, A / scale ** 2)
+        profile = Profile(V / scale, A / scale ** 2) if law is None else law.stretched(scale)
         piece = _sample(world, leaf, qs, ss, tangents, profile, max_dt)
         ratio = _limit_ratio(piece, vmax, amax, model)
         if ratio <= 1.0 + 1e-9:

@@ -14,10 +14,10 @@ projection are *free* (their shape may change); free motions and transports (kin
 ``other``/``loop``) *turn*, approaches, retreats, lifts and puts keep their direction. ``d``
 is the direction of the neighbour that keeps it, or the bisector ``(u_in + u_out)/|.|`` when
 both or neither of two free neighbours turn. Each free piece ``a -> b`` (length ``L``, unit
-``u``) is then replaced, for the first blend radius tried (``BLEND_RADII``), by one cubic
+``u``) is then replaced, for the blend radius ``inf`` (``BLEND_RADII``), by one cubic
 Bezier over its whole length, control points ``a, a + LEG L t_a, b - LEG L t_b, b`` (``t_a``,
 ``t_b`` the knot tangents, ``u`` at a chain end), the turn spread over the piece; for the
-next radii ``r`` by the straight line with its ends within ``min(r, BLEND_SHARE L)`` of a knot
+other radii ``r`` by the straight line with its ends within ``min(r, BLEND_SHARE L)`` of a knot
 replaced by Bezier blends from ``E = K -/+ r u`` (tangent ``u``) to ``K`` (tangent ``d``),
 control points ``E, E + r u / 2, K - r d / 2, K``. A projected piece (lift/put with a guide,
 closed chains) keeps its points. A knot where neither side is free, or where two free pieces
@@ -36,8 +36,9 @@ accelerations ``/k^2``) until they hold.
 
 Validity: the timed samples (the polyline ``taskc check`` verifies) of each segment are
 certified collision-free by the planner's continuous validator on the segment's leaf, within
-joint limits and on the leaf; a chain that fails is retried with the next blend radius, then
-left to :func:`~taskc.plan.timing.time_piece` (rest to rest per piece).
+joint limits and on the leaf. Every blend radius is parameterized; they are tried in the order of
+their TOPP-RA durations (the fastest first), and a chain none of them gives a valid trajectory
+is left to :func:`~taskc.plan.timing.time_piece` (rest to rest per piece).
 """
 
 from __future__ import annotations
@@ -49,6 +50,7 @@ import numpy as np
 import pinocchio as pin
 
 from taskc.errors import PlanningError
+from taskc.plan.dense_timing import ConstAccelLaw
 from taskc.plan.timing import _on_leaf, consistency_ratios
 
 #: Kinds of segment after which / before which the robot must be at rest.
@@ -226,27 +228,6 @@ def chain_points(chain: list[ChainPiece], coords, radius: float):
     return xs, ends
 
 
-@dataclass
-class _Parameterization:
-    """``s(t)`` of TOPP-RA's output: gridpoints ``ss``, speeds ``sd`` there, constant ``s_ddot``
-    between them (``ParametrizeConstAccel``'s law), gridpoint times ``ts``."""
-
-    ss: np.ndarray
-    sd: np.ndarray
-
-    def __post_init__(self):
-        ds = np.diff(self.ss)
-        self.us = (self.sd[1:] ** 2 - self.sd[:-1] ** 2) / (2.0 * ds)
-        self.ts = np.concatenate([[0.0], np.cumsum(2.0 * ds / (self.sd[:-1] + self.sd[1:]))])
-
-    def at(self, t: float) -> tuple[float, float]:
-        """(s, s_dot) at time ``t``."""
-        i = int(np.clip(np.searchsorted(self.ts, t, side="right") - 1, 0, len(self.us) - 1))
-        dt = t - self.ts[i]
-        s = self.ss[i] + self.sd[i] * dt + 0.5 * self.us[i] * dt * dt
-        return float(np.clip(s, self.ss[i], self.ss[i + 1])), float(max(self.sd[i] + self.us[i] * dt, 0.0))
-
-
 def _parameterize(xs: list[np.ndarray], knots: list[int], vmax, amax):
     """Spline through ``xs`` (chord-length ``s``) and its TOPP-RA parameterization, rest to rest;
     returns (spline, parameterization, s of each knot) or None when TOPP-RA fails."""
@@ -274,7 +255,7 @@ def _parameterize(xs: list[np.ndarray], knots: list[int], vmax, amax):
     sd = np.maximum(np.asarray(data.sd_vec, dtype=float), 0.0)
     if np.any(sd[:-1] + sd[1:] <= 0.0):
         return None
-    return spline, _Parameterization(grid, sd), [float(s[index[k]]) for k in knots]
+    return spline, ConstAccelLaw(grid, sd), [float(s[index[k]]) for k in knots]
 
 
 def _piece_times(start: float, end: float, max_dt: float) -> np.ndarray:
@@ -284,7 +265,7 @@ def _piece_times(start: float, end: float, max_dt: float) -> np.ndarray:
     return times
 
 
-def _sample(world, chain, coords, spline, law: _Parameterization, knot_s, scale: float, max_dt: float):
+def _sample(world, chain, coords, spline, law: ConstAccelLaw, knot_s, scale: float, max_dt: float):
     """Timed samples of every piece of ``chain`` (times from the chain's start, stretched by
     ``scale``): a list of (times, qs, vs) per piece, knots shared by neighbouring pieces."""
     model = world.model
@@ -364,12 +345,13 @@ def time_chain(world, chain: list[ChainPiece], coords: RobotCoordinates, vmax, a
     """Time ``chain`` as one trajectory (module docstring); returns, per piece, (times from the
     piece's start, qs, vs), or None when no blend radius gives a valid trajectory."""
     v_index = coords.v_index
-    for radius in BLEND_RADII:
+    candidates = []  # every blend radius's TOPP-RA law, tried fastest first
+    for order, radius in enumerate(BLEND_RADII):
         xs, ends = chain_points(chain, coords, radius)
         found = _parameterize(xs, ends, LIMIT_MARGIN * vmax[v_index], LIMIT_MARGIN * amax[v_index])
-        if found is None:
-            continue
-        spline, law, knot_s = found
+        if found is not None:
+            candidates.append((found[1].duration, order, found))
+    for _, _, (spline, law, knot_s) in sorted(candidates, key=lambda c: c[:2]):
         scale = 1.0
         try:
             for _ in range(4):

@@ -23,6 +23,7 @@ from taskc.spec.polygons import polygon_problem
 from taskc.spec.reach import chain_reach
 from taskc.spec.report import Report, resolve_reported
 from taskc.spec.resolve import mesh_package_dirs, resolve_urdf_mesh
+from taskc.spec.rule_checks import check_object_grippers, check_state_rules
 from taskc.spec.rules import grasp_decisions, gripper_names, handle_names
 from taskc.spec.suggest import did_you_mean
 from taskc.spec.urdf_info import UrdfInfo, UrdfParseError, read_urdf
@@ -52,6 +53,8 @@ def crosscheck(spec: Spec, base_dir: Path, source_map: SourceMap, file: str) -> 
         check_reach(spec, urdfs, decisions, report)
     check_tags(spec, report)
     check_transition_weights(spec, report)
+    check_object_grippers(spec, report)
+    check_state_rules(spec, report)
     return sorted(report.issues, key=lambda i: (i.line or 0, i.column or 0))
 
 

@@ -161,6 +161,19 @@ class Gripper(StrictModel):
     tags: list[Tag] = Field(default_factory=list, description="Fiducials on the gripper (poses in the gripper frame).")
 
 
+class ObjectGripper(StrictModel):
+    """A gripper on an object (HPP's magnet on a construction-set part): a frame of the object,
+    in its root link's frame, that a handle of another object can coincide with (an assembly).
+
+    It has no actuator: the robots make its grasps by bringing the two objects together, and
+    the grasp holds for as long as the graph's state says. It cannot grasp its own object.
+    """
+
+    name: Name
+    pose: Pose = Field(default_factory=Pose, description="Gripper frame in the object frame.")
+    clearance: float = Field(default=0.05, ge=0, description="Pregrasp distance contributed by the gripper (m).")
+
+
 class Intrinsics(StrictModel):
     width: int = Field(gt=0)
     height: int = Field(gt=0)
@@ -326,6 +339,8 @@ class Object(StrictModel):
         default=None, description="Contact friction (default: lateral 1.0, spinning 0.001, rolling 0 for a shape; "
                                   "the URDF's own for a URDF).")
     handles: list[Handle] = Field(default_factory=list)
+    grippers: list[ObjectGripper] = Field(
+        default_factory=list, description="Grippers on the object (magnets): other objects' handles they can hold.")
     contact_surfaces: list[ContactSurface] = Field(default_factory=list)
     tags: list[Tag] = Field(default_factory=list)
 
@@ -439,6 +454,29 @@ class GraspRule(StrictModel):
     allow: bool = True
 
 
+class StateRule(StrictModel):
+    """Which whole grasp states the graph has (HPP's ``Rule(grippers, handles, link)``).
+
+    ``grippers`` and ``handles`` are paired lists of full regexes (``re.fullmatch``) over
+    scoped names: each gripper takes the handle pattern paired with the first gripper
+    pattern that matches it. A rule applies to a grasp state when every gripper it matches
+    holds a handle its pattern matches, ``""`` matching a gripper that holds nothing. The
+    first rule that applies decides (``allow``, HPP's ``link``); once there are state rules,
+    a state none applies to is not built (HPP's default). Grasp rules still decide pairs.
+    """
+
+    grippers: list[str] = Field(min_length=1)
+    handles: list[str] = Field(min_length=1)
+    allow: bool = True
+
+    @model_validator(mode="after")
+    def _paired(self):
+        if len(self.grippers) != len(self.handles):
+            raise ValueError(f"`grippers` has {len(self.grippers)} patterns and `handles` {len(self.handles)}: "
+                             "they are paired, give one handle pattern per gripper pattern")
+        return self
+
+
 # --------------------------------------------------------------------------- settings
 
 
@@ -499,5 +537,7 @@ class Spec(StrictModel):
     environment: Environment = Field(default_factory=Environment)
     task: Task
     grasp_rules: list[GraspRule] = Field(default_factory=list)
+    state_rules: list[StateRule] = Field(
+        default_factory=list, description="Which whole grasp states the graph has (first applying rule decides).")
     planner: PlannerSettings = Field(default_factory=PlannerSettings)
     controller: ControllerSettings = Field(default_factory=ControllerSettings)

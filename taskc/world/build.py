@@ -291,6 +291,8 @@ class _Assembler:
             body = f"{obj.name}/base_link"
             for handle in obj.handles:
                 self.add_frame(f"{obj.name}/{handle.name}", body, se3_from_pose(handle.pose))
+            for gripper in obj.grippers:
+                self.add_frame(f"{obj.name}/{gripper.name}", body, se3_from_pose(gripper.pose))
             for tag in obj.tags:
                 self.add_frame(f"{obj.name}/tag{tag.id}", body, se3_from_pose(tag.pose))
             for surface in obj.contact_surfaces:

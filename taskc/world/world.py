@@ -44,11 +44,12 @@ BASE_VELOCITY = (0.2, 0.5)
 
 @dataclass(frozen=True)
 class GripperInfo:
-    name: str  # "<robot>/<gripper>"
-    robot: str
+    name: str  # "<robot>/<gripper>", or "<object>/<gripper>" for an object's (a magnet)
+    robot: str  # "" for an object's gripper
     frame_id: int
     clearance: float
     body_geometries: tuple[int, ...]  # collision geometry indices of the gripper's own bodies
+    object: str | None = None  # the object an object's gripper sits on
 
 
 @dataclass(frozen=True)
@@ -336,6 +337,9 @@ def build_world(source: SpecDocument | str | Path) -> World:
         collision.addCollisionPair(pin.CollisionPair(a, b))
     grippers, robot_q, robot_joint_names, locked_q = _robot_parts(spec, model, collision)
     handles, objects = _object_parts(spec, model, collision)
+    grippers.update({f"{o.name}/{g.name}": GripperInfo(f"{o.name}/{g.name}", "", model.getFrameId(f"{o.name}/{g.name}"),
+                                                       g.clearance, (), o.name)
+                     for o in spec.objects for g in o.grippers})  # after the robots': their indices stay
     bases, feet = _legged_parts(document, model, collision)
     lower, upper = _sampling_bounds(spec, model, objects)
     return World(

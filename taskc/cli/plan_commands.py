@@ -89,15 +89,24 @@ def check(
         if json_output:
             violations, info = check_plan(plan_file, fine_step)
         else:
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
 
             with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                          TimeElapsedColumn(), console=err_console, transient=True) as bar:
-                task = bar.add_task("loading the spec", total=None)
+                          TextColumn("samples"), TimeElapsedColumn(), TimeRemainingColumn(),
+                          console=err_console, transient=True) as bar:
+                task = bar.add_task("building the world and graph from the spec", total=None)
 
                 def progress(done, total, segment):
                     bar.update(task, completed=done, total=total,
-                               description=f"checking segments ({segment.kind} done)")
+                               description=f"checking: segment {segment.index + 1} "
+                                           f"({segment.kind}) done")
 
                 violations, info = check_plan(plan_file, fine_step, progress)
         if json_output:
@@ -108,7 +117,9 @@ def check(
                 err_console.print("  " + v.format(), highlight=False, markup=False)
         else:
             console.print(f"ok: {info['segments']} segments, {info['samples']} samples, "
-                          f"{info['collision_checks']} collision checks at {info['fine_step']:g}", highlight=False)
+                          f"{info['collision_checks']} collision checks at {info['fine_step']:g} "
+                          f"({info['pair_bounds']} pair bounds over {info['pairs']} pairs)",
+                          highlight=False)
         if violations:
             raise typer.Exit(1)
 

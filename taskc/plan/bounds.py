@@ -276,6 +276,62 @@ class SphereBounds:
             out[self._start_pair] = np.minimum.reduceat(np.concatenate(parts), self._starts)
         return out
 
+    def lower_bounds_of(self, q: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+        """:meth:`lower_bounds` of ``pairs`` alone (aligned with ``pairs``): the same entries and
+        formulas, evaluated for those pairs only (the plan checker re-bounds the few pairs whose
+        earlier bound no longer covers the motion, out of thousands)."""
+        begin, count, solid_entry, solid_sphere = self._subset_layout()
+        pairs = np.asarray(pairs, dtype=int)
+        counts = count.take(pairs)
+        has = counts > 0
+        with_entries, counts = pairs[has], counts[has]
+        out = np.full(len(pairs), -np.inf)
+        if not len(with_entries):
+            return out
+        first = np.r_[0, np.cumsum(counts)[:-1]]
+        entries = np.repeat(begin.take(with_entries) - first, counts) + np.arange(int(counts.sum()))
+        H = self._joint_placements(q)
+        C = (H[:, :3, :].reshape(-1, 4) @ self._c_h.T).take(self._centre_flat)  # (3, spheres)
+        values = np.empty(len(entries))
+        n_ss = len(self.ss_a)
+        sphere_sphere = entries < n_ss
+        if sphere_sphere.any():
+            e = entries[sphere_sphere]
+            diff = C.take(self.ss_a.take(e), axis=1) - C.take(self.ss_b.take(e), axis=1)
+            distance = np.sqrt(np.einsum("ie,ie->e", diff, diff))
+            values[sphere_sphere] = distance - self.ss_sum_r.take(e)
+        if not sphere_sphere.all():
+            i = entries[~sphere_sphere] - n_ss
+            solids = solid_entry.take(i)
+            S = H.take(self._solid_slot.take(solids), axis=0) \
+                @ self._solid_placement.take(solids, axis=0)
+            offset = C.take(solid_sphere.take(i), axis=1) - S[:, :3, 3].T  # (3, entries), world
+            p = np.abs(np.einsum("eji,je->ie", S[:, :3, :3], offset))  # in each solid's frame
+            p[0] = np.where(self._is_cyl.take(i), np.sqrt(p[0] ** 2 + p[1] ** 2), p[0])
+            excess = np.maximum(p - self._solid_half.take(i, axis=1), 0.0)
+            distance = np.sqrt(np.einsum("ie,ie->e", excess, excess))
+            values[~sphere_sphere] = distance - self._solid_r.take(i)
+        out[has] = np.minimum.reduceat(values, first)
+        return out
+
+    def _subset_layout(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Per pair, its first entry and entry count in :meth:`lower_bounds`' concatenated entries
+        (sphere-sphere, then sphere-solid); per sphere-solid entry, its solid and its sphere."""
+        if getattr(self, "_subset", None) is None:
+            begin = np.zeros(self.n_pairs, dtype=int)
+            count = np.zeros(self.n_pairs, dtype=int)
+            if len(self._starts):
+                ends = np.r_[self._starts[1:], len(self.ss_a) + len(self._solid_r)]
+                begin[self._start_pair] = self._starts
+                count[self._start_pair] = ends - self._starts
+            solids = sorted(set(self.sb_g.tolist()) | set(self.sc_g.tolist()))
+            index = {g: i for i, g in enumerate(solids)}
+            solid_entry = np.array([index[g] for g in self.sb_g.tolist() + self.sc_g.tolist()],
+                                   dtype=int)
+            solid_sphere = np.r_[self.sb_s, self.sc_s].astype(int)
+            self._subset = (begin, count, solid_entry, solid_sphere)
+        return self._subset
+
     # ---------------------------------------------------------------- motion
 
     def _axis_radius(self, g: int, j: int) -> float:

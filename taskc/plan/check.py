@@ -45,7 +45,10 @@ import pinocchio as pin
 from taskc.graph.balance import balance_violations
 from taskc.graph.tolerances import exceeds, satisfied
 from taskc.plan.artifact import Plan, PlanSegment, read_plan, resolve_spec
+from taskc.plan.check_collisions import CollisionSweep, differences
+from taskc.plan.check_leaf import LeafSamples
 from taskc.plan.timing import CONSISTENCY_FLOOR, CONSISTENCY_SHARE
+from taskc.plan.validation import grasp_key
 
 
 @dataclass
@@ -68,7 +71,8 @@ class Violation:
 class PlanChecker:
     def __init__(self, world, graph, plan: Plan, fine_step: float | None = None, max_violations: int = 50,
                  progress=None):
-        """``progress(done, total, segment)`` is called after each segment (for a progress bar)."""
+        """``progress(done, total, segment)`` is called after each segment with the samples checked
+        so far and in all (for a progress bar)."""
         from taskc.plan.context import PlanningContext
         from taskc.plan.path import Leaf, grasped_objects
         from taskc.plan.timing import joint_limits
@@ -80,6 +84,9 @@ class PlanChecker:
         self.fine_step = fine_step or settings.validation_step / 2
         self.context = PlanningContext(world)
         self.validator = PathValidator(self.context, self.fine_step)
+        self.sweep = CollisionSweep(self.validator, self.threshold)
+        #: pair bounds evaluated, and configurations at which pairs were bounded or tested
+        self.pair_bounds = self.collision_checks = 0
         self.vmax, self.amax = joint_limits(world)
         self.violations: list[Violation] = []
         self.max_violations = max_violations
@@ -101,11 +108,13 @@ class PlanChecker:
             self.add("layout", None, None, "configuration layout differs from the spec's world")
             return self.violations
         previous_end = None
-        for done, segment in enumerate(plan.segments, 1):
+        total, done = sum(len(segment.q) for segment in plan.segments), 0
+        for segment in plan.segments:
             self._segment(segment, previous_end)
             previous_end = (segment.q[-1], segment.t_end, segment.target_state)
+            done += len(segment.q)
             if self.progress is not None:
-                self.progress(done, len(plan.segments), segment)
+                self.progress(done, total, segment)
         self._ends()
         return self.violations
 
@@ -127,39 +136,31 @@ class PlanChecker:
         grasped = self._grasped(self.world, self.graph.states[transition.containing_state])
         constraints = transition.constraints_with_rhs(transition.leaf_of(qs[0]))
         leaf = self._Leaf(self.context, transition, qs[0], grasped, self.threshold, constraints=constraints)
-        for k in range(len(qs)):
-            self._sample(index, name, leaf, grasped, float(times[k]), qs[k], segment.v[k])
-        for k in range(len(qs) - 1):
-            self._interval(index, segment, k)
-        self._collisions(segment, leaf, grasped)
+        samples = LeafSamples(self.world, self.context.data, constraints, qs[0], grasped)
+        drifted = frozenset(k for k in range(len(qs)) if not self._sample(
+            index, name, samples, grasped, float(times[k]), qs[k]))
+        dq = differences(self.world.model, qs)
+        self._limits(segment, dq)
+        self._collisions(segment, leaf, grasped, dq, drifted)
 
-    def _collisions(self, segment: PlanSegment, leaf, grasped: dict[str, str]) -> None:
-        """Every sample against every pair; between samples, the pairs the leaf can change.
-
-        At each sample, distance lower bounds of every pair (None: a pair collides). Between
-        two samples, a pair whose bodies move relative to each other by less than the sum of
-        its two bounds is free all along (continuously); each other pair is tested with coal
-        at points at most ``fine_step`` apart (:meth:`_check_between`).
-        """
+    def _collisions(self, segment: PlanSegment, leaf, grasped: dict[str, str], dq: np.ndarray,
+                    drifted: frozenset[int]) -> None:
+        """Every sample and the motion between samples, with the pairs' bounds carried along the
+        samples (:class:`~taskc.plan.check_collisions.CollisionSweep`); where bounds leave an
+        interval uncovered, coal at points at most ``fine_step`` apart (:meth:`_check_between`)."""
         validator, index, times, qs = self.validator, segment.index, segment.times, segment.q
-        every = np.arange(len(validator.cm.collisionPairs))
+        names, pairs = validator.cm.geometryObjects, validator.cm.collisionPairs
         validator.use_leaf(grasped)
-        active = validator.active_pairs()
-        bounds = []
-        for k in range(len(qs)):
-            lb = validator.pair_lower_bounds(qs[k], every)
-            if lb is None:
-                pairs = ", ".join(f"{a} / {b}" for a, b in validator.colliding_pairs(qs[k]))
-                self.add("collision", index, float(times[k]), f"in collision: {pairs}")
-            bounds.append(None if lb is None else lb.take(active))
-        for k in range(len(qs) - 1):
-            if bounds[k] is None or bounds[k + 1] is None:
-                uncertified = active.tolist()
-            else:
-                motion = validator.relative_motion(qs[k], qs[k + 1], active)
-                uncertified = active[bounds[k] + bounds[k + 1] < motion].tolist()
-            if uncertified:
-                self._check_between(leaf, qs[k], qs[k + 1], uncertified, index, float(times[k]))
+        result = self.sweep.run(qs, dq, validator.active_pairs(), grasp_key(grasped), drifted)
+        self.pair_bounds += result.pair_bounds
+        self.collision_checks += result.configurations
+        for k in sorted(result.collisions):
+            hit = ", ".join(f"{names[pairs[p].first].name} / {names[pairs[p].second].name}"
+                            for p in sorted(set(result.collisions[k])))
+            self.add("collision", index, float(times[k]), f"in collision: {hit}")
+        for k in sorted(result.between):
+            pairs_k = sorted(set(result.between[k]))
+            self._check_between(leaf, qs[k], qs[k + 1], pairs_k, index, float(times[k]))
         validator.use_leaf(None)
 
     def _junction(self, index: int, transition, t0: float, q0: np.ndarray, previous_end) -> None:
@@ -176,58 +177,95 @@ class PlanChecker:
                 self.add("junction", index, t0, f"junction not in state `{s}` (error "
                          f"{exceeds(residual, self.threshold)})")
 
-    def _sample(self, index, name, leaf, grasped, t: float, q: np.ndarray, v: np.ndarray) -> None:
-        """One sample: on the leaf, objects where the leaf keeps them, within position and velocity limits."""
-        world = self.world
+    def _sample(self, index, name, samples: LeafSamples, grasped, t: float, q: np.ndarray) -> bool:
+        """One sample: on the leaf, objects where the leaf keeps them, balanced. False when an
+        object drifted off the leaf."""
         self.samples += 1
-        residual = leaf.residual(q)
+        residual, drifts = samples.evaluate(q)
         if not satisfied(residual, self.threshold):
             self.add("constraint", index, t, f"constraints of `{name}` violated (error "
                      f"{exceeds(residual, self.threshold)})")
-        for obj, drift in leaf.drifts(q).items():  # pose in the gripper (grasped) or world, vs at q0
+        on_leaf = True
+        for obj, drift in drifts.items():  # pose in the gripper (grasped) or world, vs at q0
             if not satisfied(drift, self.threshold):
+                on_leaf = False
                 what = f"moved in its gripper `{grasped[obj]}`" if obj in grasped else "moved while not grasped"
                 self.add("leaf", index, t, f"object `{obj}` {what} by {exceeds(drift, self.threshold)}")
-        if not world.within_limits(q, 1e-9):
-            self.add("joint-limit", index, t, "configuration outside the joint limits")
         for message in balance_violations(self.graph, q):  # legged robots: CoM over the support polygon
             self.add("balance", index, t, message)
-        over = np.abs(v) > self.vmax * (1 + 1e-6) + 1e-9
-        if over.any():
-            i = int(np.flatnonzero(over)[0])
-            self.add("velocity", index, t, f"{self.plan.v_names[i]}: |v| {abs(v[i]):.4g} > {self.vmax[i]:.4g}")
+        return on_leaf
 
-    def _interval(self, index: int, segment: PlanSegment, k: int) -> None:
-        """From sample ``k`` to ``k + 1``: acceleration within limits, velocities consistent with positions."""
-        times, qs, vs = segment.times, segment.q, segment.v
-        limited = np.isfinite(self.amax)
-        dt = times[k + 1] - times[k]
-        acc = (vs[k + 1] - vs[k]) / dt
-        over = np.abs(acc) > self.amax * (1 + 1e-3) + 1e-6
-        if over.any():
-            i = int(np.flatnonzero(over)[0])
+    def _limits(self, segment: PlanSegment, dq: np.ndarray) -> None:
+        """Every sample within position and velocity limits; from each sample to the next,
+        accelerations within limits and velocities consistent with positions (``dq``: the
+        successive differences of the samples)."""
+        model, index, times = self.world.model, segment.index, segment.times
+        qs, vs = segment.q, segment.v
+        limited_q = self.world.limited
+        low = model.lowerPositionLimit[limited_q] - 1e-9
+        high = model.upperPositionLimit[limited_q] + 1e-9
+        outside = np.any((qs[:, limited_q] < low) | (qs[:, limited_q] > high), axis=1)
+        for k in np.flatnonzero(outside).tolist():
+            self.add("joint-limit", index, float(times[k]),
+                     "configuration outside the joint limits")
+        for k, i in self._first_over(np.abs(vs), self.vmax * (1 + 1e-6) + 1e-9):
+            self.add("velocity", index, float(times[k]),
+                     f"{self.plan.v_names[i]}: |v| {abs(vs[k, i]):.4g} > {self.vmax[i]:.4g}")
+        if len(qs) < 2:
+            return
+        dt = np.diff(times)[:, None]
+        acc = np.diff(vs, axis=0) / dt
+        for k, i in self._first_over(np.abs(acc), self.amax * (1 + 1e-3) + 1e-6):
             self.add("acceleration", index, float(times[k]), f"{self.plan.v_names[i]}: "
-                     f"|a| {abs(acc[i]):.4g} > {self.amax[i]:.4g}")
-        mean = pin.difference(self.world.model, qs[k], qs[k + 1]) / dt
-        expected = 0.5 * (vs[k] + vs[k + 1])
-        mismatch = np.abs(mean - expected)[limited]
+                     f"|a| {abs(acc[k, i]):.4g} > {self.amax[i]:.4g}")
+        limited = np.isfinite(self.amax)
+        mismatch = np.abs(dq / dt - 0.5 * (vs[:-1] + vs[1:]))[:, limited]
         tolerance = CONSISTENCY_SHARE * self.vmax[limited] + CONSISTENCY_FLOOR
-        if np.any(mismatch > tolerance):
+        for k in np.flatnonzero(np.any(mismatch > tolerance, axis=1)).tolist():
             self.add("velocity", index, float(times[k]), "velocities inconsistent with positions "
-                     f"(mismatch {float(mismatch.max()):.3g} rad/s)")
+                     f"(mismatch {float(mismatch[k].max()):.3g} rad/s)")
+
+    @staticmethod
+    def _first_over(values: np.ndarray, limit: np.ndarray) -> list[tuple[int, int]]:
+        """(row, first column over ``limit``) of each row of ``values`` with a value over it."""
+        over = values > limit
+        rows = np.flatnonzero(over.any(axis=1))
+        return [(int(k), int(np.flatnonzero(over[k])[0])) for k in rows]
 
     def _check_between(self, leaf, qa, qb, pairs: list[int], index, t) -> None:
-        """coal on ``pairs`` at points at most ``fine_step`` apart strictly between two samples."""
-        distance = self.validator.metric.distance(qa, qb)
+        """coal on ``pairs`` at points at most ``fine_step`` apart strictly between two samples.
+
+        A pair whose bound at a point exceeds its bodies' relative motion to the next points (the
+        interval's relative-motion bound, per point) is proven free there and not tested again
+        until then; a point where no pair needs a test is not computed (unless balance needs it).
+        """
+        validator = self.validator
+        distance = validator.metric.distance(qa, qb)
         n = math.ceil(distance / self.fine_step)
+        per_point = validator.relative_motion(qa, qb, np.asarray(pairs, dtype=int)) / max(n, 1)
+        covered = np.zeros(len(pairs), dtype=int)  # each pair is proven free up to this point
+        legged = bool(self.world.bases)
         for j in range(1, n):
+            due = np.flatnonzero(covered < j)
+            if not len(due) and not legged:
+                continue
             q = leaf.follow(pin.interpolate(self.world.model, qa, qb, j / n))
             for message in balance_violations(self.graph, q):
                 self.add("balance", index, t, f"between samples: {message}")
-            if self.validator.pairs_collide(q, pairs):
-                names = ", ".join(f"{a} / {b}" for a, b in self.validator.last_collision_pairs)
-                self.add("collision", index, t, f"in collision between samples: {names}")
+            if not len(due):
+                continue
+            self.collision_checks += 1
+            tested = [pairs[i] for i in due.tolist()]
+            bounds = validator.coal_bounds(q, tested)
+            hit = [p for p, b in zip(tested, bounds, strict=True) if b is None]
+            if hit:
+                names = self.validator.cm.geometryObjects
+                found = [self.validator.cm.collisionPairs[p] for p in hit]
+                text = ", ".join(f"{names[c.first].name} / {names[c.second].name}" for c in found)
+                self.add("collision", index, t, f"in collision between samples: {text}")
                 return
+            reach = np.array(bounds) / np.maximum(per_point.take(due), 1e-300)
+            covered[due] = j + np.maximum(np.ceil(np.minimum(reach, n)) - 1, 0).astype(int)
 
     # ---------------------------------------------------------------- start and end
 
@@ -296,5 +334,6 @@ def check_plan(path: str | Path, fine_step: float | None = None, progress=None) 
     checker = PlanChecker(world, graph, plan, fine_step, progress=progress)
     violations = checker.run()
     info = {"segments": len(plan.segments), "samples": checker.samples,
-            "collision_checks": checker.validator.checks, "fine_step": checker.fine_step}
+            "collision_checks": checker.collision_checks, "pair_bounds": checker.pair_bounds,
+            "pairs": len(world.collision_model.collisionPairs), "fine_step": checker.fine_step}
     return violations, info

@@ -225,6 +225,20 @@ class PathValidator:
         """coal on ``pairs`` only at ``q``."""
         return self._bounds_few(q, pairs) is None
 
+    def leaf_motion_matrix(self) -> np.ndarray:
+        """(nv, pairs) motion bounds of the current leaf (:meth:`use_leaf`); zero columns for the
+        pairs it keeps rigid."""
+        return self._motion_matrix()
+
+    def coal_bounds(self, q: np.ndarray, pairs: list[int]) -> list[float | None]:
+        """coal's lower bound of each of ``pairs`` at ``q`` (the bound :meth:`path_collision` uses),
+        None for each pair that collides; every pair is evaluated, whatever its activation."""
+        self.checks += 1
+        pin.updateGeometryPlacements(self.model, self.data, self.cm, self.gdata, q)
+        results = self.gdata.collisionResults
+        self.pair_evaluations += len(pairs)
+        return [self._pair_bound(k, results) for k in pairs]
+
     # ---------------------------------------------------------------- continuous (planner)
 
     def _motion_matrix(self) -> np.ndarray:

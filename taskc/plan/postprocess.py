@@ -125,10 +125,8 @@ def _timed_pieces(world, graph, planner, groups, vmax, amax):
     start = time.perf_counter()
     coords = RobotCoordinates(world, planner.context.robot_v_index)
     kinds = [graph.transitions[group[0].transition].kind for group in groups]
-    # chains of several pieces, and a lone piece of many points on a leaf that needs no projection
-    # (a Cartesian transport: one rest-to-rest profile over all its points would be slow)
-    chains = [c for c in split_chains(chain_pieces, kinds, coords)
-              if len(c) > 1 or _lone_curve(chain_pieces[c[0]])] if coords.ok else []
+    # chains of several pieces (a lone piece of dense points is timed along them by time_piece)
+    chains = [c for c in split_chains(chain_pieces, kinds, coords) if len(c) > 1] if coords.ok else []
     timed: list = [None] * len(chain_pieces)
     fallbacks = 0
     for chain in chains:
@@ -146,10 +144,6 @@ def _timed_pieces(world, graph, planner, groups, vmax, amax):
     counts = {"rest_to_rest_duration_s": float(sum(durations)), "chains": len(chains),
               "chains_rest_to_rest": fallbacks}
     return timed, counts, chain_time_s
-
-
-def _lone_curve(piece: ChainPiece) -> bool:
-    return len(piece.qs) > 2 and not piece.leaf.needs_projection
 
 
 def _segments_of(pieces) -> list[list]:

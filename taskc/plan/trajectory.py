@@ -64,8 +64,10 @@ BLEND_RADII = (math.inf, 0.3, 0.1)  # inf: one Bezier over the whole piece
 BLEND_SHARE = 0.45
 #: Leg of the whole-piece Bezier, as a share of the piece length.
 LEG = 1 / 4
-#: Gridpoints of TOPP-RA at most this far apart in ``s`` (rad).
-GRID_STEP = 0.02
+#: Gridpoints of TOPP-RA at most this far apart in ``s`` (rad): its constraints hold at the
+#: gridpoints only; at 0.02 the samples between them overshot the acceleration limit by up to
+#: 23 % and the whole chain had to be slowed down by 11 %.
+GRID_STEP = 0.005
 #: TOPP-RA is given the limits times this (its constraints hold at gridpoints only; the samples
 #: between them then rarely need the chain slowed down).
 LIMIT_MARGIN = 0.99

@@ -1,7 +1,7 @@
 """Trajectory quality of the example plans: executed duration against rest to rest, the extra
 compute, and the independent check of the timed path, per spec and seed.
 
-    python benchmarks/trajectory_bench.py [--seeds 10] [--json OUT]
+    python benchmarks/trajectory_bench.py [--seeds 10] [--specs NAME ...] [--timeout 120] [--json OUT]
 
 Per plan: ``duration_s`` (chains of pieces without a required stop timed as one trajectory),
 ``rest_to_rest_duration_s`` (every piece rest to rest, same limits), the reduction, chains timed
@@ -29,10 +29,10 @@ from taskc.plan.timing import joint_limits
 from taskc.world import build_world
 
 ROOT = Path(__file__).resolve().parent.parent
-EXAMPLES = ("panda_pick_place", "hpp_panda_box", "dual_panda_box_flip")
+EXAMPLES = ("panda_pick_place", "hpp_panda_box", "dual_panda_box_flip", "talos_box_flip")
 
 
-def measure(name: str, seeds: range) -> list[dict]:
+def measure(name: str, seeds: range, timeout_s: float) -> list[dict]:
     import toppra  # noqa: F401  (its import, ~1.5 s, is not a plan's compute)
 
     spec = ROOT / "specs" / f"{name}.yaml"
@@ -42,7 +42,7 @@ def measure(name: str, seeds: range) -> list[dict]:
     rows = []
     vmax, amax = joint_limits(world)
     for seed in seeds:
-        outcome = plan_world(world, graph, spec, out, seed=seed, timeout_s=60.0)
+        outcome = plan_world(world, graph, spec, out, seed=seed, timeout_s=timeout_s)
         if not outcome.success:
             rows.append({"spec": name, "seed": seed, "success": False})
             continue
@@ -54,7 +54,9 @@ def measure(name: str, seeds: range) -> list[dict]:
                      "reduction": 1.0 - m["duration_s"] / m["rest_to_rest_duration_s"],
                      "lower_bound_s": bound, "bound_reduction": 1.0 - bound / m["rest_to_rest_duration_s"],
                      "chains": m["chains"], "chains_rest_to_rest": m["chains_rest_to_rest"],
-                     "segments": len(outcome.plan.segments), "arm_path_length_rad": m["arm_path_length_rad"],
+                     "segments": len(outcome.plan.segments),
+                     "samples": sum(len(segment.times) for segment in outcome.plan.segments),
+                     "arm_path_length_rad": m["arm_path_length_rad"],
                      "tcp_path_length_m": m["tcp_path_length_m"], "objects_m": m["object_path_length_m"],
                      "optimize_time_s": outcome.timing["optimize_time_s"],
                      "chain_timing_time_s": m["chain_timing_time_s"], "check_ok": not violations,
@@ -67,17 +69,19 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--specs", nargs="*", default=list(EXAMPLES))
     parser.add_argument("--json", type=Path)
+    parser.add_argument("--timeout", type=float, default=120.0, help="search wall clock per plan (s)")
     args = parser.parse_args()
     report = {}
     for name in args.specs:
-        rows = measure(name, range(args.seeds))
+        rows = measure(name, range(args.seeds), args.timeout)
         report[name] = rows
         ok = [r for r in rows if r["success"]]
         print(f"\n{name}: {len(ok)}/{len(rows)} planned, {sum(r['check_ok'] for r in ok)} pass taskc check")
-        print("seed  segments  duration s  rest-to-rest s  reduction  bound s (reduction)  chains (r2r)  optimize ms"
-              "  chain timing ms")
+        print("seed  segments  samples  duration s  rest-to-rest s  reduction  bound s (reduction)  chains (r2r)"
+              "  optimize ms  chain timing ms")
         for r in ok:
-            print(f"{r['seed']:4d}  {r['segments']:8d}  {r['duration_s']:10.3f}  {r['rest_to_rest_duration_s']:14.3f}"
+            print(f"{r['seed']:4d}  {r['segments']:8d}  {r['samples']:7d}  {r['duration_s']:10.3f}"
+                  f"  {r['rest_to_rest_duration_s']:14.3f}"
                   f"  {100 * r['reduction']:8.1f}%  {r['lower_bound_s']:7.3f} ({100 * r['bound_reduction']:5.1f}%)"
                   f"  {r['chains']:10d} ({r['chains_rest_to_rest']})"
                   f"  {1e3 * r['optimize_time_s']:11.0f}  {1e3 * r['chain_timing_time_s']:15.0f}")

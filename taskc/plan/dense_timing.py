@@ -10,7 +10,11 @@ neighbouring chords, in ``v`` coordinates). That is the path model here: ``q'(s)
 ``|q'_i s_ddot + q''_i s_dot^2| <= amax_i`` over the limited coordinates, from rest to rest,
 with gridpoints at every point and just before each (where the constraint takes the ending
 interval's ``q''``): with ``s_ddot`` constant between gridpoints, ``s_dot^2`` is linear in
-``s`` there and so is the acceleration, hence bounded by its values at the two ends.
+``s`` there and so is the acceleration, hence bounded by its values at the two ends. The
+positions between two points are their interpolation, moving at ``s_dot c_k`` (``c_k`` the
+interval's chord), while the stored velocity is ``s_dot T(s)``: ``taskc check`` accepts a
+difference up to ``5 % vmax_i + 1e-3``, so ``s_dot`` is also capped per interval where the
+tangents differ from the chord (a kink).
 
 One trapezoid over the whole piece (the law of a straight piece) must go everywhere as slowly
 as the worst point needs: on a whole-body piece whose projected points jitter (the floating
@@ -27,6 +31,8 @@ import numpy as np
 
 #: Gridpoint placed this share of an interval before its end point (the ending interval's q'').
 END_SHARE = 1e-3
+#: Share of ``taskc check``'s position/velocity consistency tolerance the law keeps to.
+CONSISTENCY_MARGIN = 0.9
 
 
 @dataclass
@@ -100,25 +106,55 @@ def _toppra_path(ss: np.ndarray, tangents: np.ndarray):
     return _LinearTangentPath()
 
 
-def dense_law(ss, tangents, vmax: np.ndarray, amax: np.ndarray) -> ConstAccelLaw | None:
-    """The TOPP-RA law of the module docstring for points at ``ss`` with ``tangents`` (one row
-    per point, over ``v``), or None (no limited coordinate, or TOPP-RA fails)."""
+def _speed_caps(chords: np.ndarray, tangents: np.ndarray, tolerance: np.ndarray) -> np.ndarray:
+    """Per interval, the largest ``s_dot`` keeping the samples' velocities ``s_dot T(s)`` within
+    ``CONSISTENCY_MARGIN * tolerance`` of the positions' own rate ``s_dot c_k`` (``c_k`` the
+    interval's chord): ``min_i tolerance_i / max(|c_ki - T_ki|, |c_ki - T_(k+1)i|)``."""
+    deviation = np.maximum(np.abs(chords - tangents[:-1]), np.abs(chords - tangents[1:]))
+    with np.errstate(divide="ignore"):
+        return np.minimum(np.min(CONSISTENCY_MARGIN * tolerance / deviation, axis=1), 1e12)
+
+
+def _velocity_limits(ss, grid, tangents, vmax, caps):
+    """Per gridpoint (a dict by ``s``), joint velocity bounds that also hold ``s_dot`` under the
+    speed cap of its interval (both intervals' at a point): ``min(vmax_i, cap |T_i(s)|)``."""
+    n = len(ss) - 1
+    path = _toppra_path(ss, tangents)
+    bounds = {}
+    for s, tangent in zip(grid.tolist(), path(grid, 1), strict=True):
+        k = int(np.clip(np.searchsorted(ss, s, side="right") - 1, 0, n - 1))
+        cap = min(caps[k], caps[k - 1]) if (k > 0 and s == ss[k]) else caps[k]
+        limit = np.minimum(vmax, cap * np.abs(tangent)) + 1e-12
+        bounds[s] = np.stack([-limit, limit], axis=1)
+    return bounds
+
+
+def dense_law(ss, chords, tangents, vmax: np.ndarray, amax: np.ndarray,
+              tolerance: np.ndarray) -> ConstAccelLaw | None:
+    """The TOPP-RA law of the module docstring for points at ``ss`` with ``chords`` (one row per
+    step) and ``tangents`` (one row per point), over ``v``; velocities within ``tolerance`` of
+    the positions' rate (:func:`_speed_caps`); None when no coordinate is limited or TOPP-RA
+    fails."""
     import toppra
     from toppra import algorithm, constraint
 
     toppra.setup_logging("WARNING")
     ss = np.asarray(ss, dtype=float)
     tangents = np.asarray(tangents, dtype=float)
-    keep = np.concatenate([[True], np.diff(ss) > 1e-12])
-    ss, tangents = ss[keep], tangents[keep]
+    chords = np.asarray(chords, dtype=float)
+    steps = np.diff(ss) > 1e-12  # a step of no parameter moves no limited coordinate
+    keep = np.concatenate([[True], steps])
+    ss, tangents, chords = ss[keep], tangents[keep], chords[steps]
     limited = np.isfinite(vmax) & np.isfinite(amax)
     if len(ss) < 2 or not limited.any():
         return None
-    tangents = tangents[:, limited]
+    tangents, chords = tangents[:, limited], chords[:, limited]
     path = _toppra_path(ss, tangents)
     before_end = ss[1:] - END_SHARE * np.diff(ss)
     grid = np.union1d(ss, before_end)
-    limits = [constraint.JointVelocityConstraint(np.stack([-vmax[limited], vmax[limited]], axis=1)),
+    bounds = _velocity_limits(ss, grid, tangents, vmax[limited],
+                              _speed_caps(chords, tangents, tolerance[limited]))
+    limits = [constraint.JointVelocityConstraintVarying(lambda s: bounds[float(s)]),
               constraint.JointAccelerationConstraint(np.stack([-amax[limited], amax[limited]], axis=1))]
     solver = algorithm.TOPPRA(limits, path, gridpoints=grid, solver_wrapper="seidel")
     solver.compute_parameterization(0.0, 0.0)

@@ -102,10 +102,14 @@ class TimedPiece:
     duration: float
 
 
-def _tangents(model, qs, ss):
+def _chords(model, qs, ss) -> list[np.ndarray]:
+    """dq/ds (in v coordinates) of each step between two dense points."""
+    return [pin.difference(model, qs[k], qs[k + 1]) / max(ss[k + 1] - ss[k], 1e-12) for k in range(len(qs) - 1)]
+
+
+def _tangents(model, qs, ss, chords=None):
     """dq/ds (in v coordinates) at each dense point: averaged neighbouring chords."""
-    chords = [pin.difference(model, qs[k], qs[k + 1]) / max(ss[k + 1] - ss[k], 1e-12)
-              for k in range(len(qs) - 1)]
+    chords = _chords(model, qs, ss) if chords is None else chords
     if not chords:
         return [np.zeros(model.nv)]
     tangents = [chords[0]]
@@ -172,9 +176,11 @@ def time_piece(world: World, leaf, qs: list[np.ndarray], ss: list[float], vmax: 
     if len(qs) < 2 or ss[-1] <= 0:
         q = np.array(qs[0])
         return TimedPiece(np.array([0.0]), q[None, :], np.zeros((1, model.nv)), 0.0)
-    tangents = _tangents(model, qs, ss)
+    chords = _chords(model, qs, ss)
+    tangents = _tangents(model, qs, ss, chords)
     V, A = _peak_rates(model, qs, ss, vmax, amax, tangents)
-    law = dense_law(ss, tangents, vmax, amax) if len(qs) > 2 else None
+    tolerance = CONSISTENCY_SHARE * vmax + CONSISTENCY_FLOOR
+    law = dense_law(ss, chords, tangents, vmax, amax, tolerance) if len(qs) > 2 else None
     scale = 1.0
     for attempt in range(MAX_SLOWDOWNS):
         profile = Profile(V / scale, A / scale ** 2) if law is None else law.stretched(scale)

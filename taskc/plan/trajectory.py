@@ -65,9 +65,11 @@ BLEND_SHARE = 0.45
 #: Leg of the whole-piece Bezier, as a share of the piece length.
 LEG = 1 / 4
 #: Gridpoints of TOPP-RA at most this far apart in ``s`` (rad): its constraints hold at the
-#: gridpoints only; at 0.02 the samples between them overshot the acceleration limit by up to
-#: 23 % and the whole chain had to be slowed down by 11 %.
-GRID_STEP = 0.005
+#: gridpoints only. The shapes are ranked on the coarse grid; a chain whose samples then exceed
+#: a limit is parameterized again on the fine one before being slowed down (at 0.02 the samples
+#: of a handover chain overshot the acceleration limit by 23 %: slowed down by 11 %, it lost to
+#: rest to rest).
+GRID_STEP, FINE_GRID_STEP = 0.02, 0.005
 #: TOPP-RA is given the limits times this (its constraints hold at gridpoints only; the samples
 #: between them then rarely need the chain slowed down).
 LIMIT_MARGIN = 0.99
@@ -230,9 +232,10 @@ def chain_points(chain: list[ChainPiece], coords, radius: float):
     return xs, ends
 
 
-def _parameterize(xs: list[np.ndarray], knots: list[int], vmax, amax):
-    """Spline through ``xs`` (chord-length ``s``) and its TOPP-RA parameterization, rest to rest;
-    returns (spline, parameterization, s of each knot) or None when TOPP-RA fails."""
+def _parameterize(xs: list[np.ndarray], knots: list[int], vmax, amax, grid_step: float = GRID_STEP):
+    """Spline through ``xs`` (chord-length ``s``) and its TOPP-RA parameterization (gridpoints at
+    most ``grid_step`` apart), rest to rest; returns (spline, parameterization, s of each knot) or
+    None when TOPP-RA fails."""
     import toppra
     from toppra import algorithm, constraint
 
@@ -244,7 +247,7 @@ def _parameterize(xs: list[np.ndarray], knots: list[int], vmax, amax):
     s, points = s[keep], points[keep]
     spline = toppra.SplineInterpolator(s, points)
     knot_s = np.array(sorted({float(s[index[k]]) for k in knots} | {0.0}))
-    base = np.linspace(0.0, s[-1], max(2, math.ceil(s[-1] / GRID_STEP) + 1))
+    base = np.linspace(0.0, s[-1], max(2, math.ceil(s[-1] / grid_step) + 1))
     near = np.min(np.abs(base[:, None] - knot_s[None, :]), axis=1) < 1e-6
     grid = np.union1d(base[~near], knot_s)
     limits = [constraint.JointVelocityConstraint(np.stack([-vmax, vmax], axis=1)),
@@ -346,22 +349,26 @@ def time_chain(world, chain: list[ChainPiece], coords: RobotCoordinates, vmax, a
                max_dt: float = 0.01):
     """Time ``chain`` as one trajectory (module docstring); returns, per piece, (times from the
     piece's start, qs, vs), or None when no blend radius gives a valid trajectory."""
-    v_index = coords.v_index
+    v_limit, a_limit = LIMIT_MARGIN * vmax[coords.v_index], LIMIT_MARGIN * amax[coords.v_index]
     candidates = []  # every blend radius's TOPP-RA law, tried fastest first
     for order, radius in enumerate(BLEND_RADII):
         xs, ends = chain_points(chain, coords, radius)
-        found = _parameterize(xs, ends, LIMIT_MARGIN * vmax[v_index], LIMIT_MARGIN * amax[v_index])
+        found = _parameterize(xs, ends, v_limit, a_limit)
         if found is not None:
-            candidates.append((found[1].duration, order, found))
-    for _, _, (spline, law, knot_s) in sorted(candidates, key=lambda c: c[:2]):
+            candidates.append((found[1].duration, order, found, (xs, ends)))
+    for _, _, (spline, law, knot_s), (xs, ends) in sorted(candidates, key=lambda c: c[:2]):
         scale = 1.0
         try:
-            for _ in range(4):
+            for attempt in range(5):
                 timed = _sample(world, chain, coords, spline, law, knot_s, scale, max_dt)
                 ratio = _limit_ratio(world, timed, vmax, amax)
                 if ratio <= 1.0 + 1e-9:
                     break
-                scale *= ratio * 1.001
+                fine = _parameterize(xs, ends, v_limit, a_limit, FINE_GRID_STEP) if attempt == 0 else None
+                if fine is not None:
+                    spline, law, knot_s = fine
+                else:
+                    scale *= ratio * 1.001
         except PlanningError:  # a projected sample that does not return on its leaf
             continue
         if ratio <= 1.0 + 1e-9 and _valid(world, chain, timed, validator):

@@ -190,12 +190,14 @@ class TrialJob:
         return self.settings.seed + self.index
 
 
-def _bundle(job: TrialJob, world, graph) -> tuple[Path | None, str | None]:
+def _bundle(job: TrialJob) -> tuple[Path | None, str | None]:
     """The trial's bundle (planned with the trial seed, cached in DIR/bundles/seed-N), or None
-    and the planner's message."""
+    and the planner's message. Planning builds its own world and graph, as ``taskc plan`` does."""
     from taskc.control import compile_bundle, write_bundle
+    from taskc.graph import build_graph
     from taskc.plan.artifact import write_plan
     from taskc.plan.planner import plan_world
+    from taskc.world import build_world
 
     cache = Path(job.directory) / "bundles" / f"seed-{job.seed}"
     if (cache / "bundle").is_dir():
@@ -204,6 +206,8 @@ def _bundle(job: TrialJob, world, graph) -> tuple[Path | None, str | None]:
         return None, (cache / "no_plan.txt").read_text(encoding="utf-8")
     cache.parent.mkdir(parents=True, exist_ok=True)
     work = Path(tempfile.mkdtemp(prefix=f".seed-{job.seed}.", dir=cache.parent))
+    world = build_world(job.settings.spec)
+    graph = build_graph(world)
     outcome = plan_world(world, graph, job.settings.spec, work / "plan.json", job.seed)
     if outcome.success:
         write_plan(work / "plan.json", outcome.plan, outcome.timing)
@@ -212,7 +216,7 @@ def _bundle(job: TrialJob, world, graph) -> tuple[Path | None, str | None]:
         (work / "no_plan.txt").write_text(outcome.result.message, encoding="utf-8")
     shutil.rmtree(cache, ignore_errors=True)
     os.replace(work, cache)
-    return _bundle(job, world, graph)
+    return _bundle(job)
 
 
 def _targets(world, bundle_dir: Path) -> DrawTargets:
@@ -250,21 +254,18 @@ def _no_plan(message: str) -> dict:
 def run_trial(job: TrialJob) -> dict:
     """Plan (or reuse the cached plan), draw the faults, run VS and no-VS; the results line."""
     from taskc.control.bundle import load_bundle
-    from taskc.graph import build_graph
     from taskc.run.report import write_report
-    from taskc.run.runner import RunOptions, run_bundle
-    from taskc.world import build_world
+    from taskc.run.runner import RunOptions, run_bundle, run_scene
 
     started = time.perf_counter()
-    world = build_world(job.settings.spec)
-    graph = build_graph(world)
-    bundle_dir, message = _bundle(job, world, graph)
+    bundle_dir, message = _bundle(job)
     record: dict = {"trial": job.index, "seed": job.seed, "planned": bundle_dir is not None}
     timing = {"plan_s": time.perf_counter() - started}
     if bundle_dir is None:
         record.update(faults=[], fault_sizes={}, fault_size=0.0,
                       **{key: _no_plan(message) for key, _, _ in job.settings.modes()})
         return rounded({**record, "timing": timing})
+    world, _ = run_scene(Path(job.settings.spec), job.settings.spec_sha256)
     draw = draw_faults(job.settings.ranges_file(), _targets(world, bundle_dir), job.settings.seed, job.index)
     trial_dir = Path(job.directory) / "trials" / f"{job.index:05d}"
     trial_dir.mkdir(parents=True, exist_ok=True)

@@ -80,6 +80,30 @@ class RunResult:
     files: dict[str, Path]
 
 
+#: (spec path, spec sha256) -> (world, constraint graph), for the runs of this process (:func:`run_scene`)
+_SCENES: dict[tuple[str, str], tuple[World, object]] = {}
+
+
+def run_scene(spec: Path, sha256: str) -> tuple[World, object]:
+    """The world and constraint graph a run of ``spec`` (content ``sha256``) uses, built once per process.
+
+    A run only reads them (the world's and the projector's kinematics scratch data are
+    overwritten before every use), so the runs of a campaign's worker, a VS and a no-VS run
+    per trial, share one build (about 5-8 s each: URDF meshes, graph pruning) instead of
+    building their own; a spec edited on disk has another sha256, hence its own entry.
+    """
+    from taskc.graph import build_graph
+    from taskc.world import build_world
+
+    key = (str(Path(spec).resolve()), sha256)
+    if key not in _SCENES:
+        if len(_SCENES) >= 4:
+            _SCENES.pop(next(iter(_SCENES)))
+        world = build_world(spec)
+        _SCENES[key] = (world, None if world.bases else build_graph(world))
+    return _SCENES[key]
+
+
 def bundle_spec(bundle: Bundle) -> Path:
     """The bundle's spec file, checked by sha256 (a spec edited after compiling is refused)."""
     from taskc.plan.artifact import file_sha256
@@ -334,16 +358,16 @@ def run_bundle(bundle_dir: str | Path, options: RunOptions | None = None, out_di
     With ``options.meshcat`` the executed motion is streamed to a live meshcat viewer whose
     URL is given to ``on_viewer`` before the run starts.
     """
-    from taskc.graph import build_graph
-    from taskc.world import build_world
-
     options = options or RunOptions()
     bundle = load_bundle(bundle_dir)
-    world = build_world(bundle_spec(bundle))
+    world, graph = run_scene(bundle_spec(bundle), bundle.manifest.spec.sha256)
     if world.bases:  # legged robots stand in their own simulation (issue 12)
         raise RunError(f"bundle {bundle.path}: robot(s) {', '.join(world.bases)} stand on their feet; this runtime "
                        "runs fixed-base robots: run it with taskc.run.legged.run_legged_bundle (docs/humanoid.md)")
-    graph = build_graph(world)
+    if world.planar_bases:  # PyBullet loads each robot fixed at its base pose (issue 11)
+        raise RunError(f"bundle {bundle.path}: robot(s) {', '.join(world.planar_bases)} have a planar (mobile) base, "
+                       "which this runtime cannot move (it loads every robot fixed at its base_pose); the plan and "
+                       "the bundle are valid (`taskc check` verifies the plan), but no simulation runs them yet")
     if bundle.manifest.plan.graph_hash and bundle.manifest.plan.graph_hash != graph.hash:
         raise ArtifactError(f"bundle {bundle.path}: its plan was made on graph {bundle.manifest.plan.graph_hash[:12]},"
                             f" the spec now gives {graph.hash[:12]}: plan and compile again")

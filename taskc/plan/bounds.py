@@ -290,22 +290,29 @@ class SphereBounds:
             return out
         first = np.r_[0, np.cumsum(counts)[:-1]]
         entries = np.repeat(begin.take(with_entries) - first, counts) + np.arange(int(counts.sum()))
-        H = self._joint_placements(q)
-        C = (H[:, :3, :].reshape(-1, 4) @ self._c_h.T).take(self._centre_flat)  # (3, spheres)
-        values = np.empty(len(entries))
         n_ss = len(self.ss_a)
         sphere_sphere = entries < n_ss
-        if sphere_sphere.any():
-            e = entries[sphere_sphere]
-            diff = C.take(self.ss_a.take(e), axis=1) - C.take(self.ss_b.take(e), axis=1)
+        e, i = entries[sphere_sphere], entries[~sphere_sphere] - n_ss
+        # only the spheres these entries use, each placed by its joint's placement
+        spheres = np.r_[self.ss_a.take(e), self.ss_b.take(e), solid_sphere.take(i)]
+        mark = np.zeros(len(self.sphere_geom), dtype=bool)
+        mark[spheres] = True
+        used = np.flatnonzero(mark)
+        where = (np.cumsum(mark) - 1).take(spheres)  # each entry's sphere among ``used``
+        H = self._joint_placements(q)
+        Hs = H.take(self._sphere_slot.take(used), axis=0)
+        C = np.einsum("sij,sj->is", Hs[:, :3, :], self._c_h.take(used, axis=0))  # (3, used)
+        a, b, c = np.split(where, [len(e), 2 * len(e)])
+        values = np.empty(len(entries))
+        if len(e):
+            diff = C.take(a, axis=1) - C.take(b, axis=1)
             distance = np.sqrt(np.einsum("ie,ie->e", diff, diff))
             values[sphere_sphere] = distance - self.ss_sum_r.take(e)
-        if not sphere_sphere.all():
-            i = entries[~sphere_sphere] - n_ss
+        if len(i):
             solids = solid_entry.take(i)
             S = H.take(self._solid_slot.take(solids), axis=0) \
                 @ self._solid_placement.take(solids, axis=0)
-            offset = C.take(solid_sphere.take(i), axis=1) - S[:, :3, 3].T  # (3, entries), world
+            offset = C.take(c, axis=1) - S[:, :3, 3].T  # (3, entries), world frame
             p = np.abs(np.einsum("eji,je->ie", S[:, :3, :3], offset))  # in each solid's frame
             p[0] = np.where(self._is_cyl.take(i), np.sqrt(p[0] ** 2 + p[1] ** 2), p[0])
             excess = np.maximum(p - self._solid_half.take(i, axis=1), 0.0)
@@ -313,6 +320,36 @@ class SphereBounds:
             values[~sphere_sphere] = distance - self._solid_r.take(i)
         out[has] = np.minimum.reduceat(values, first)
         return out
+
+    def coarse_lower_bounds(self, q: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+        """A cheaper, looser :meth:`lower_bounds_of`: one sphere per geometry (enclosing its cover
+        spheres), ``|c_a - c_b| - R_a - R_b`` per pair (-inf for a geometry without spheres): a
+        broad phase proving far pairs apart with one entry per pair instead of one per sphere
+        pair."""
+        if getattr(self, "_coarse", None) is None:
+            centres = np.zeros((len(self.geom_joint), 4))
+            centres[:, 3] = 1.0
+            radii = np.full(len(self.geom_joint), np.inf)
+            for g, spheres in enumerate(self._spheres_of):
+                if len(spheres):
+                    local = self._c_h[spheres, :3]
+                    centre = 0.5 * (local.min(axis=0) + local.max(axis=0))
+                    centres[g, :3] = centre
+                    radii[g] = float(np.max(np.linalg.norm(local - centre, axis=1)
+                                            + self.sphere_radius[spheres]))
+            slot = {j: i for i, j in enumerate(self._joints)}
+            geom_slot = np.array([slot[int(j)] for j in self.geom_joint], dtype=int)
+            first = np.array([a for a, _ in self.pairs], dtype=int)
+            second = np.array([b for _, b in self.pairs], dtype=int)
+            self._coarse = (centres, radii, geom_slot, first, second)
+        centres, radii, geom_slot, first, second = self._coarse
+        pairs = np.asarray(pairs, dtype=int)
+        a, b = first.take(pairs), second.take(pairs)
+        H = self._joint_placements(q)
+        Ha, Hb = H.take(geom_slot.take(a), axis=0), H.take(geom_slot.take(b), axis=0)
+        ca = np.einsum("sij,sj->si", Ha[:, :3, :], centres.take(a, axis=0))
+        cb = np.einsum("sij,sj->si", Hb[:, :3, :], centres.take(b, axis=0))
+        return np.linalg.norm(ca - cb, axis=1) - radii.take(a) - radii.take(b)
 
     def _subset_layout(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Per pair, its first entry and entry count in :meth:`lower_bounds`' concatenated entries

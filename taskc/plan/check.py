@@ -10,13 +10,13 @@ hash must match) and checks, on the samples of every segment:
 * **leaf**: objects not grasped in the transition's containing state do not move;
   grasped objects keep their pose in their gripper (same threshold, on the
   SE(3) log of the drift);
-* **collision**: every sample (junctions included) with every pair; between successive
-  samples the trajectory (robot joints interpolated, objects following the leaf) at a
-  resolution of ``fine_step`` (default half the planner's ``validation_step``, in the same
-  displacement-bound metric), with the pairs whose relative pose the leaf can change.
-  Each configuration is tested with the planner's broad phase (sphere lower bounds prove
-  most pairs apart, coal decides the rest: the same answer as coal on every pair, which
-  ``tests/test_stages_agree.py`` verifies), at half the step.
+* **collision**: every sample (junctions included) and the trajectory between successive
+  samples (robot joints interpolated, objects following the leaf), every pair. Each pair's
+  distance lower bound is carried along the samples with its relative-motion bound and
+  re-evaluated only where it may have run out (:mod:`taskc.plan.check_collisions`); where
+  bounds leave an interval between two samples open, coal at a resolution of ``fine_step``
+  (default half the planner's ``validation_step``, in the same displacement-bound metric).
+  ``tests/test_check_sweep.py`` compares with coal on every pair at every sample.
 * **balance** (legged robots): the centre of mass over the support polygon at every sample
   and every configuration checked between samples (:func:`taskc.graph.balance.balance_violations`);
 * **limits**: joint position limits, velocity limits, accelerations (finite
@@ -26,16 +26,21 @@ hash must match) and checks, on the samples of every segment:
   placements (or, for a plan with a recorded ``start``, at that configuration, in that
   state: a replan during a run) and ends at its goal.
 
-Independence: what it shares with the planner are the definitions (constraints, the
-residual and its threshold, the collision model and its sphere bounds, coal); the path it
-verifies is its own: the stored samples (not the planner's nodes and projected points), a
-discretization at half the planner's step (not the planner's continuous certification),
-the leaf rebuilt from each segment's first sample, limits recomputed from the spec.
+Independence (docs/planning.md, "Checker speed", lists it in full): shared with the planner
+are the definitions (constraints and their threshold test, the collision model, the sphere
+model and its per-pair bounds, coal's pair bound, the leaves' motion bound matrix and which
+pairs a leaf keeps rigid, ``Leaf.follow`` between samples). The checker's own: the path (the
+stored timed samples, not the planner's nodes and pieces), the forward sweep over samples with
+per-pair budgets (the planner certifies pieces by a breadth-first dichotomy), the
+discretization at half the planner's step where bounds do not cover, the residual and drift
+evaluation (:mod:`taskc.plan.check_leaf`, not the planner's ``Leaf.residual``), limits
+recomputed from the spec.
 """
 
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -87,6 +92,9 @@ class PlanChecker:
         self.sweep = CollisionSweep(self.validator, self.threshold)
         #: pair bounds evaluated, and configurations at which pairs were bounded or tested
         self.pair_bounds = self.collision_checks = 0
+        #: wall-clock seconds per part: samples on their leaf, limits, collisions (of which between
+        #: samples)
+        self.timing = {"leaf_s": 0.0, "limits_s": 0.0, "collision_s": 0.0, "between_s": 0.0}
         self.vmax, self.amax = joint_limits(world)
         self.violations: list[Violation] = []
         self.max_violations = max_violations
@@ -136,12 +144,18 @@ class PlanChecker:
         grasped = self._grasped(self.world, self.graph.states[transition.containing_state])
         constraints = transition.constraints_with_rhs(transition.leaf_of(qs[0]))
         leaf = self._Leaf(self.context, transition, qs[0], grasped, self.threshold, constraints=constraints)
+        start = time.perf_counter()
         samples = LeafSamples(self.world, self.context.data, constraints, qs[0], grasped)
         drifted = frozenset(k for k in range(len(qs)) if not self._sample(
             index, name, samples, grasped, float(times[k]), qs[k]))
+        leaf_done = time.perf_counter()
         dq = differences(self.world.model, qs)
         self._limits(segment, dq)
+        limits_done = time.perf_counter()
         self._collisions(segment, leaf, grasped, dq, drifted)
+        self.timing["leaf_s"] += leaf_done - start
+        self.timing["limits_s"] += limits_done - leaf_done
+        self.timing["collision_s"] += time.perf_counter() - limits_done
 
     def _collisions(self, segment: PlanSegment, leaf, grasped: dict[str, str], dq: np.ndarray,
                     drifted: frozenset[int]) -> None:
@@ -160,7 +174,9 @@ class PlanChecker:
             self.add("collision", index, float(times[k]), f"in collision: {hit}")
         for k in sorted(result.between):
             pairs_k = sorted(set(result.between[k]))
+            start = time.perf_counter()
             self._check_between(leaf, qs[k], qs[k + 1], pairs_k, index, float(times[k]))
+            self.timing["between_s"] += time.perf_counter() - start
         validator.use_leaf(None)
 
     def _junction(self, index: int, transition, t0: float, q0: np.ndarray, previous_end) -> None:

@@ -34,6 +34,7 @@ polyline), and the discretization at ``fine_step`` where bounds do not cover an 
 
 from __future__ import annotations
 
+from bisect import bisect_left
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -61,7 +62,6 @@ class CollisionSweep:
     def __init__(self, validator, threshold: float):
         self.validator = validator
         self.spheres = validator.context.sphere_bounds
-        self.model = validator.model
         self.n_pairs = len(validator.cm.collisionPairs)
         objects = validator.world.objects.values()
         radii = self.spheres.geom_radius
@@ -71,24 +71,44 @@ class CollisionSweep:
         #: less than the threshold (an SE(3) log below ``t`` moves a point at ``r`` from the
         #: object's origin by at most about ``t (1 + r)``; twice that, twice again for safety).
         self.drift_margin = 4.0 * threshold * (1.0 + radius)
-        self._columns: dict = {}  # per leaf (its grasps): distinct motion columns, each pair's
+        #: per leaf (its grasps): the distinct motion columns of its active pairs, each pair's
+        self._columns: dict = {}
+        #: pairs whose collision bound once left an interval open that their exact distance closed:
+        #: bounded by that distance from then on (meshes whose coal collision bound is millimetres
+        #: below their distance); pairs whose exact distance did not close it are not tried again
+        self.exact: set[int] = set()
+        self._tried: set[int] = set()
 
     # ---------------------------------------------------------------- bounds
 
-    def bounds(self, q: np.ndarray, pairs: np.ndarray, result: SweepResult) -> np.ndarray:
-        """Lower bounds of ``pairs`` at ``q`` (aligned; ``-1`` for a pair that collides)."""
+    def bounds(self, q: np.ndarray, pairs: list[int], result: SweepResult,
+               need: np.ndarray | float = np.inf) -> list[float]:
+        """Lower bounds of ``pairs`` at ``q`` (aligned; ``-1`` for a pair that collides).
+
+        Many pairs: the coarse bound (one sphere per geometry) first, the per-sphere bound where
+        it is below the pair's ``need`` (a bound above it is worth no more), coal where the
+        spheres prove nothing; a few pairs: coal alone. Pairs in :attr:`exact`: coal's distance.
+        """
         result.configurations += 1
         result.pair_bounds += len(pairs)
-        if len(pairs) > SPHERES_FROM:
-            lb = self.spheres.lower_bounds_of(q, pairs)
-            weak = np.flatnonzero(lb <= 0.0)
-        else:
-            lb = np.full(len(pairs), -np.inf)
-            weak = np.arange(len(pairs))
-        if len(weak):
-            coal = self.validator.coal_bounds(q, pairs.take(weak).tolist())
-            lb[weak] = np.maximum(lb.take(weak), [-1.0 if b is None else b for b in coal])
-        return lb
+        if len(pairs) <= SPHERES_FROM:
+            coal = self.validator.coal_bounds(q, pairs, self.exact)
+            return [-1.0 if b is None else b for b in coal]
+        index = np.asarray(pairs, dtype=int)
+        lb = self.spheres.coarse_lower_bounds(q, index)
+        fine = np.flatnonzero(lb < need)
+        if len(fine):
+            lb[fine] = self.spheres.lower_bounds_of(q, index.take(fine))  # >= the coarse bound
+        weak = (lb <= 0.0).tolist()
+        if self.exact:
+            weak = [w or p in self.exact for w, p in zip(weak, pairs, strict=True)]
+        out = lb.tolist()
+        refine = [i for i, w in enumerate(weak) if w]
+        if refine:
+            coal = self.validator.coal_bounds(q, [pairs[i] for i in refine], self.exact)
+            for i, b in zip(refine, coal, strict=True):
+                out[i] = -1.0 if b is None else max(out[i], b)
+        return out
 
     # ---------------------------------------------------------------- sweep
 
@@ -105,29 +125,51 @@ class CollisionSweep:
         if not len(active):
             return result
         travel, column = self._travel(dq, active, key)
-        schedule = _Schedule(travel, column)
-        bound = self.bounds(qs[0], active, result)
-        self._collide(result, 0, active, bound)
-        anchor = np.zeros(len(active), dtype=int)
-        due: list[list[np.ndarray]] = [[] for _ in range(n + 2)]
-        schedule.queue(due, np.arange(len(active)), 0, bound)
+        state = _Budgets(travel, column, active.tolist())
+        first = self.bounds(qs[0], state.pairs, result, travel[n].take(column))
+        self._collide(result, 0, state.pairs, first)
+        for i, b in enumerate(first):
+            state.settle(i, 0, b)
         for m in range(1, n + 1):
-            if not due[m]:
+            positions = state.due[m]
+            if not positions:
                 continue
-            positions = np.concatenate(due[m])
-            pairs = active.take(positions)
-            new = self.bounds(qs[m], pairs, result)
+            pairs = [state.pairs[i] for i in positions]
+            need = np.array([state.left(i, m) for i in positions]) if len(pairs) > SPHERES_FROM \
+                else np.inf
+            new = self.bounds(qs[m], pairs, result, need)
             self._collide(result, m, pairs, new)
-            cols = column.take(positions)
-            moved = travel[m].take(cols) - travel[anchor.take(positions), cols]
-            old = bound.take(positions)
-            open_ = (old + new <= moved) & ((old >= 0) | (new >= 0))
-            if open_.any():
-                result.between.setdefault(m - 1, []).extend(pairs[open_].tolist())
-            anchor[positions] = m
-            bound[positions] = new
-            schedule.queue(due, positions, m, new)
+            opened = [(i, b) for i, b in zip(positions, new, strict=True) if state.opens(i, m, b)]
+            if opened:
+                self._tighten(qs, m, state, opened, result)
+            for i, b in zip(positions, new, strict=True):
+                if i not in state.tightened:
+                    state.settle(i, m, b)
+            state.tightened.clear()
         return result
+
+    def _tighten(self, qs, m: int, state: _Budgets, opened, result: SweepResult) -> None:
+        """Interval ``(q_{m-1}, q_m)`` left open by the bounds of ``opened`` (position, bound at
+        ``q_m``): pairs not tried yet are bounded again at both ends by their exact distance and
+        keep it (:attr:`exact`) when it closes the interval; those still open go to coal between
+        the samples."""
+        fresh = [i for i, _ in opened if state.pairs[i] not in self._tried]
+        still = [state.pairs[i] for i, _ in opened if state.pairs[i] in self._tried]
+        if fresh:
+            pairs = [state.pairs[i] for i in fresh]
+            self._tried.update(pairs)
+            self.exact.update(pairs)
+            before = self.bounds(qs[m - 1], pairs, result)
+            after = self.bounds(qs[m], pairs, result)
+            for i, p, b0, b1 in zip(fresh, pairs, before, after, strict=True):
+                lane = state.lanes[state.column[i]]
+                if not b0 + b1 > lane[m] - lane[m - 1]:
+                    still.append(p)
+                    self.exact.discard(p)  # close for real: the distance is not worth its cost
+                state.settle(i, m, b1)
+                state.tightened.add(i)
+        if still:
+            result.between.setdefault(m - 1, []).extend(still)
 
     def _rigid_pairs(self, qs: np.ndarray, inactive: np.ndarray, result: SweepResult,
                      drifted: frozenset[int]) -> None:
@@ -135,19 +177,20 @@ class CollisionSweep:
         of them at a sample where an object drifted off the leaf."""
         if not len(inactive):
             return
-        first = self.bounds(qs[0], inactive, result)
-        self._collide(result, 0, inactive, first)
-        close = inactive[first <= self.drift_margin]
+        every = inactive.tolist()
+        first = self.bounds(qs[0], every, result, 2.0 * self.drift_margin)
+        self._collide(result, 0, every, first)
+        close = [p for p, b in zip(every, first, strict=True) if b <= self.drift_margin]
         for m in range(1, len(qs)):
-            pairs = inactive if m in drifted else close
-            if len(pairs):
+            pairs = every if m in drifted else close
+            if pairs:
                 self._collide(result, m, pairs, self.bounds(qs[m], pairs, result))
 
     @staticmethod
-    def _collide(result: SweepResult, m: int, pairs: np.ndarray, bound: np.ndarray) -> None:
-        hit = pairs[bound < 0]
-        if len(hit):
-            result.collisions.setdefault(m, []).extend(hit.tolist())
+    def _collide(result: SweepResult, m: int, pairs: list[int], bound: list[float]) -> None:
+        hit = [p for p, b in zip(pairs, bound, strict=True) if b < 0]
+        if hit:
+            result.collisions.setdefault(m, []).extend(hit)
 
     def _travel(self, dq: np.ndarray, active: np.ndarray, key) -> tuple[np.ndarray, np.ndarray]:
         """``travel`` ((n + 1, columns)) per distinct motion column (pairs of the same two bodies
@@ -162,31 +205,49 @@ class CollisionSweep:
         return travel, column
 
 
-class _Schedule:
-    """When each pair's bound runs out: the first sample whose travel from the pair's anchor
-    reaches its bound (one sorted search over every column's travel laid end to end)."""
+class _Budgets:
+    """Each active pair's anchor sample and bound, and the samples where bounds run out.
 
-    def __init__(self, travel: np.ndarray, column: np.ndarray):
-        self.travel, self.column = travel, column
+    ``lanes[c][k]`` is the travel of motion column ``c`` from the first sample to sample ``k``
+    (non-decreasing); pair ``i`` bounded by ``b`` at sample ``m`` is due again at the first
+    sample ``k`` with ``lanes[c][k] - lanes[c][m] >= b`` (never when none), at ``m + 1`` when
+    ``b <= 0`` (colliding or touching).
+    """
+
+    def __init__(self, travel: np.ndarray, column: np.ndarray, pairs: list[int]):
+        self.lanes = travel.T.tolist()
+        self.column = column.tolist()
+        self.pairs = pairs
         self.n = len(travel) - 1
-        self.width = float(travel[self.n].max()) + 2.0  # above any column's travel
-        self.flat = (travel + self.width * np.arange(travel.shape[1])).T.ravel()
+        self.anchor = [0] * len(pairs)
+        self.bound = [0.0] * len(pairs)
+        self.due: list[list[int]] = [[] for _ in range(self.n + 2)]
+        self.tightened: set[int] = set()
 
-    def queue(self, due: list[list[np.ndarray]], positions: np.ndarray, m: int,
-              bound: np.ndarray) -> None:
-        """Queue each pair bounded at sample ``m`` at the first later sample its bound no longer
-        covers (never when it covers the segment's end); a colliding or touching one at
-        ``m + 1``."""
-        n = self.n
-        if m == n:
+    def left(self, i: int, m: int) -> float:
+        """Travel of pair ``i``'s bodies from sample ``m`` to the segment's end."""
+        lane = self.lanes[self.column[i]]
+        return lane[self.n] - lane[m]
+
+    def opens(self, i: int, m: int, new: float) -> bool:
+        """Pair ``i``'s bounds at its anchor and at ``m`` leave the stretch between uncovered (and
+        it does not collide at both)."""
+        lane = self.lanes[self.column[i]]
+        old = self.bound[i]
+        return old + new <= lane[m] - lane[self.anchor[i]] and (old >= 0 or new >= 0)
+
+    def settle(self, i: int, m: int, bound: float) -> None:
+        """Anchor pair ``i`` at sample ``m`` with ``bound``; queue it where the bound runs out."""
+        self.anchor[i], self.bound[i] = m, bound
+        if m >= self.n:
             return
-        cols = self.column.take(positions)
-        end = self.travel[n].take(cols)
-        target = np.minimum(self.travel[m].take(cols) + np.maximum(bound, 0.0), end + 1.0)
-        index = np.searchsorted(self.flat, target + self.width * cols, side="left") - cols * (n + 1)
-        index = np.where(bound > 0.0, np.maximum(index, m + 1), m + 1)
-        for k in np.unique(index[index <= n]).tolist():
-            due[k].append(positions[index == k])
+        if bound <= 0.0:
+            self.due[m + 1].append(i)
+            return
+        lane = self.lanes[self.column[i]]
+        k = bisect_left(lane, lane[m] + bound, m + 1)
+        if k <= self.n:
+            self.due[k].append(i)
 
 
 def differences(model, qs: np.ndarray) -> np.ndarray:

@@ -230,14 +230,27 @@ class PathValidator:
         pairs it keeps rigid."""
         return self._motion_matrix()
 
-    def coal_bounds(self, q: np.ndarray, pairs: list[int]) -> list[float | None]:
+    def coal_bounds(self, q: np.ndarray, pairs: list[int], exact=frozenset()) -> list[float | None]:
         """coal's lower bound of each of ``pairs`` at ``q`` (the bound :meth:`path_collision` uses),
-        None for each pair that collides; every pair is evaluated, whatever its activation."""
+        None for each pair that collides; every pair is evaluated, whatever its activation.
+
+        Pairs in ``exact`` whose collision bound is below :attr:`step` get coal's exact distance
+        (less a GJK margin) instead: tighter on meshes, whose collision bound can be millimetres
+        where the distance is centimetres, and 10-500 times dearer.
+        """
         self.checks += 1
-        pin.updateGeometryPlacements(self.model, self.data, self.cm, self.gdata, q)
-        results = self.gdata.collisionResults
+        cm, gdata = self.cm, self.gdata
+        pin.updateGeometryPlacements(self.model, self.data, cm, gdata, q)
+        results = gdata.collisionResults
         self.pair_evaluations += len(pairs)
-        return [self._pair_bound(k, results) for k in pairs]
+        out = []
+        for k in pairs:
+            bound = self._pair_bound(k, results)
+            if bound is not None and bound < self.step and k in exact and not self._exact[k]:
+                pin.computeDistance(cm, gdata, k)
+                bound = max(bound, gdata.distanceResults[k].min_distance - _EXACT_MARGIN)
+            out.append(bound)
+        return out
 
     # ---------------------------------------------------------------- continuous (planner)
 

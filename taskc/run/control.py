@@ -181,8 +181,8 @@ def joined(data: SegmentData, postures: list[PostureTask], offsets: dict[str, di
 
     ``q*'(t) = q*(t) + (1 - s(τ)) δ`` with ``τ = (t - t0) / (t_N - t0)``, ``s(τ) = 3τ² - 2τ³``
     (zero speed at both ends), ``δ`` per robot and joint (``offsets``): after a servoed segment
-    (a grasp that followed a slipped object) the arm stands legitimately off the plan; tracking
-    the plan itself from there would first snap back at the posture gain, object in hand.
+    (a grasp that followed a slipped object) the arm can stand legitimately far off the plan;
+    tracking the plan itself from there would first snap back at the posture gain, object in hand.
     """
     times = data.t
     span = float(times[-1] - times[0])

@@ -10,9 +10,11 @@ For each segment, in order (paper V, Fig. 7)::
   within the bundle's ``entry_condition.q_tolerance`` of the reference at ``t = 0``, shifted
   by what the previous segment's visual servoing moved them (``servo_offset``: a grasp that
   followed a slipped object ends legitimately off the plan, by up to ~0.7 rad on a joint near
-  a singular wrist or shoulder); the segment's posture references then start there and join
-  the plan by its end (:func:`taskc.run.control.joined`, re-timed slower if the joining would
-  exceed ``join_speed_fraction`` of a joint's velocity limit);
+  a singular wrist or shoulder). A segment entered farther than the tolerance from the plan
+  (so, legitimately, after servoing) has its posture references start where the arms are and
+  join the plan by its end (:func:`taskc.run.control.joined`, re-timed slower if the joining
+  would exceed ``join_speed_fraction`` of a joint's velocity limit) instead of snapping back
+  at the posture gain, object in hand; nearer, the posture closes the gap as before;
 * **pre-action / post-action**: the gripper actions of the bundle (open / close); after a
   close the supervisor waits until the fingers stop (contact wait) and checks that they
   stopped on something (not at their closed value): the object is then *held*
@@ -206,13 +208,17 @@ class Supervisor:
         log = SegmentLog(index, segment.transition, segment.kind, segment.duration_s, vs, t_start=self.sim.time)
         self.log.segments.append(log)
         settings = self.settings
-        join = Join(self.servo_offset, self.guard.velocity_limit * settings.join_speed_fraction)
+        self._tick_estimate([segment.source_state], project=True)
+        gap = self._joint_gap(self.bundle.segment_data(index).q[0])
+        if not self._entry_ok(index, segment, gap):
+            return False
+        # far off the plan (legitimately: _entry_ok), the posture joins it instead of snapping back
+        far = np.abs(gap).max(initial=0.0) > segment.entry_condition.q_tolerance
+        join = Join(gap if far else np.zeros_like(gap), self.guard.velocity_limit * settings.join_speed_fraction)
         controller = SegmentController(self.world, self.bundle, index, self.robots, self.sim.commanded_joints,
                                        Pace(settings.relative_speed_m_s, settings.relative_angular_speed_rad_s,
                                             settings.max_time_stretch), join)
         candidates = [segment.source_state, segment.target_state]
-        if not self._entry_ok(index, segment, controller):
-            return False
         if not self._gripper_actions(index, segment.gripper_actions.at_start, candidates):
             return False
         self._tick_estimate(candidates)
@@ -248,7 +254,8 @@ class Supervisor:
         if not self._gripper_actions(index, segment.gripper_actions.at_end, candidates):
             return False
         self._tick_estimate([segment.target_state, segment.source_state], project=True)
-        self.servo_offset = self._joint_gap(controller, controller.ticks - 1) if vs and controller.servoed \
+        # what this segment's servoing moved the arms by (a posture-tracked segment ends on the plan)
+        self.servo_offset = self._joint_gap(controller.reference(controller.ticks - 1)) if vs and controller.servoed \
             else np.zeros_like(self.servo_offset)
         log.state_reached = self.estimate.state
         log.t_end = self.sim.time
@@ -356,17 +363,16 @@ class Supervisor:
 
     # ---------------------------------------------------------------- checks
 
-    def _joint_gap(self, controller: SegmentController, k: int) -> np.ndarray:
-        """Commanded joints (encoders, calibration estimate added) minus the plan at tick ``k``."""
+    def _joint_gap(self, planned_q: np.ndarray) -> np.ndarray:
+        """Commanded joints (encoders, calibration estimate added) minus their values in ``planned_q``."""
         joints = self.estimate.q_measured[self.sim.q_index]
-        return (joints - controller.reference(k)[self.sim.q_index])[self._commanded_rows]
+        return (joints - planned_q[self.sim.q_index])[self._commanded_rows]
 
-    def _entry_ok(self, index: int, segment: BundleSegment, controller: SegmentController) -> bool:
-        """The arms within the entry tolerance of the plan, once what the last segment's visual servoing
-        moved them by (``servo_offset``: a grasp following a slipped object) is counted as intended;
-        the segment's posture then joins the plan from there (:func:`taskc.run.control.joined`)."""
-        self._tick_estimate([segment.source_state], project=True)
-        gap = np.abs(self._joint_gap(controller, 0) - self.servo_offset)
+    def _entry_ok(self, index: int, segment: BundleSegment, gap: np.ndarray) -> bool:
+        """The arms (``gap``: off the plan at ``t = 0``) within the entry tolerance, once what the last
+        segment's visual servoing moved them by (``servo_offset``: a grasp following a slipped object) is
+        counted as intended."""
+        gap = np.abs(gap - self.servo_offset)
         tolerance = segment.entry_condition.q_tolerance
         if gap.max(initial=0.0) > tolerance:
             joint = self.sim.commanded_joints[int(np.argmax(gap))]

@@ -26,7 +26,12 @@ SCENES = {
     "ur3_spheres": ROOT / "specs" / "hpp_benchmark" / "ur3_spheres.yaml",
     # baxter-manipulation-boxes: HPP 2024-04-24 100 %, 6.4 s mean
     "baxter_boxes": ROOT / "specs" / "hpp_benchmark" / "baxter_boxes.yaml",
+    # pyrene-on-the-ground: HPP 2024-04-24 100 %, 5.1 s mean (a path-planning problem: its own solver)
+    "pyrene_on_the_ground": ROOT / "specs" / "hpp_benchmark" / "pyrene_on_the_ground.yaml",
 }
+
+#: Scenes solved by another script than hpp_suite.py (same arguments, same JSON row).
+SOLVERS = {"pyrene_on_the_ground": HERE / "hpp_pyrene.py"}
 
 #: Wall-clock bound of one HPP seed: its 60 s planning timeout, the shortcut and the scene build.
 SEED_TIMEOUT_S = 240.0
@@ -37,7 +42,7 @@ def run_hpp_suite(scene: str, seeds, verbose: bool = False) -> list[dict]:
     python = ensure_venv()
     rows = []
     for seed in seeds:
-        cmd = [str(python), str(SUITE_SOLVER), scene, str(int(seed))]
+        cmd = [str(python), str(SOLVERS.get(scene, SUITE_SOLVER)), scene, str(int(seed))]
         try:
             proc = subprocess.run(cmd, env=hpp_env(), stdout=subprocess.PIPE,
                                   stderr=None if verbose else subprocess.PIPE, text=True,

@@ -73,7 +73,7 @@ from taskc.control.templates import (
 )
 from taskc.control.visibility import ENVIRONMENT, VisibilityChecker, cameras, tags
 from taskc.errors import CompileError
-from taskc.graph.balance import SUPPORT_MARGIN, foot_constraint, support_polygon
+from taskc.graph.balance import SUPPORT_MARGIN, balance_mode, foot_constraint, support_polygon
 from taskc.graph.tolerances import CONTACT_DISTANCE, PolygonEdges, contact_radius
 from taskc.plan.artifact import Plan, PlanSegment, read_plan, resolve_spec
 from taskc.world import World
@@ -425,6 +425,12 @@ class _Compiler:
         if not floating:
             return OmittedTask(name=task.display_name,
                                reason="applies to legged (floating-base) robots; every robot here has a fixed base")
+        sliding = [r for r in floating if balance_mode(self.world, r) == "sliding"]
+        if sliding == floating:  # HPP's sliding stability: the soles move along the plan, no pose to hold
+            return OmittedTask(name=task.display_name, reason=(
+                f"`balance: sliding` ({', '.join(sliding)}): the feet slide along the plan, and the controller "
+                "has no sliding-contact task (feet_contact holds each sole at one pose, com_in_support one polygon)"))
+        floating = [r for r in floating if r not in sliding]
         world, q_init = self.world, self.world.initial_configuration()
         inputs = ["joint encoders", "base pose"]
         if task.type == "feet_contact":

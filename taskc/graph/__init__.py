@@ -44,7 +44,8 @@ __all__ = [
 
 
 def goal_configuration(world) -> np.ndarray:
-    """The initial configuration with the goal's object poses (and robot joints when the goal gives them)."""
+    """The initial configuration with the goal's object poses (and robot joints and floating-base poses when
+    the goal gives them)."""
     from taskc.world.build import se3_from_pose
 
     q = world.initial_configuration()
@@ -52,6 +53,8 @@ def goal_configuration(world) -> np.ndarray:
     for robot, joints in goal.robots.items():
         for joint, value in joints.items():
             q[world.joint_q_index(robot, joint)] = value
+    for robot, pose in goal.base_poses.items():  # a floating base's part of a whole-body goal
+        q[world.bases[robot].q_slice] = pin.SE3ToXYZQUAT(se3_from_pose(pose))
     for name, placement in goal.objects.items():
         world.set_object_pose(q, name, se3_from_pose(placement.pose))
     for index, value in world.locked_q.items():

@@ -5,12 +5,15 @@ placement, the configurations that hold it there in a grasp are looked for direc
 for each (gripper, handle) pair of that object the graph keeps (a state grasps it), a Newton
 projection (:class:`~taskc.graph.projector.Projector`) onto
 
-    g grasps h,  place_o,  place_o/complement = its value at the placement
+    g grasps h,  place_o,  place_o/complement = its value at the placement,  balance
 
 (the object stays on its support at the spec's ``[x, y, yaw]``; only the robots, and
-objects that nothing constrains, move), from the spec's configuration and then from
-:data:`RESTARTS` random robot configurations (a fixed seed: deterministic), every pair from one
-start before the next start. The arm's joint limits hold
+objects that nothing constrains, move; a legged robot keeps its balance constraints,
+:func:`~taskc.graph.balance.stance_constraints`: its feet where they stand, or sliding
+together, its centre of mass over them, so a placement only a step would reach is refused),
+from the spec's configuration and then from :data:`RESTARTS` random robot configurations (a
+fixed seed: deterministic), every pair from one start before the next start. The arm's joint
+limits hold
 (the projector clamps). One success for one pair is enough; none for any pair means no
 gripper can take the object there, and a search would only run out its timeout: that is
 a :class:`~taskc.errors.GraphError` naming the object, its pose and the spec line.
@@ -28,6 +31,7 @@ from __future__ import annotations
 import numpy as np
 
 from taskc.errors import GraphError
+from taskc.graph.balance import stance_constraints
 
 RESTARTS = 30
 
@@ -54,7 +58,8 @@ def reachable(graph, q: np.ndarray, obj: str, seed: int = 0) -> tuple[bool, floa
     rhs = complement.rhs_of(q)
     settings = graph.world.spec.planner
     projector = Projector(graph.world, settings.error_threshold, settings.max_projection_iterations)
-    stacks = [[graph.constraints[f"{g} grasps {h}"], place, (complement, rhs)]
+    stance = stance_constraints(graph)  # a legged robot keeps its balance (and its feet where it may)
+    stacks = [[graph.constraints[f"{g} grasps {h}"], place, (complement, rhs), *stance]
               for g, h in grasp_pairs_of(graph, obj) if f"{g} grasps {h}" in graph.constraints]
     rng = np.random.default_rng(seed)
     best = np.inf
@@ -103,10 +108,13 @@ def check_reachability(graph, q_init: np.ndarray | None = None, from_spec: bool 
             pairs = ", ".join(f"`{g} grasps {h}`" for g, h in grasp_pairs_of(graph, obj))
             location = ("task", where, "objects", obj) if where == "goal" or \
                 obj in world.spec.task.initial.objects else ("objects",)
+            legged = (f" while the legged robot(s) {', '.join(world.bases)} keep their balance and their feet "
+                      "where the balance mode keeps them (reaching further needs a step: walking is out of "
+                      "scope)") if world.bases else ""
             raise GraphError(
                 f"{spec_location(world, location)}: object `{obj}` cannot be grasped at its {where} "
                 f"placement (position {np.round(pose.translation, 4).tolist()}, orientation xyzw "
-                f"{np.round(pin_quaternion(pose), 4).tolist()}): no gripper reaches it ({pairs}: "
+                f"{np.round(pin_quaternion(pose), 4).tolist()}): no gripper reaches it{legged} ({pairs}: "
                 f"{RESTARTS + 1} starts each, best residual {residual:.3g}); move the placement "
                 "within the robots' reach, or the robots' `base_pose` closer")
 

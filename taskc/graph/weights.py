@@ -2,10 +2,12 @@
 
 The planner picks the move out of a node's state with probability proportional to its
 weight (``taskc.plan.mrrt``); by default every transition weighs 1 and loops 0 (never
-picked to explore, still used to connect). A rule ``{transitions: [regex, ...], weight: w}``
-sets ``w`` on each elementary transition whose name, or the name of the HPP waypoint edge it
-belongs to (``chain``: ``"g > h | f"`` for ``"g > h | f_01"`` ...), fully matches one of the
-regexes; rules apply in order, so the last that matches decides (as grasp rules do).
+picked to explore, still used to connect), except the loop of a graph that has no other
+transition (no objects: the task moves the robots only, along that loop). A rule
+``{transitions: [regex, ...], weight: w}`` sets ``w`` on each elementary transition whose
+name, or the name of the HPP waypoint edge it belongs to (``chain``: ``"g > h | f"`` for
+``"g > h | f_01"`` ...), fully matches one of the regexes; rules apply in order, so the last
+that matches decides (as grasp rules do).
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ from taskc.graph.builder import spec_location
 
 def apply_transition_weights(graph, world) -> None:
     """Set the weights the spec's rules give; a pattern matching no transition is a GraphError."""
+    if len(graph.transitions) == 1:  # a robot-only task: its one loop is the only way to move
+        next(iter(graph.transitions.values())).weight = 1.0
     for i, rule in enumerate(world.spec.planner.transition_weights):
         for j, pattern in enumerate(rule.transitions):
             regex = re.compile(pattern)

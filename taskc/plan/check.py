@@ -54,6 +54,7 @@ from taskc.plan.check_collisions import CollisionSweep, differences
 from taskc.plan.check_leaf import LeafSamples
 from taskc.plan.timing import CONSISTENCY_FLOOR, CONSISTENCY_SHARE
 from taskc.plan.validation import grasp_key
+from taskc.world.build import se3_from_pose
 
 
 @dataclass
@@ -308,6 +309,11 @@ class PlanChecker:
                     self.add("goal", end_index, end_t,
                              f"robot `{robot}` joint `{joint}` ends at {last[world.joint_q_index(robot, joint)]:.6g}, "
                              f"goal {value:.6g}")
+        for robot, pose in goal.base_poses.items():  # a floating base's part of a whole-body goal
+            error = pin.log6(se3_from_pose(pose).actInv(pin.XYZQUATToSE3(last[world.bases[robot].q_slice])))
+            if np.linalg.norm(error.vector) > 1e-6:
+                self.add("goal", end_index, end_t, f"robot `{robot}` base ends {np.linalg.norm(error.linear):.4g} m"
+                         f" / {np.linalg.norm(error.angular):.4g} rad from its goal pose")
 
 
     def _start(self, first: np.ndarray) -> None:

@@ -180,7 +180,23 @@ def _check_base(robot, base: DocPath, report: Report) -> None:
         if robot.feet:
             report.error(base + ("feet",), "`feet` describe a legged robot: they need `base: floating`",
                          hint="set `base: floating`, or remove `feet`")
+        if "balance" in robot.model_fields_set:
+            report.error(base + ("balance",), "`balance` is for a legged robot: it needs `base: floating`",
+                         hint="set `base: floating` (and `feet`), or remove `balance`", at_key=True)
+        if "base_bounds" in robot.model_fields_set:
+            report.error(base + ("base_bounds",), "`base_bounds` bound a moving base: a fixed base has none",
+                         hint="set `base: floating` or `base: planar`, or remove `base_bounds`", at_key=True)
         return
+    if robot.base_bounds is not None and len(robot.base_bounds) != 3:
+        report.error(base + ("base_bounds",), "a floating base's base_bounds are [[x_min, x_max], [y_min, y_max], "
+                     f"[z_min, z_max]]: {len(robot.base_bounds)} ranges given", hint="give the x, y and z ranges")
+    for axis, (low, high) in zip("xyz", robot.base_bounds or [], strict=False):
+        if low > high:
+            report.error(base + ("base_bounds",), f"base_bounds: the {axis} range [{low:g}, {high:g}] is empty",
+                         hint="write [lower, upper] with lower <= upper")
+    if robot.balance == "sliding" and len(robot.feet) < 2:
+        report.error(base + ("balance",), "`balance: sliding` keeps the pose of the other feet relative to the "
+                     "first one: it needs two feet or more", hint="list every foot in `feet`")
     if not robot.feet:
         report.error(base + ("base",), "a floating-base robot needs its `feet` (links in contact with the ground)",
                      hint="list them, e.g. `feet: [FL_FOOT, FR_FOOT, HL_FOOT, HR_FOOT]`")
@@ -292,6 +308,19 @@ def _poses(value: object, path: DocPath):
 # --------------------------------------------------------------------------- task
 
 
+def _check_goal_bases(spec: Spec, report: Report) -> None:
+    """``goal.base_poses`` name floating-base robots that have a ``goal.robots`` configuration."""
+    goal = spec.task.goal
+    floating = {r.name for r in spec.robots if r.base == "floating"}
+    for robot in goal.base_poses:
+        if robot not in floating or robot not in goal.robots:
+            why = (f"robot `{robot}` has no floating base" if robot not in floating
+                   else f"robot `{robot}` has no goal configuration in `goal.robots`")
+            report.error(("task", "goal", "base_poses", robot), f"a goal base pose is part of a whole-body goal "
+                         f"configuration: {why}", "give `goal.robots` the robot's joints, and `base: floating` "
+                         "with its `feet`", at_key=True)
+
+
 def check_task(spec: Spec, urdfs: dict[str, UrdfInfo], report: Report) -> None:
     """The task names existing robots and objects; every object starts somewhere."""
     robots = [r.name for r in spec.robots]
@@ -316,6 +345,7 @@ def check_task(spec: Spec, urdfs: dict[str, UrdfInfo], report: Report) -> None:
             report.error(("task", "initial", "objects"), f"object `{obj.name}` has no initial pose",
                          f"add `{obj.name}: {{pose: {{position: [x, y, z]}}}}`", at_key=True)
     goal = spec.task.goal
+    _check_goal_bases(spec, report)
     if not goal.objects and not goal.robots:
         report.warning(("task", "goal"), "the goal is empty: there is nothing to plan",
                        "give `goal.objects` placements or a `goal.robots` configuration", at_key=True)

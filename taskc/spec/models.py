@@ -221,6 +221,17 @@ class Robot(StrictModel):
         default_factory=list,
         description="Floating base only: links in contact with the ground (kept fixed; the centre of mass stays "
                     "over their support polygon).")
+    balance: Literal["fixed", "sliding"] = Field(
+        default="fixed",
+        description="Floating base only. `fixed`: the feet stay where they stand, the centre of mass over their "
+                    "support polygon; `sliding` (HPP's sliding stability): the feet keep their relative pose and "
+                    "may slide together on the ground (x, y, yaw), the centre of mass fixed relative to the "
+                    "first foot.")
+    base_bounds: Annotated[list[JointRange], Field(min_length=2, max_length=3)] | None = Field(
+        default=None,
+        description="Where a moving base's position is sampled and limited (m, world frame; HPP's setJointBounds "
+                    "of root_joint). Floating: [[x_min, x_max], [y_min, y_max], [z_min, z_max]], default base_pose "
+                    "+ [-0.25, 0.25] x [-0.25, 0.25] x [-0.35, 0.15]; planar: [[x_min, x_max], [y_min, y_max]].")
     grippers: list[Gripper] = Field(default_factory=list)
     camera: Camera | None = None
     locked_joints: dict[str, float] = Field(
@@ -418,7 +429,7 @@ class Task(StrictModel):
     ``initial.robots[robot][joint]`` gives joint values (others take the middle of
     their limits, clipped to 0 when 0 is allowed); ``initial.objects[object]`` the
     object poses. ``goal.objects[object]`` are the placements to reach; ``goal.robots``
-    optionally a final robot configuration.
+    optionally a final robot configuration (with ``goal.base_poses`` for a floating base).
     """
 
     initial: InitialState
@@ -433,6 +444,9 @@ class InitialState(StrictModel):
 class GoalState(StrictModel):
     objects: dict[str, ObjectPlacement] = Field(default_factory=dict)
     robots: dict[str, dict[str, float]] = Field(default_factory=dict)
+    base_poses: dict[str, Pose] = Field(
+        default_factory=dict,
+        description="Final pose of a floating base, by robot (with `robots`: a whole-body goal configuration).")
     position_tolerance: float = Field(default=1e-3, gt=0)
     orientation_tolerance: float = Field(default=1e-2, gt=0)
 

@@ -99,7 +99,7 @@ def resolve_urdf_mesh(filename: str, urdf_path: Path, dirs: list[str]) -> Path |
     :func:`mesh_package_dirs`); ``file://`` and plain paths are taken relative to the URDF.
     """
     if filename.startswith("package://"):
-        rest = filename[len("package://"):]
+        rest = filename[len("package://"):].lstrip("/")  # as Pinocchio: talos_full_v2 writes `package:///`
         return next((Path(d) / rest for d in dirs if (Path(d) / rest).is_file()), None)
     plain = Path(filename.removeprefix("file://"))
     candidate = plain if plain.is_absolute() else urdf_path.parent / plain

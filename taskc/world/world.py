@@ -9,8 +9,8 @@ and projection never move them (:attr:`World.active_v`).
 A floating-base robot (``base: floating``) starts with its free-flyer root
 (``"<robot>/root_joint"``: 7 coordinates in ``q``, 6 in ``v``, the LOCAL twist of its
 base link) at ``base_pose``. Its sampling bounds (:class:`BaseInfo`): the base position
-within :data:`BASE_POSITION_RANGE` of ``base_pose`` (also the position limits the
-projector clamps to), its orientation within :data:`BASE_TILT` (rotation vector,
+within :data:`BASE_POSITION_RANGE` of ``base_pose``, or within the spec's ``base_bounds``
+(also the position limits the projector clamps to), its orientation within :data:`BASE_TILT` (rotation vector,
 per axis) of ``base_pose``'s, as a unit quaternion; velocity limits
 :data:`BASE_VELOCITY` (linear, angular). Its feet are :class:`~taskc.world.feet.FootInfo`.
 :attr:`World.robot_q` and :attr:`World.robot_joint_names` list a robot's joints (what its
@@ -418,8 +418,10 @@ def _legged_parts(document: SpecDocument, model: pin.Model, collision: pin.Geome
         bases[robot.name] = BaseInfo(robot.name, joint_id, slice(q_start, q_start + 7),
                                      slice(v_start, v_start + 6), initial)
         low, high = BASE_POSITION_RANGE
-        model.lowerPositionLimit[q_start:q_start + 3] = initial.translation + low
-        model.upperPositionLimit[q_start:q_start + 3] = initial.translation + high
+        low, high = (initial.translation + low, initial.translation + high) if robot.base_bounds is None \
+            else np.array(robot.base_bounds, dtype=float).T
+        model.lowerPositionLimit[q_start:q_start + 3] = low
+        model.upperPositionLimit[q_start:q_start + 3] = high
         model.lowerPositionLimit[q_start + 3:q_start + 7] = -1.0
         model.upperPositionLimit[q_start + 3:q_start + 7] = 1.0
         model.velocityLimit[v_start:v_start + 3] = BASE_VELOCITY[0]

@@ -6,11 +6,13 @@ from __future__ import annotations
 import sysconfig
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from taskc.errors import SpecError
 from taskc.graph import build_graph, goal_configuration
 from taskc.graph.builder import carries_itself
+from taskc.plan.grasp_targets import GraspTargets
 from taskc.plan.path import grasped_objects
 from taskc.spec.loader import load_spec, load_spec_text
 from taskc.spec.rules import StateRules, allowed_grasps
@@ -131,3 +133,22 @@ def test_the_goal_assembly_is_not_a_placement_but_an_unheld_sphere_is():
     world = build_world(load_spec_text(text, CONSTRUCTION))
     with pytest.raises(Exception, match="goal placement of `sphere1`"):
         build_graph(world, prune=False)
+
+
+def test_a_move_that_makes_a_masked_grasp_aims_at_another_trees_free_rows():
+    world = build_world(CONSTRUCTION)
+    graph = build_graph(world, prune=False)
+    aims = GraspTargets(graph, np.random.default_rng(0))
+    pair = ("cylinder0/magnet0", "sphere0/magnet")
+    assert pair in aims.complements and ("r0/gripper", "sphere0/handle") not in aims.complements  # rigid
+    goal = graph.states[graph.goal_states[0]]
+    aims.record(1, goal_configuration(world), goal.grasps, ())  # a goal tree's root
+    attach = graph.transitions["cylinder0/magnet0 > sphere0/magnet | 0-0:1-4_12"]
+    assert aims.made(attach) == [pair]
+    assert aims.made(graph.transitions["cylinder0/magnet0 > sphere0/magnet | 0-0:1-4_01"]) == []
+    expected = aims.complements[pair].rhs_of(goal_configuration(world))
+    drawn = [aims.aims(attach, 0, lambda tree: tree) for _ in range(40)]
+    assert 5 < sum(1 for d in drawn if d) < 35  # by draw, about half the time
+    assert all(len(d) == 1 and d[0][0] is aims.complements[pair] and np.allclose(d[0][1], expected)
+               for d in drawn if d)
+    assert not any(aims.aims(attach, 1, lambda tree: tree) for _ in range(20))  # never its own tree's

@@ -31,15 +31,17 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 from pyhpp.constraints import ComparisonType, ComparisonTypes, Implicit, LockedJoint, Transformation
-from pyhpp.core import Dichotomy
+from pyhpp.core import Dichotomy, Progressive
 from pyhpp.manipulation import Device, Graph, ManipulationPlanner, Problem, ProgressiveProjector, RandomShortcut, urdf
 from pyhpp.manipulation.constraint_graph_factory import ConstraintGraphFactory
+from pyhpp.manipulation.security_margins import SecurityMargins
 
 ERD = "package://example-robot-data/robots"
 ENV = "package://hpp_environments"
 PLANNER_MAX_ITER = 5000
 UNBOUNDED = 2**31 - 1  # HPP's default iteration limit is none: the timeout decides
 PLANNER_TIMEOUT_S = 60.0
+CONSTRUCTION_TIMEOUT_S = 120.0  # HPP's 2024 runs of construction-set-mrrt took 9-98 s (mean 37.8 s)
 SHORTCUT_ITER = 100
 SAMPLE_STEP = 0.005  # path parameter step (HPP distance units) for the path lengths
 IDENTITY = pin.SE3.Identity()
@@ -57,6 +59,7 @@ class Scene:
     robot_q: list[int]  # q indices of the robot joints (the arm path length sums over them)
     max_iterations: int = PLANNER_MAX_ITER  # the script's setMaxIterPathPlanning, else HPP's unbounded
     keep: list = field(default_factory=list)  # Python objects HPP refers to but does not own
+    timeout_s: float = PLANNER_TIMEOUT_S  # the solve's wall-clock budget (the taskc spec's timeout_s)
 
 
 def _comparisons(kinds) -> ComparisonTypes:
@@ -74,7 +77,8 @@ def _absolute(robot, name: str, joint: str, xyz, mask, equality: bool) -> Implic
     return Implicit(function, _comparisons([kind] * sum(mask)), [True] * sum(mask))
 
 
-def _robot_q(robot, prefix: str) -> list[int]:
+def _robot_q(robot, prefix) -> list[int]:
+    """q indices of the joints whose names start with ``prefix`` (a string or a tuple of them)."""
     model = robot.model()
     out = []
     for j in range(1, model.njoints):
@@ -84,23 +88,29 @@ def _robot_q(robot, prefix: str) -> list[int]:
 
 
 def _finish(robot, problem, graph, q_init, q_goal, prefix, keep, projector_step=None,
-            max_iterations=PLANNER_MAX_ITER) -> Scene:
-    """Path validation, projector (none unless a step is given), ends projected on ``free`` and checked."""
+            max_iterations=PLANNER_MAX_ITER, path_validation=None, project_ends=True,
+            timeout_s=PLANNER_TIMEOUT_S) -> Scene:
+    """Path validation (Dichotomy unless given), projector (none unless a step is given), ends
+    projected on ``free`` (unless ``project_ends`` is False: the script's ends as given) and checked."""
     problem.constraintGraph(graph)
-    problem.pathValidation(Dichotomy(robot, 0.0))
+    problem.pathValidation(path_validation if path_validation is not None else Dichotomy(robot, 0.0))
     if projector_step is not None:
         problem.pathProjector(ProgressiveProjector(problem.distance(), problem.steeringMethod(), projector_step))
     free = graph.getState("free")
     ends = []
     for q in (q_init, q_goal):
-        ok, q, err = graph.applyStateConstraints(free, np.asarray(q, dtype=float))
+        ok, err = True, 0.0
+        q = np.asarray(q, dtype=float)
+        if project_ends:
+            ok, q, err = graph.applyStateConstraints(free, q)
         valid, report = problem.isConfigValid(q)
         if not (ok and valid):
             raise RuntimeError(f"end configuration invalid: error {err}, {report}")
         ends.append(np.asarray(q))
     problem.initConfig(ends[0])
     problem.addGoalConfig(ends[1])
-    return Scene(robot, problem, graph, ends[0], ends[1], _robot_q(robot, prefix), max_iterations, keep)
+    return Scene(robot, problem, graph, ends[0], ends[1], _robot_q(robot, prefix), max_iterations, keep,
+                 timeout_s)
 
 
 # --------------------------------------------------------------------------- ur3-spheres
@@ -211,7 +221,104 @@ def build_baxter_boxes() -> Scene:
     return _finish(robot, problem, graph, q_init, q_goal, "baxter/", [locked], max_iterations=UNBOUNDED)
 
 
-SCENES = {"ur3_spheres": build_ur3_spheres, "baxter_boxes": build_baxter_boxes}
+# --------------------------------------------------------------------------- construction-set-mrrt
+
+
+@dataclass
+class Rule:
+    """HPP's ``Rule``: gripper patterns paired with handle patterns; ``link`` says whether the
+    whole grasp state they describe exists (what the factory's ``Rules`` reads)."""
+
+    grippers: list
+    handles: list
+    link: bool
+
+
+#: The assembly sequence of the script (its default graph): the grasps added or removed in turn.
+ASSEMBLY = [("add", "r0/gripper", "sphere0/handle"), ("add", "r1/gripper", "cylinder0/handle"),
+            ("add", "cylinder0/magnet0", "sphere0/magnet"), ("remove", "r0/gripper", "sphere0/handle"),
+            ("add", "r0/gripper", "sphere1/handle"), ("add", "cylinder0/magnet1", "sphere1/magnet"),
+            ("remove", "r0/gripper", "sphere1/handle"), ("remove", "r1/gripper", "cylinder0/handle")]
+
+
+def _state_rule(grasps, grippers) -> Rule:
+    """The script's makeRule: the grasps' grippers hold their handles, every other gripper nothing."""
+    named = [g for g, _ in grasps]
+    return Rule(named + [g for g in grippers if g not in named], [h for _, h in grasps]
+                + ["^$"] * (len(grippers) - len(named)), True)
+
+
+def build_construction_set() -> Scene:
+    """Two UR3s put two spheres on the magnets at a rod's ends and set the assembly down.
+
+    The graph has the 9 states of the script's safe sequence (one rule per state, ``link``);
+    custom placements (centre at z = 0.025, roll = pitch = 0; preplaced at 0.075); security
+    margins 0.02 between robots and objects; Progressive path validation 0.02 and projector
+    0.05; error threshold 1e-4, 40 projection iterations; joint bound validation removed.
+    """
+    robot = Device("2ur5-sphere")
+    for name, placement in (("r0", pin.SE3(np.eye(3), np.array([-0.25, 0, 0]))),
+                            ("r1", pin.SE3(pin.Quaternion(0, 0, 0, 1).matrix(), np.array([0.25, 0, 0])))):
+        urdf.loadModel(robot, 0, name, "anchor", f"{ERD}/ur_description/urdf/ur3_gripper.urdf",
+                       f"{ERD}/ur_description/srdf/ur3_gripper.srdf", placement)
+        robot.setJointBounds(f"{name}/shoulder_pan_joint", [-math.pi, 4])
+        robot.setJointBounds(f"{name}/shoulder_lift_joint", [-math.pi, 0])
+        robot.setJointBounds(f"{name}/elbow_joint", [-2.6, 2.6])
+    urdf.loadModel(robot, 0, "ground", "anchor", f"{ENV}/urdf/construction_set/ground.urdf",
+                   f"{ENV}/srdf/construction_set/ground.srdf", IDENTITY)
+    spheres, cylinders = ["sphere0", "sphere1"], ["cylinder0", "cylinder1"]
+    for name in spheres + cylinders:
+        part = "sphere" if name in spheres else "cylinder_08"
+        urdf.loadModel(robot, 0, name, "freeflyer", f"{ENV}/urdf/construction_set/{part}.urdf",
+                       f"{ENV}/srdf/construction_set/{part}.srdf", IDENTITY)
+        robot.setJointBounds(f"{name}/root_joint", [-1, 1, -1, 1, -0.1, 1] + [-1.0001, 1.0001] * 4)
+    objects = spheres + cylinders
+    grippers = [f"{c}/magnet0" for c in cylinders] + [f"{c}/magnet1" for c in cylinders] + ["r0/gripper",
+                                                                                            "r1/gripper"]
+    handles = [[f"{s}/handle", f"{s}/magnet"] for s in spheres] + [[f"{c}/handle"] for c in cylinders]
+
+    problem = Problem(robot)
+    problem.clearConfigValidations()  # the script removes the joint bound validation
+    problem.addConfigValidation("CollisionValidation")
+    graph = Graph("assembly", robot, problem)
+    graph.errorThreshold(1e-4)
+    graph.maxIterations(40)
+    place, free_xy_yaw = [False, False, True, True, True, False], [True, True, False, False, False, True]
+    constraints = {}
+    for name in objects:
+        joint = f"{name}/root_joint"
+        constraints[f"place_{name}"] = _absolute(robot, f"place_{name}", joint, [0, 0, 0.025], place, False)
+        constraints[f"place_{name}/complement"] = _absolute(
+            robot, f"place_{name}/complement", joint, [0, 0, 0.025], free_xy_yaw, True)
+        constraints[f"preplace_{name}"] = _absolute(robot, f"preplace_{name}", joint, [0, 0, 0.075], place, False)
+    grasps, rules = set(), [_state_rule([], grippers)]
+    for action, gripper, handle in ASSEMBLY:
+        (grasps.add if action == "add" else grasps.remove)((gripper, handle))
+        rules.append(_state_rule(sorted(grasps), grippers))
+    factory = ConstraintGraphFactory(graph, constraints)
+    factory.setGrippers(grippers)
+    factory.setObjects(objects, handles, [[] for _ in objects])
+    factory.setRules(rules)
+    factory.generate()
+    margins = SecurityMargins(problem, factory, ["r0", "r1", *objects], robot)
+    margins.defaultMargin = 0.02
+    margins.apply()
+    graph.initialize()
+    arm = [math.pi / 6, -math.pi / 2, math.pi / 2, 0, 0, 0]
+    c = math.sqrt(2) / 2
+    at = {"sphere0": [0, -0.08, 0.025, 0, 0, 0, 1], "sphere1": [-0.05, -0.16, 0.025, 0, 0, 0, 1],
+          "cylinder0": [0.45, -0.16, 0.025, 0, 0, 0, 1], "cylinder1": [0.5, -0.08, 0.025, 0, 0, 0, 1]}
+    goal = {"sphere0": [-0.062, -0.15, 0.025, c, 0, -c, 0], "sphere1": [0.062, -0.15, 0.025, c, 0, c, 0],
+            "cylinder0": [0, -0.15, 0.025, 0, 0, 0, 1], "cylinder1": at["cylinder1"]}
+    q_init = arm + arm + sum((at[o] for o in objects), [])
+    q_goal = arm + arm + sum((goal[o] for o in objects), [])
+    return _finish(robot, problem, graph, q_init, q_goal, ("r0/", "r1/"), [constraints, margins],
+                   projector_step=0.05, path_validation=Progressive(robot, 0.02), project_ends=False,
+                   timeout_s=CONSTRUCTION_TIMEOUT_S)
+
+
+SCENES = {"ur3_spheres": build_ur3_spheres, "baxter_boxes": build_baxter_boxes,
+          "construction_set": build_construction_set}
 
 
 # --------------------------------------------------------------------------- solving
@@ -236,7 +343,7 @@ def solve(scene: Scene, seed: int) -> dict:
     ctypes.CDLL(None).srand(ctypes.c_uint(seed))  # HPP samples with C rand()
     planner = ManipulationPlanner(scene.problem)
     planner.maxIterations(scene.max_iterations)
-    planner.timeOut(PLANNER_TIMEOUT_S)
+    planner.timeOut(scene.timeout_s)
     start = time.perf_counter()
     try:
         raw = planner.solve()

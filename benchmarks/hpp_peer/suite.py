@@ -28,13 +28,16 @@ SCENES = {
     "baxter_boxes": ROOT / "specs" / "hpp_benchmark" / "baxter_boxes.yaml",
     # pyrene-on-the-ground: HPP 2024-04-24 100 %, 5.1 s mean (a path-planning problem: its own solver)
     "pyrene_on_the_ground": ROOT / "specs" / "hpp_benchmark" / "pyrene_on_the_ground.yaml",
+    # construction-set-mrrt: HPP 2024-04-24 100 %, 37.8 s mean (solve timeout 120 s on both sides here)
+    "construction_set": ROOT / "specs" / "hpp_benchmark" / "construction_set.yaml",
 }
 
 #: Scenes solved by another script than hpp_suite.py (same arguments, same JSON row).
 SOLVERS = {"pyrene_on_the_ground": HERE / "hpp_pyrene.py"}
 
-#: Wall-clock bound of one HPP seed: its 60 s planning timeout, the shortcut and the scene build.
-SEED_TIMEOUT_S = 240.0
+#: Wall-clock bound of one HPP seed: its planning timeout (60 s, 120 s for the construction set),
+#: the shortcut and the scene build (up to 100 s for the construction set on a loaded machine).
+SEED_TIMEOUT_S = 420.0
 
 
 def run_hpp_suite(scene: str, seeds, verbose: bool = False) -> list[dict]:

@@ -41,6 +41,7 @@ import pinocchio as pin
 
 from taskc.errors import PlanningError
 from taskc.plan.context import PlanningContext
+from taskc.plan.grasp_targets import GraspTargets
 from taskc.plan.node_index import NodeIndex
 from taskc.plan.path import Leaf, PathResult, grasped_objects, interpolate
 from taskc.plan.stats import PlannerStats
@@ -149,6 +150,7 @@ class ManipulationRRT:
                                 for t in graph.transitions.values()])
         self._moves = self._explorable_moves()
         self.targets = PlacementTargets(graph, self.rng)
+        self.grasp_targets = GraspTargets(graph, self.rng)
         self._reverse = self._reverse_transitions()
         self._goal_objects = world.goal_object_poses()
         self._goal_fixes_robots = bool(world.spec.task.goal.robots)
@@ -195,6 +197,8 @@ class ManipulationRRT:
         for obj in placed:
             if obj not in before:  # a root, or the end of a put: a placement other trees may aim at
                 self.targets.record(obj, tree, q, placed, parent is None)
+        self.grasp_targets.record(tree, q, self.graph.states[state].grasps,
+                                  () if parent is None else self.graph.states[parent.states[0]].grasps)
         self.nodes.append(node)
         self.index.add(q, state)
         self.adjacency[node.id] = []
@@ -293,6 +297,7 @@ class ManipulationRRT:
             put, self._find(tree), self._find, q0, self.graph.states[transition.source].placed)
         if aim is not None:
             target_constraints = self.targets.target_constraints(put, aim, target_constraints)
+        target_constraints += self.grasp_targets.aims(transition, self._find(tree), self._find)
         # Targets are projected to a quarter of the threshold (the rows Newton solves; those the leaf
         # keeps constant keep their error): two trees' nodes joined on "one"
         # leaf then differ by well under it, and so does every sample between them (a connection

@@ -71,6 +71,11 @@ def run(
         bundle = source
         if source.is_file():
             bundle = _bundle_from_spec(source, output, seed)
+        from taskc.run.legged import is_legged_bundle, run_legged_command
+
+        if is_legged_bundle(bundle):  # a robot on its feet: the legged runtime (docs/humanoid.md)
+            raise typer.Exit(run_legged_command(bundle, output, no_vs, console, faults=faults, gui=gui,
+                                                meshcat=meshcat, recover=recover, json=json_output))
         options = RunOptions(seed=seed, vision=vision, no_vs=no_vs, grasp_mode=grasp, gui=gui, meshcat=meshcat,
                              physics_hz=physics_hz, faults_file=faults, recover=True if recover else None)
 

@@ -11,6 +11,13 @@ URDF text (``urdf_content``) is extended with massless virtual links:
 * ``held/<gripper>/<object>`` on each gripper's link: placed at segment start at the
   measured grasp (object in gripper), so the held object's frame follows the hand.
 
+A measured object that the robot itself holds in another of its grippers at segment start (a
+legged robot's change of hands: ``held`` of :class:`SegmentStack`) is that gripper's held
+frame, not a measured one: a measured frame stays put in the world while the QP moves the
+torso, which carries the holding hand and the object with it; the other hand then chased
+the box, the torso and the CoM drifted (10 cm back in the TALOS handover) until the CoM
+constraint was infeasible.
+
 Visual and collision elements are dropped (no collision avoidance in the stack; meshes
 need not resolve). The floating base PlaCo always prepends is set to the robot's base
 pose and masked (``fixed_base``), so PlaCo's world frame is taskc's world frame. A legged
@@ -57,6 +64,9 @@ from taskc.errors import ArtifactError
 #: (time-optimal timing, projections clamp onto them); with a limit met exactly, PlaCo's
 #: hard limit constraint and a scaled task become nearly infeasible (scale ~1e-5).
 LIMIT_SLACK = 1e-6
+
+#: Weight of a legged robot's CoM constraint on the ticks it is made soft (:meth:`SegmentStack._solve`).
+SOFT_COM_WEIGHT = 1e3
 
 
 def _origin(element, T: pin.SE3) -> None:
@@ -194,6 +204,8 @@ class _RelativeTask:
     reference: np.ndarray  # (N, 7)
     frozen: bool
     frozen_value: pin.SE3 | None = None
+    #: the robot's own gripper holding the measured object ``frame_b`` (PlaCo's frame is then held by it)
+    carrier: str | None = None
 
 
 class SegmentStack:
@@ -205,8 +217,11 @@ class SegmentStack:
     ``encoders`` when given (closed loop on the joints).
     """
 
-    def __init__(self, robot: PlacoRobot, segment: BundleSegment, data: SegmentData, manifest: BundleManifest):
+    def __init__(self, robot: PlacoRobot, segment: BundleSegment, data: SegmentData, manifest: BundleManifest,
+                 held: dict[str, str] | None = None):
         self.robot = robot
+        #: objects this robot holds at segment start -> the gripper holding them (a legged robot's hand change)
+        self.held = dict(held or {})
         self.segment = segment
         self.data = data
         self.times = data.t
@@ -218,6 +233,7 @@ class SegmentStack:
         self.balance: list = []  # a legged robot's foot tasks and CoM constraint (PlaCo objects, kept alive)
         self.feet: list[tuple[str, object, pin.SE3]] = []  # (sole frame, its placo.FrameTask, its placement)
         self.support: tuple[object, list[np.ndarray]] | None = None  # CoM constraint, planned polygon (clockwise)
+        self.soft_ticks = 0  # ticks solved with the CoM constraint soft (:meth:`_solve`)
         self.posture = None
         self.posture_gain = None
         self.posture_ref = None
@@ -261,12 +277,13 @@ class SegmentStack:
             if entry.robot != name:
                 return
             frame_a = self._frame(entry.frame_a)
-            frame_b = self._frame(entry.frame_b)
+            carrier = self.held.get(entry.frame_b.name) if entry.frame_b.kind == "measured" else None
+            frame_b = f"held/{carrier}/{entry.frame_b.name}" if carrier else self._frame(entry.frame_b)
             reference = self.data.array(entry.reference.key)
             task = self.solver.add_relative_frame_task(frame_a, frame_b, xyzquat_to_se3(reference[0]).homogeneous)
             task.configure(entry.name, entry.priority, float(entry.weight), float(entry.orientation_weight))
             self.relative.append(_RelativeTask(entry, task, frame_a, frame_b, reference,
-                                               entry.reference.kind == "frozen_at_start"))
+                                               entry.reference.kind == "frozen_at_start", carrier=carrier))
         self.tasks.append(entry)
 
     def _add_balance(self, entry: SystemTask) -> None:
@@ -314,15 +331,15 @@ class SegmentStack:
 
     def _place_held(self, rel: _RelativeTask, measured_q: np.ndarray, world_pose_of) -> None:
         """Put the held frame of ``rel`` at the measured grasp ``T_gripper_object`` (from ``measured_q``)."""
-        held = rel.entry.frame_b
-        T_gripper_object = world_pose_of(held.gripper, measured_q).actInv(world_pose_of(held.name, measured_q))
-        self.robot.place_held(rel.frame_b, self._link_to_frame(held.gripper) * T_gripper_object)
+        gripper, obj = rel.carrier or rel.entry.frame_b.gripper, rel.entry.frame_b.name
+        T_gripper_object = world_pose_of(gripper, measured_q).actInv(world_pose_of(obj, measured_q))
+        self.robot.place_held(rel.frame_b, self._link_to_frame(gripper) * T_gripper_object)
 
     def start(self, measured_q: np.ndarray, world_pose_of) -> None:
         """Segment entry: place held frames at the measured grasp, freeze frozen references."""
         self._measure(measured_q, world_pose_of)
         for rel in self.relative:
-            if rel.entry.frame_b.kind == "held":
+            if rel.entry.frame_b.kind == "held" or rel.carrier:
                 self._place_held(rel, measured_q, world_pose_of)
         self.robot.wrapper.update_kinematics()
         for rel in self.relative:
@@ -350,7 +367,7 @@ class SegmentStack:
         A kinematic task keeps the grasp measured at segment start (:meth:`start`).
         """
         for rel in self.relative:
-            if rel.entry.frame_b.kind == "held" and rel.entry.measurement == "vision":
+            if (rel.entry.frame_b.kind == "held" or rel.carrier) and rel.entry.measurement == "vision":
                 self._place_held(rel, measured_q, world_pose_of)
 
     def _link_to_frame(self, gripper: str) -> pin.SE3:
@@ -388,8 +405,26 @@ class SegmentStack:
                 current = self.robot.wrapper.get_joint(joint)
                 targets[joint] = float(self.posture_ref[k + 1, i] + left * (current - self.posture_ref[k, i]))
             self.posture.set_joints(targets)
-        self.solver.solve(True)
+        self._solve()
         self.robot.wrapper.update_kinematics()
+
+    def _solve(self) -> None:
+        """One QP. A legged robot's CoM constraint is hard; when the measured state already lies outside it
+        (the real robot is not the model: a CoM a few millimetres past the margin must come back within one
+        tick, against the velocity limits and the feet), the QP is infeasible: that tick is solved again
+        with the CoM constraint soft (weight :data:`SOFT_COM_WEIGHT`) and counted in :attr:`soft_ticks`."""
+        try:
+            self.solver.solve(True)
+        except RuntimeError:
+            if self.support is None:
+                raise
+            constraint = self.support[0]
+            constraint.configure(constraint.name, "soft", SOFT_COM_WEIGHT)
+            try:
+                self.solver.solve(True)
+            finally:
+                constraint.configure(constraint.name, "hard", 1.0)
+            self.soft_ticks += 1
 
     def errors(self) -> dict[str, tuple[float, float]]:
         """Each relative task's current error: norms of its position (m) and orientation (rad) parts.

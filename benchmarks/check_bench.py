@@ -5,8 +5,9 @@ fast as the planner; target: check <= 2x search).
     python benchmarks/check_bench.py --scenes panda_kitchen --seeds 1 --json out.json
     python benchmarks/check_bench.py --list
 
-Scenes: the examples (``specs/*.yaml``), HPP's suite (``specs/hpp_benchmark/*.yaml``) and the
-generated kitchen (``specs/kitchen/panda_kitchen.yaml``, about 5,000 mesh pairs). Per scene the
+Scenes: the examples (``specs/*.yaml``), HPP's suite (``specs/hpp_benchmark/*.yaml``), the mobile
+bases (``specs/mobile/*.yaml``) and the generated kitchen (``specs/kitchen/panda_kitchen.yaml``,
+about 5,000 mesh pairs). Per scene the
 world and graph are built once (the same work both `taskc plan` and `taskc check` do first,
 reported as ``build_s``); per seed the planner plans (``search_s`` = the plan's
 ``plan_time_s``), then a fresh :class:`~taskc.plan.check.PlanChecker` checks the plan:
@@ -31,10 +32,12 @@ ROOT = Path(__file__).resolve().parents[1]
 SPECS = ROOT / "specs"
 
 
+#: Folders of suite scenes under specs/ ("" = the examples); faults/ and generality/ are not scenes.
+SUITE = ("", "hpp_benchmark", "mobile", "kitchen")
+
+
 def scenes() -> dict[str, Path]:
-    found = sorted(SPECS.glob("*.yaml")) + sorted((SPECS / "hpp_benchmark").glob("*.yaml"))
-    found.append(SPECS / "kitchen" / "panda_kitchen.yaml")
-    return {p.stem: p for p in found if p.exists()}
+    return {p.stem: p for folder in SUITE for p in sorted((SPECS / folder).glob("*.yaml"))}
 
 
 def measure_seed(world, graph, spec: Path, seed: int, directory: Path, timeout: float) -> dict:

@@ -363,8 +363,12 @@ class LeggedRunner:
             if action.command == "open":
                 held = self.sim.constraints.get(action.gripper)
                 self.sim.detach(action.gripper)
-                if held is not None:
-                    self.estimator.released(held[0])
+                if held is not None:  # the object goes on with the other hand holding it, if any (a hand change)
+                    others = [g for g, (obj, _) in self.sim.constraints.items() if obj == held[0]]
+                    if others:
+                        self.estimator.grasped(held[0], others[0])
+                    else:
+                        self.estimator.released(held[0])
             self.sim.set_targets(action.joints)
             self.robot.set_joints(action.joints)
             if at_end and action.command == "close" and segment.roles.object is not None:

@@ -4,6 +4,7 @@ fast as the planner; target: check <= 2x search).
     python benchmarks/check_bench.py                         # every scene, seeds 0-2
     python benchmarks/check_bench.py --scenes panda_kitchen --seeds 1 --json out.json
     python benchmarks/check_bench.py --list
+    python benchmarks/check_bench.py --before 31c44ef --before-cap 600  # and the checker of then
 
 Scenes: the examples (``specs/*.yaml``), HPP's suite (``specs/hpp_benchmark/*.yaml``), the mobile
 bases (``specs/mobile/*.yaml``) and the generated kitchen (``specs/kitchen/panda_kitchen.yaml``,
@@ -15,14 +16,21 @@ reported as ``build_s``); per seed the planner plans (``search_s`` = the plan's
 samples on their leaf, limits and collisions (of which coal between samples). ``ratio`` =
 ``check_s / search_s``. Medians and maxima per scene. Measurement, not a test: the machine is
 shared; search and check of one seed run back to back, so their ratio is the figure to compare.
+
+``--before REV`` also checks each plan with ``taskc/plan/check.py`` as it was at git revision
+``REV`` (loaded as a module of its own on today's world, graph and validator: the checker's
+algorithm of then), stopped after ``--before-cap`` seconds (then reported as at least that).
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import math
+import signal
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -40,7 +48,43 @@ def scenes() -> dict[str, Path]:
     return {p.stem: p for folder in SUITE for p in sorted((SPECS / folder).glob("*.yaml"))}
 
 
-def measure_seed(world, graph, spec: Path, seed: int, directory: Path, timeout: float) -> dict:
+def checker_of_revision(revision: str, directory: Path):
+    """The ``PlanChecker`` class of ``taskc/plan/check.py`` at git ``revision``."""
+    text = subprocess.run(["git", "-C", str(ROOT), "show", f"{revision}:taskc/plan/check.py"],
+                          capture_output=True, text=True, check=True).stdout
+    path = directory / f"check_{revision}.py"
+    path.write_text(text)
+    spec = importlib.util.spec_from_file_location(f"check_{revision}", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module.PlanChecker
+
+
+class _Capped(Exception):
+    pass
+
+
+def time_before(checker_class, world, graph, plan, cap: float) -> tuple[float, int | None]:
+    """(seconds, violations) of the earlier checker on ``plan``; (cap, None) if stopped there."""
+    def stop(*_):
+        raise _Capped
+
+    previous = signal.signal(signal.SIGALRM, stop)
+    signal.setitimer(signal.ITIMER_REAL, cap)
+    start = time.perf_counter()
+    try:
+        violations = checker_class(world, graph, plan).run()
+        return time.perf_counter() - start, len(violations)
+    except _Capped:
+        return cap, None
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def measure_seed(world, graph, spec: Path, seed: int, directory: Path, timeout: float,
+                 before=None) -> dict:
     from taskc.plan.check import PlanChecker
     from taskc.plan.planner import plan_world
 
@@ -60,10 +104,16 @@ def measure_seed(world, graph, spec: Path, seed: int, directory: Path, timeout: 
                 "samples": checker.samples, "pair_bounds": checker.pair_bounds,
                 "collision_checks": checker.collision_checks,
                 "first_violation": violations[0].format() if violations else None})
+    if before is not None:
+        checker_class, cap = before
+        seconds, count = time_before(checker_class, world, graph, outcome.plan, cap)
+        row.update({"before_check_s": seconds, "before_capped": count is None,
+                    "before_violations": count, "before_ratio": seconds / search})
     return row
 
 
-def measure_scene(name: str, spec: Path, seeds: list[int], timeout: float, directory: Path) -> dict:
+def measure_scene(name: str, spec: Path, seeds: list[int], timeout: float, directory: Path,
+                  before=None) -> dict:
     from taskc.graph import build_graph
     from taskc.world import build_world
 
@@ -73,7 +123,7 @@ def measure_scene(name: str, spec: Path, seeds: list[int], timeout: float, direc
     build = time.perf_counter() - start
     rows = []
     for seed in seeds:
-        row = measure_seed(world, graph, spec, seed, directory, timeout)
+        row = measure_seed(world, graph, spec, seed, directory, timeout, before)
         rows.append(row)
         print(_row_text(name, row), file=sys.stderr, flush=True)
     solved = [r for r in rows if r["solved"]]
@@ -81,7 +131,11 @@ def measure_scene(name: str, spec: Path, seeds: list[int], timeout: float, direc
     def median(key):
         return statistics.median(r[key] for r in solved) if solved else math.nan
 
-    return {"scene": name, "spec": str(spec.relative_to(ROOT)),
+    summary = {}
+    if before is not None and solved:
+        summary = {"median_before_check_s": median("before_check_s"),
+                   "median_before_ratio": median("before_ratio")}
+    return {"scene": name, "spec": str(spec.relative_to(ROOT)), **summary,
             "pairs": len(world.collision_model.collisionPairs), "build_s": build,
             "runs": len(rows), "solved": len(solved),
             "median_search_s": median("search_s"), "median_check_s": median("check_s"),
@@ -93,11 +147,16 @@ def measure_scene(name: str, spec: Path, seeds: list[int], timeout: float, direc
 def _row_text(name: str, r: dict) -> str:
     if not r["solved"]:
         return f"{name} seed {r['seed']}: not solved"
+    before = ""
+    if "before_check_s" in r:
+        at_least = ">= " if r["before_capped"] else ""
+        before = (f"; before: check {at_least}{r['before_check_s']:.3f} s, ratio "
+                  f"{at_least}{r['before_ratio']:.2f}, {r['before_violations']} violations")
     return (f"{name} seed {r['seed']}: search {r['search_s']:.3f} s, check {r['check_s']:.3f} s "
             f"(setup {r['setup_s']:.3f}, leaf {r['leaf_s']:.3f}, limits {r['limits_s']:.3f}, "
             f"collisions {r['collision_s']:.3f} of which between samples {r['between_s']:.3f}; "
             f"{r['samples']} samples, {r['pair_bounds']} pair bounds, {r['violations']} violations)"
-            f": ratio {r['ratio']:.2f}")
+            f": ratio {r['ratio']:.2f}{before}")
 
 
 def _clean(value):
@@ -120,6 +179,8 @@ def main() -> None:
     parser.add_argument("--json", nargs="?", const="-", metavar="FILE",
                         help="print one JSON object (or write it to FILE)")
     parser.add_argument("--list", action="store_true", help="print the scene names and exit")
+    parser.add_argument("--before", metavar="REV", help="also time the checker of git revision REV")
+    parser.add_argument("--before-cap", type=float, default=600.0, help="seconds per plan for it")
     args = parser.parse_args()
     available = scenes()
     if args.list:
@@ -131,7 +192,10 @@ def main() -> None:
         parser.error(f"unknown scene(s) {', '.join(unknown)}; known: {', '.join(available)}")
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     with tempfile.TemporaryDirectory() as tmp:
-        results = [measure_scene(n, available[n], seeds, args.timeout, Path(tmp)) for n in names]
+        before = None if args.before is None else \
+            (checker_of_revision(args.before, Path(tmp)), args.before_cap)
+        results = [measure_scene(n, available[n], seeds, args.timeout, Path(tmp), before)
+                   for n in names]
     document = _clean({"seeds": seeds, "target_ratio": 2.0, "scenes": results})
     if args.json == "-":
         print(json.dumps(document, indent=2))

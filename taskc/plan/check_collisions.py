@@ -130,44 +130,55 @@ class CollisionSweep:
         self._collide(result, 0, state.pairs, first)
         for i, b in enumerate(first):
             state.settle(i, 0, b)
-        for m in range(1, n + 1):
-            positions = state.due[m]
+        lanes, columns, anchor, bound, due = state.lanes, state.column, state.anchor, state.bound, \
+            state.due
+        for m in range(1, n + 1):  # the planner-independent hot loop: plain Python, inlined
+            positions = due[m]
             if not positions:
                 continue
             pairs = [state.pairs[i] for i in positions]
-            need = np.array([state.left(i, m) for i in positions]) if len(pairs) > SPHERES_FROM \
-                else np.inf
+            need = np.array([lanes[columns[i]][n] - lanes[columns[i]][m] for i in positions]) \
+                if len(pairs) > SPHERES_FROM else np.inf
             new = self.bounds(qs[m], pairs, result, need)
             self._collide(result, m, pairs, new)
-            opened = [(i, b) for i, b in zip(positions, new, strict=True) if state.opens(i, m, b)]
+            opened = []
+            for i, b in zip(positions, new, strict=True):
+                lane, old = lanes[columns[i]], bound[i]
+                if old + b <= lane[m] - lane[anchor[i]] and (old >= 0 or b >= 0):
+                    opened.append((i, b))  # the stretch since the anchor is not covered
+                    continue
+                anchor[i], bound[i] = m, b  # :meth:`_Budgets.settle`, inlined
+                if m < n:
+                    k = m + 1 if b <= 0.0 else bisect_left(lane, lane[m] + b, m + 1)
+                    if k <= n:
+                        due[k].append(i)
             if opened:
                 self._tighten(qs, m, state, opened, result)
-            for i, b in zip(positions, new, strict=True):
-                if i not in state.tightened:
-                    state.settle(i, m, b)
-            state.tightened.clear()
         return result
 
     def _tighten(self, qs, m: int, state: _Budgets, opened, result: SweepResult) -> None:
         """Interval ``(q_{m-1}, q_m)`` left open by the bounds of ``opened`` (position, bound at
         ``q_m``): pairs not tried yet are bounded again at both ends by their exact distance and
         keep it (:attr:`exact`) when it closes the interval; those still open go to coal between
-        the samples."""
-        fresh = [i for i, _ in opened if state.pairs[i] not in self._tried]
-        still = [state.pairs[i] for i, _ in opened if state.pairs[i] in self._tried]
+        the samples. Every pair of ``opened`` is anchored at ``q_m``."""
+        fresh = [(i, b) for i, b in opened if state.pairs[i] not in self._tried]
+        still = []
+        for i, b in opened:
+            if state.pairs[i] in self._tried:
+                still.append(state.pairs[i])
+                state.settle(i, m, b)
         if fresh:
-            pairs = [state.pairs[i] for i in fresh]
+            pairs = [state.pairs[i] for i, _ in fresh]
             self._tried.update(pairs)
             self.exact.update(pairs)
             before = self.bounds(qs[m - 1], pairs, result)
             after = self.bounds(qs[m], pairs, result)
-            for i, p, b0, b1 in zip(fresh, pairs, before, after, strict=True):
+            for (i, _), p, b0, b1 in zip(fresh, pairs, before, after, strict=True):
                 lane = state.lanes[state.column[i]]
                 if not b0 + b1 > lane[m] - lane[m - 1]:
                     still.append(p)
                     self.exact.discard(p)  # close for real: the distance is not worth its cost
                 state.settle(i, m, b1)
-                state.tightened.add(i)
         if still:
             result.between.setdefault(m - 1, []).extend(still)
 
@@ -222,19 +233,6 @@ class _Budgets:
         self.anchor = [0] * len(pairs)
         self.bound = [0.0] * len(pairs)
         self.due: list[list[int]] = [[] for _ in range(self.n + 2)]
-        self.tightened: set[int] = set()
-
-    def left(self, i: int, m: int) -> float:
-        """Travel of pair ``i``'s bodies from sample ``m`` to the segment's end."""
-        lane = self.lanes[self.column[i]]
-        return lane[self.n] - lane[m]
-
-    def opens(self, i: int, m: int, new: float) -> bool:
-        """Pair ``i``'s bounds at its anchor and at ``m`` leave the stretch between uncovered (and
-        it does not collide at both)."""
-        lane = self.lanes[self.column[i]]
-        old = self.bound[i]
-        return old + new <= lane[m] - lane[self.anchor[i]] and (old >= 0 or new >= 0)
 
     def settle(self, i: int, m: int, bound: float) -> None:
         """Anchor pair ``i`` at sample ``m`` with ``bound``; queue it where the bound runs out."""

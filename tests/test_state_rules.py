@@ -152,3 +152,18 @@ def test_a_move_that_makes_a_masked_grasp_aims_at_another_trees_free_rows():
     assert all(len(d) == 1 and d[0][0] is aims.complements[pair] and np.allclose(d[0][1], expected)
                for d in drawn if d)
     assert not any(aims.aims(attach, 1, lambda tree: tree) for _ in range(20))  # never its own tree's
+
+
+def test_a_grasp_by_a_magnet_compiles_as_a_motion_and_lifts_name_the_robot_gripper():
+    from types import SimpleNamespace
+
+    from taskc.control.compiler import Roles, _by_robots, template_kind
+
+    world = build_world(CONSTRUCTION)
+    attach = Roles(set(), {("cylinder0/magnet0", "sphere0/magnet")}, "graph", gripper="cylinder0/magnet0")
+    assert template_kind(world, SimpleNamespace(kind="grasp"), attach) == "other"
+    assert "object's gripper" in attach.notes[0]
+    by_hand = Roles(set(), {("r0/gripper", "sphere0/handle")}, "graph", gripper="r0/gripper")
+    assert template_kind(world, SimpleNamespace(kind="grasp"), by_hand) == "grasp"
+    assert _by_robots(world, {("r1/gripper", "cylinder0/handle"), ("cylinder0/magnet0", "sphere0/magnet")}) \
+        == {("r1/gripper", "cylinder0/handle")}

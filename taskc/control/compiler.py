@@ -180,7 +180,7 @@ def segment_roles(world: World, seg: SegmentPath, graph=None) -> Roles:
         roles.gripper, roles.handle = next(iter(changed))
         roles.object = world.handles[roles.handle].object
     elif kind in ("lift", "put"):
-        held = start & end or start | end
+        held = _by_robots(world, start & end or start | end)
         placed_q = seg.q[0] if kind == "lift" else seg.q[-1]
         best = None
         for g, h in sorted(held):
@@ -194,7 +194,7 @@ def segment_roles(world: World, seg: SegmentPath, graph=None) -> Roles:
         roles.gripper, roles.handle, roles.object_surface, roles.surface = best[0], best[1], best[2], best[3]
         roles.object = world.handles[roles.handle].object
     elif kind == "loop":
-        held = start & end
+        held = _by_robots(world, start & end)
         by_object: dict[str, list] = {}
         for g, h in sorted(held):
             by_object.setdefault(world.handles[h].object, []).append((g, h))
@@ -204,6 +204,21 @@ def segment_roles(world: World, seg: SegmentPath, graph=None) -> Roles:
             roles.object = obj
             (roles.gripper, roles.handle), (roles.second_gripper, _) = pairs[0], pairs[1]
     return roles
+
+
+def _by_robots(world: World, grasps: set) -> set:
+    """The grasps made by robots' grippers (an object's gripper, a magnet, has no actuator)."""
+    return {(g, h) for g, h in grasps if world.grippers[g].object is None}
+
+
+def template_kind(world: World, seg: SegmentPath, roles: Roles) -> str:
+    """The template a segment is compiled with: its kind, except a grasp or release by an object's
+    gripper (a magnet), which the robots make by moving the objects: an `other` motion."""
+    if seg.kind in ("grasp", "release") and roles.gripper is not None \
+            and world.grippers[roles.gripper].object is not None:
+        roles.notes.append(f"{seg.kind} by `{roles.gripper}`, an object's gripper: compiled as a motion")
+        return "other"
+    return seg.kind
 
 
 def placement_of(world: World, q: np.ndarray, obj: str):
@@ -301,8 +316,9 @@ class _Compiler:
 
     def segment(self, seg: SegmentPath, data_file: str) -> tuple[BundleSegment, dict[str, np.ndarray]]:
         world = self.world
-        template = self.templates[seg.kind]
         roles = segment_roles(world, seg, self.graph)
+        kind = template_kind(world, seg, roles)
+        template = self.templates[kind]
         times = control_times(seg.duration, self.rate)
         qs = resample(world, seg.times, seg.q, times)
         arrays: dict[str, np.ndarray] = {"t": times, "q": qs}
@@ -340,7 +356,7 @@ class _Compiler:
                                object=roles.object, surface=roles.surface, object_surface=roles.object_surface,
                                second_gripper=roles.second_gripper,
                                held_at_start=sorted(roles.held_start), held_at_end=sorted(roles.held_end)),
-            template=TemplateRef(kind=template.kind, file=str(self.templates.sources[seg.kind])),
+            template=TemplateRef(kind=template.kind, file=str(self.templates.sources[kind])),
             visual_servoing=SegmentVision(used=any(d.used for d in decisions), reason=reason, tasks=decisions),
             tasks=tasks,
             omitted_tasks=omitted,
@@ -375,7 +391,7 @@ class _Compiler:
 
     def gripper_actions(self, template: Template, roles: Roles) -> GripperActions:
         actions: dict[str, list[GripperAction]] = {"at_start": [], "at_end": []}
-        if roles.gripper is not None:
+        if roles.gripper is not None and self.world.grippers[roles.gripper].object is None:
             robot_name, gripper_name = roles.gripper.split("/", 1)
             spec_robot = next(r for r in self.world.spec.robots if r.name == robot_name)
             gripper = next(g for g in spec_robot.grippers if g.name == gripper_name)

@@ -127,12 +127,15 @@ task:
       cylinder1: {pose: {position: [0.5, -0.08, 0.025]}}
   goal:
     # HPP's q_goal: the spheres on the rod's magnets, the rod at (0, -0.15), the arms back.
-    # A sphere turns freely on its magnet; HPP's script writes turns by pi relative to the
-    # magnets (xyzw (c, 0, -c, 0) and (c, 0, c, 0)), where the log of the free rotation (a leaf
-    # parameter) is singular. Here each sphere is turned as its magnet: the same assembly.
+    # sphere0 as HPP's, xyzw (c, 0, -c, 0) (c = sqrt(2)/2): pi/2 about y from its magnet, its
+    # handle's x along the rod, inwards. HPP's sphere1, (c, 0, c, 0), is a turn by pi from its
+    # magnet, where the log of the free rotation (a leaf parameter) is singular; here it is
+    # pi/2 about y as sphere0's (the handle's x along the rod, inwards, the hand turned about it).
     objects:
-      sphere0: {pose: {position: [-0.062, -0.15, 0.025], orientation: [0, 0, 1, 0]}}
-      sphere1: {pose: {position: [0.062, -0.15, 0.025]}}
+      sphere0: {pose: {position: [-0.062, -0.15, 0.025],
+                       orientation: [0.7071067811865476, 0, -0.7071067811865476, 0]}}
+      sphere1: {pose: {position: [0.062, -0.15, 0.025],
+                       orientation: [0, 0.7071067811865476, 0, 0.7071067811865476]}}
       cylinder0: {pose: {position: [0, -0.15, 0.025]}}
       cylinder1: {pose: {position: [0.5, -0.08, 0.025]}}
     robots:

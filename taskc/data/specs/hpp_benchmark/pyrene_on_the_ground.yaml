@@ -80,3 +80,10 @@ task:
 planner:
   seed: 0
   timeout_s: 60
+  # HPP's script projects paths with a Progressive projector of step 0.2 (and validates them
+  # continuously, Dichotomy 0). taskc keeps a projected point every 4 validation steps: 0.05 puts
+  # them 0.2 apart (20 cm of the fastest body point). It also makes 5 cm the resolution at which
+  # nearly touching pairs stop being split (every other pair is certified continuously); taskc
+  # check re-tests the plans finer. With the default 0.01, 3 of 10 seeds solve within 60 s on the
+  # loaded machine (docs/humanoid.md, "Sliding balance").
+  validation_step: 0.05

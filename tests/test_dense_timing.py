@@ -73,3 +73,16 @@ def test_the_time_parameter_follows_the_motion_not_the_planner_parameter(jittery
     assert np.diff(s)[-1] == pytest.approx(10 * np.diff(s)[0], rel=1e-6)
     # a straight piece keeps the planner's parameter
     assert np.array_equal(time_parameter(world.model, [qs[0], qs[-1]], [0.0, 1.0], vmax), [0.0, 1.0])
+
+
+def test_samples_stay_within_the_joint_limits_when_the_points_pass_them_by_a_hair(jittery_piece):
+    """TALOS seed 17: the search's projected points lay 1.8e-6 rad past torso_2's limit."""
+    world, qs, ss = jittery_piece
+    vmax, amax = joint_limits(world)
+    j2 = world.joint_q_index("panda", "panda_joint2")
+    upper = world.model.upperPositionLimit[j2]
+    qs = [q.copy() for q in qs]
+    for k, q in enumerate(qs):
+        q[j2] = upper + (0.0 if k in (0, len(qs) - 1) else 2e-6)
+    piece = time_piece(world, None, qs, ss, vmax, amax)
+    assert all(world.within_limits(q, 1e-9) for q in piece.qs)

@@ -279,6 +279,10 @@ def _sample(world, leaf, qs, ss, tangents, profile: Profile, max_dt: float) -> T
         span = ss[k + 1] - ss[k]
         alpha = 0.0 if span <= 0 else (s - ss[k]) / span
         q = pin.interpolate(model, qs[k], qs[k + 1], float(np.clip(alpha, 0.0, 1.0)))
+        # the search's projected points may lie a hair past a joint limit (TALOS seed 17: 1.8e-6 rad):
+        # the sample is put back within them and then checked on its leaf like any other
+        limited = world.limited
+        q[limited] = np.clip(q[limited], model.lowerPositionLimit[limited], model.upperPositionLimit[limited])
         if leaf is not None:
             q = _on_leaf(leaf, leaf.follow(q), float(t))
         out_q[i] = q

@@ -66,3 +66,50 @@ def test_replay_keeps_the_feet_where_they_stand(talos, tmp_path):
     assert worst < 1e-4
     base = robot.wrapper.get_T_world_fbase()[:3, 3]
     assert np.linalg.norm(base - data.q[-1][world.bases["talos"].q_slice][:3]) < 1e-3
+
+
+def test_the_hand_change_grasps_the_box_the_other_hand_carries(talos, tmp_path):
+    """The second hand's grasp (the box held by the first hand) targets the box as the first hand carries it in
+    PlaCo (a held frame), not a frame fixed in the world that the torso's motion would leave behind; open
+    loop the grasp still ends on its reference."""
+    from taskc.control import load_bundle, write_bundle
+    from taskc.run.placo_stack import SegmentStack, build_placo_robot
+    from taskc.run.replay import world_pose_function
+
+    world, _, _, bundle = talos
+    loaded = load_bundle(write_bundle(bundle, tmp_path / "bundle"))
+    grasps = [i for i, s in enumerate(loaded.segments) if s.kind == "grasp"]
+    index = grasps[1]
+    segment, data = loaded.segments[index], loaded.segment_data(index)
+    first = loaded.segments[grasps[0]].roles.gripper
+    assert segment.roles.gripper != first
+    robot = build_placo_robot(loaded.manifest, "talos")
+    pose = world_pose_function(world)
+    robot.wrapper.set_T_world_fbase(pin_se3(data.q[0][world.bases["talos"].q_slice]).homogeneous)
+    robot.set_joints(dict(zip(robot.joints, data.q[0][world.robot_q["talos"]], strict=True)))
+    stack = SegmentStack(robot, segment, data, loaded.manifest, held={segment.roles.object: first})
+    (grasp,) = stack.relative
+    assert grasp.carrier == first and grasp.frame_b == f"held/{first}/{segment.roles.object}"
+    stack.start(data.q[0], pose)
+    for k in range(len(data.q) - 1):
+        stack.step(k, data.q[k], pose)
+    now, target = stack.relative_poses()[grasp.entry.name]
+    assert np.linalg.norm(now.actInv(target).translation) < 1e-3
+
+
+def test_taskc_run_refuses_what_the_legged_runtime_does_not_do(talos, tmp_path):
+    from taskc.control import write_bundle
+    from taskc.errors import TaskcError
+    from taskc.run.legged import is_legged_bundle, run_legged_command
+
+    _, _, _, bundle = talos
+    directory = write_bundle(bundle, tmp_path / "bundle")
+    assert is_legged_bundle(directory)
+    with pytest.raises(TaskcError, match="does not support --faults, --gui"):
+        run_legged_command(directory, tmp_path / "run", False, None, faults="f.yaml", gui=True, meshcat=False)
+
+
+def pin_se3(xyzquat):
+    import pinocchio as pin
+
+    return pin.XYZQUATToSE3(np.asarray(xyzquat, dtype=float))

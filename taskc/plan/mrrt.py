@@ -357,6 +357,7 @@ class ManipulationRRT:
                 near = q.copy()
                 near[self.robot_q_mask] += self.rng.normal(scale=0.05,
                                                            size=int(self.robot_q_mask.sum()))
+                self.world.normalize_unit_complex(near)  # a planar base's or continuous joint's (cos, sin)
                 guesses = [near, q_rand] if self.rng.random() < 0.7 else [q_rand, near]
             else:
                 guesses = [q, q_rand]

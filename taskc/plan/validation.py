@@ -142,6 +142,7 @@ class PathValidator:
             for j in range(1, model.njoints):
                 if model.idx_qs[j] == index and model.nqs[j] == 1:
                     locked_joints.add(j)
+        locked_joints |= {base.joint_id for base in world.planar_bases.values() if base.locked}
         self._rigid_root = {0: 0}
         for j in range(1, model.njoints):
             self._rigid_root[j] = self._rigid_root[model.parents[j]] if j in locked_joints else j

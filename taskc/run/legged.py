@@ -480,6 +480,11 @@ def run_legged_bundle(bundle_dir: str | Path, world: World | None = None, vision
     """Load a bundle of one legged robot and run it (its spec's world built when not given)."""
     bundle = load_bundle(bundle_dir)
     world = world or build_world(bundle.manifest.spec.path)
+    if world.planar_bases:  # not a legged robot: its base is not a free-flyer on feet (issue 11)
+        raise SimulationError(f"bundle {bundle_dir}: robot(s) {', '.join(world.planar_bases)} have a planar (mobile) "
+                              "base, which no runtime moves yet (PyBullet loads robots fixed at their base_pose, the "
+                              "legged runtime stands robots on their feet); the plan and the bundle are valid "
+                              "(`taskc check` verifies the plan)")
     return LeggedRunner(bundle, world, vision).run()
 
 

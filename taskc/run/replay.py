@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from taskc.control.bundle import Bundle
+from taskc.errors import CompileError
 from taskc.run.placo_stack import SegmentStack, build_placo_robot
 from taskc.world import World
 
@@ -64,6 +65,10 @@ def _rotation_error(a: pin.SE3, b: pin.SE3) -> float:
 
 def replay_bundle(bundle: Bundle, world: World) -> ReplayReport:
     """Replay ``bundle`` open loop in PlaCo; ``world`` (from the spec) provides the plan's frame poses."""
+    if world.planar_bases:  # PlaCo would need the base as its floating root (issue 11)
+        raise CompileError(f"robot(s) {', '.join(world.planar_bases)} have a planar (mobile) base: the bundle is "
+                           "complete, but the PlaCo replay drives fixed-base and legged robots only; compile "
+                           "without --replay")
     started = time.perf_counter()
     manifest = bundle.manifest
     robots = {r.name: build_placo_robot(manifest, r.name) for r in manifest.robots}

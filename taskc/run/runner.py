@@ -364,6 +364,10 @@ def run_bundle(bundle_dir: str | Path, options: RunOptions | None = None, out_di
     if world.bases:  # legged robots stand in their own simulation (issue 12)
         raise RunError(f"bundle {bundle.path}: robot(s) {', '.join(world.bases)} stand on their feet; this runtime "
                        "runs fixed-base robots: run it with taskc.run.legged.run_legged_bundle (docs/humanoid.md)")
+    if world.planar_bases:  # PyBullet loads each robot fixed at its base pose (issue 11)
+        raise RunError(f"bundle {bundle.path}: robot(s) {', '.join(world.planar_bases)} have a planar (mobile) base, "
+                       "which this runtime cannot move (it loads every robot fixed at its base_pose); the plan and "
+                       "the bundle are valid (`taskc check` verifies the plan), but no simulation runs them yet")
     if bundle.manifest.plan.graph_hash and bundle.manifest.plan.graph_hash != graph.hash:
         raise ArtifactError(f"bundle {bundle.path}: its plan was made on graph {bundle.manifest.plan.graph_hash[:12]},"
                             f" the spec now gives {graph.hash[:12]}: plan and compile again")

@@ -133,7 +133,10 @@ def check_robot_models(spec: Spec, base_dir: Path, report: Report) -> dict[str, 
         for f, foot in enumerate(robot.feet):
             _check_link(info, foot, base + ("feet", f), report)
     for i, robot in enumerate(spec.robots):
-        _check_base(robot, ("robots", i), report)
+        (_check_planar_base if robot.base == "planar" else _check_base)(robot, ("robots", i), report)
+        if robot.base_locked and robot.base != "planar":
+            report.error(("robots", i, "base_locked"), "`base_locked` holds a planar base: it needs `base: planar`",
+                         hint="set `base: planar`, or remove `base_locked`", at_key=True)
     return urdfs
 
 
@@ -200,6 +203,33 @@ def _check_base(robot, base: DocPath, report: Report) -> None:
     if not robot.feet:
         report.error(base + ("base",), "a floating-base robot needs its `feet` (links in contact with the ground)",
                      hint="list them, e.g. `feet: [FL_FOOT, FR_FOOT, HL_FOOT, HR_FOOT]`")
+
+
+def _check_planar_base(robot, base: DocPath, report: Report) -> None:
+    """A mobile base: no feet nor balance, a yaw-only base_pose, base_bounds of x and y holding it."""
+    for key in ("feet", "balance"):
+        if key in robot.model_fields_set:
+            report.error(base + (key,), f"`{key}` is for a legged robot (`base: floating`); a planar base rolls "
+                         "on the ground", hint=f"remove `{key}`", at_key=True)
+    x, y, z, w = robot.base_pose.quaternion()
+    if math.hypot(x, y) > 1e-9:
+        report.error(base + ("base_pose", "orientation"), "a planar base turns about the vertical only: its "
+                     f"base_pose orientation [{x:g}, {y:g}, {z:g}, {w:g}] tilts it",
+                     hint="give a rotation about z, e.g. `rpy: [0, 0, yaw]`")
+    bounds = robot.base_bounds
+    if bounds is None:
+        return
+    if len(bounds) != 2:
+        report.error(base + ("base_bounds",), f"a planar base's base_bounds are [[x_min, x_max], [y_min, y_max]]: "
+                     f"{len(bounds)} ranges given", hint="give the x and the y range (the yaw is unbounded)")
+        return
+    for axis, (low, high), value in zip("xy", bounds, robot.base_pose.position, strict=False):
+        if low > high:
+            report.error(base + ("base_bounds",), f"base_bounds: the {axis} range [{low:g}, {high:g}] is empty",
+                         hint="write [lower, upper] with lower <= upper")
+        elif not low <= value <= high:
+            report.error(base + ("base_pose", "position"), f"the base starts at {axis} = {value:g}, outside its "
+                         f"base_bounds [{low:g}, {high:g}]", hint="move base_pose or widen base_bounds")
 
 
 def _check_link(info: UrdfInfo, link: str, path: DocPath, report: Report) -> None:

@@ -200,6 +200,11 @@ class Camera(StrictModel):
 class Robot(StrictModel):
     """A robot loaded from URDF, fixed at ``base_pose`` in the world.
 
+    ``base: planar`` describes a mobile base: a planar joint (x, y, yaw about the world's z) at
+    the root, its initial value ``base_pose`` (a yaw rotation only), planned like any joint within
+    ``base_bounds`` ``[[x_min, x_max], [y_min, y_max]]`` (default ``base_pose`` +- 2 m), or held at
+    ``base_pose`` with ``base_locked``.
+
     ``base: floating`` with ``feet`` describes a legged robot standing on the ground
     (``z = 0``): its base is a free-flyer starting at ``base_pose``; every state keeps its feet
     where they stand and its centre of mass over their support polygon (docs/humanoid.md).
@@ -215,8 +220,14 @@ class Robot(StrictModel):
     srdf: str | None = Field(default=None, description="SRDF whose disabled collision pairs are used.")
     package_dirs: list[str] = Field(default_factory=list)
     base_pose: Pose = Field(default_factory=Pose)
-    base: Literal["fixed", "floating"] = Field(
-        default="fixed", description="`fixed`: bolted at base_pose; `floating`: a legged robot standing on its `feet`.")
+    base: Literal["fixed", "floating", "planar"] = Field(
+        default="fixed", description="`fixed`: bolted at base_pose; `floating`: a legged robot standing on its `feet`; "
+                                     "`planar`: a mobile base moving on the ground (x, y, yaw: HPP's planar root "
+                                     "joint), starting at base_pose.")
+    base_locked: bool = Field(
+        default=False,
+        description="Planar base only: the base stays at base_pose in every state (HPP's lockPlanarJoint); its "
+                    "coordinates stay in the robot's posture.")
     feet: list[str] = Field(
         default_factory=list,
         description="Floating base only: links in contact with the ground (kept fixed; the centre of mass stays "

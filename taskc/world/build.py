@@ -5,7 +5,8 @@ free-flyer joint per object, plus the static obstacles hanging off the universe
 joint. Names are scoped so that two identical robots can coexist:
 
 * robot joints, links and geometries: ``"<robot>/<urdf name>"``; a floating-base
-  robot's free-flyer root ``"<robot>/root_joint"`` (its ``base_pose`` is the initial value);
+  robot's free-flyer root ``"<robot>/root_joint"`` (its ``base_pose`` is the initial value), a
+  mobile-base robot's planar root ``"<robot>/root_joint"`` (x, y, yaw of ``base_pose``);
 * object joint ``"<object>/root_joint"``, body frame ``"<object>/base_link"``;
 * gripper frames ``"<robot>/<gripper>"``, handle frames ``"<object>/<handle>"``,
   surface frames ``"<object>/<surface>"`` or ``"env/<surface>"``, tag frames
@@ -160,6 +161,16 @@ def _held_fixed(model: pin.Model, collision, visual, values: dict[str, float]):
     return reduced, collision, visual
 
 
+def _root_placement(robot) -> pin.SE3:
+    """Where a robot's root hangs off the universe: its base pose (fixed base), the identity (floating
+    base), the height of its base pose (planar base: x, y, yaw are the joint's)."""
+    if robot.base == "fixed":
+        return se3_from_pose(robot.base_pose)
+    if robot.base == "planar":
+        return pin.SE3(np.eye(3), np.array([0.0, 0.0, robot.base_pose.position[2]]))
+    return pin.SE3.Identity()
+
+
 #: Display colours (RGBA) of primitive objects and obstacles.
 OBJECT_COLOR = np.array([0.95, 0.55, 0.15, 1.0])
 OBSTACLE_COLOR = np.array([0.6, 0.45, 0.3, 1.0])
@@ -230,15 +241,17 @@ class _Assembler:
 
     def add_robots(self):
         """Each robot at its base pose; a floating-base robot on a free-flyer ``"<robot>/root_joint"``
-        hung off the universe at the identity (its ``base_pose`` is then the free-flyer's initial value)."""
+        hung off the universe at the identity (its ``base_pose`` is then the free-flyer's initial value), a
+        mobile-base robot on a planar ``"<robot>/root_joint"`` at height ``base_pose.z`` (x, y and yaw are
+        its initial value)."""
         for robot in self.spec.robots:
-            floating = robot.base == "floating"
-            root = pin.JointModelFreeFlyer() if floating else None
-            path, model, collision, visual = _load_urdf(robot.urdf, self.base_dir, robot.package_dirs, root)
+            root = {"floating": pin.JointModelFreeFlyer, "planar": pin.JointModelPlanar}.get(robot.base)
+            path, model, collision, visual = _load_urdf(robot.urdf, self.base_dir, robot.package_dirs,
+                                                        root and root())
             _set_joint_limits(model, robot.joint_limits)
             self.urdf_paths[robot.name] = path
-            placement = pin.SE3.Identity() if floating else se3_from_pose(robot.base_pose)
-            self.append(model, collision, visual, placement, Ownership("robot", robot.name), f"{robot.name}/")
+            self.append(model, collision, visual, _root_placement(robot), Ownership("robot", robot.name),
+                        f"{robot.name}/")
 
     def add_objects(self):
         for obj in self.spec.objects:

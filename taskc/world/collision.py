@@ -10,7 +10,17 @@ Pair selection, from all geometry pairs:
 3. drop the pairs an SRDF disables, when the robot has one; otherwise drop the
    robot's self pairs found never (or always) in collision over random samples of
    its joint space (MoveIt setup-assistant style), cached on disk under a key of
-   everything that decides the result (:func:`self_pair_cache_key`).
+   everything that decides the result (:func:`self_pair_cache_key`);
+4. with the locked joints known (:class:`RobotMotion`), drop the pairs that stay rigid
+   (every joint between the two bodies locked: a locked mobile base and the kitchen
+   around it), and the pairs of a static body (an obstacle, a robot body hanging off the
+   universe through locked joints) and a robot body that can never come near it: the
+   body's points lie within ``R`` of its static ancestor's origin ``o`` (``R`` the chain
+   of joint offsets from ``o``, the largest travel of the prismatic joints on it, the
+   body's offset and bounding radius; an unlocked planar base widens ``o`` to the x-y box
+   of its limits), so ``|c - o| - r - R > REACH_MARGIN`` (``c``, ``r`` the static body's
+   bounding sphere) proves the pair free in every configuration. Objects move anywhere:
+   their pairs are kept, and so are those of a chain through a free-flyer.
 
 Objects rest on surfaces, so touching must not count as colliding: the collision
 geometry of a primitive object is shrunk by :data:`CONTACT_TOLERANCE` on every
@@ -24,6 +34,7 @@ import hashlib
 import json
 import os
 import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +53,28 @@ ALWAYS_COLLIDING_FRACTION = 0.95
 
 #: Bumped when the sampler's algorithm changes, so that older cache files are not read.
 _CACHE_FORMAT = 2
+
+#: Metres: how far beyond its reach bound a static body must lie for a pair to be dropped (step 4).
+REACH_MARGIN = 0.05
+
+#: Joints that only rotate their child about their origin (the distance to it is kept).
+_ROTATIONS = ("JointModelR", "JointModelSpherical")
+#: Joints that translate their child along an axis, as far as their limits.
+_PRISMATIC = ("JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismatic")
+
+
+@dataclass(frozen=True)
+class RobotMotion:
+    """How the world's robots may move, for pair selection (step 4 of the module docstring).
+
+    ``q`` is a configuration with the locked joints at their values, ``locked`` the joint ids
+    that never move (locked 1-DoF joints and locked planar bases), ``planar_boxes`` the x-y
+    ``(low, high)`` limits of each unlocked planar base, by joint id.
+    """
+
+    q: np.ndarray
+    locked: frozenset[int]
+    planar_boxes: dict[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
 
 
 def cache_dir() -> Path:
@@ -120,10 +153,11 @@ class _SelfPairSampler:
 
 
 def select_pairs(assembled: AssembledModel, srdf_paths: dict[str, Path | None],
-                 urdf_texts: dict[str, str]):
+                 urdf_texts: dict[str, str], motion: RobotMotion | None = None):
     """The collision pairs kept, and a report of why others were dropped.
 
-    Returns ``(pairs, report)`` where ``report`` maps a reason to its count.
+    Returns ``(pairs, report)`` where ``report`` maps a reason to its count (step 4 only with
+    ``motion``).
     """
     model, geoms = assembled.model, assembled.collision.geometryObjects
     pairs = candidate_pairs(assembled)
@@ -146,8 +180,83 @@ def select_pairs(assembled: AssembledModel, srdf_paths: dict[str, Path | None],
             drop = {(a, b) for a, b in own if (geoms[a].name, geoms[b].name) in names}
             report["never_or_always_colliding"] += len(drop)
         pairs = [p for p in pairs if p not in drop]
+    if motion is not None:
+        pairs = _ReachFilter(assembled, motion).filter(pairs, report)
     report["kept"] = len(pairs)
     return pairs, report
+
+
+class _ReachFilter:
+    """Step 4 of the module docstring: rigid pairs, and static bodies beyond a robot body's reach."""
+
+    def __init__(self, assembled: AssembledModel, motion: RobotMotion):
+        self.assembled, self.motion = assembled, motion
+        model = assembled.model
+        self.model, self.data = model, model.createData()
+        self.geometry_data = pin.GeometryData(assembled.collision)
+        pin.updateGeometryPlacements(model, self.data, assembled.collision, self.geometry_data, motion.q)
+        #: each joint's nearest ancestor (itself included) that moves; 0 for a static body
+        self.rigid_root = {0: 0}
+        for j in range(1, model.njoints):
+            self.rigid_root[j] = self.rigid_root[model.parents[j]] if j in motion.locked else j
+
+    def filter(self, pairs: list[tuple[int, int]], report: dict[str, int]) -> list[tuple[int, int]]:
+        geoms = self.assembled.collision.geometryObjects
+        kept, rigid, far = [], 0, 0
+        for a, b in pairs:
+            ra, rb = self.rigid_root[geoms[a].parentJoint], self.rigid_root[geoms[b].parentJoint]
+            if ra == rb:
+                rigid += 1
+            elif (ra == 0 or rb == 0) and self._beyond_reach(*((a, b) if ra == 0 else (b, a))):
+                far += 1
+            else:
+                kept.append((a, b))
+        report["rigid"], report["beyond_reach"] = rigid, far
+        return kept
+
+    def _sphere(self, index: int) -> tuple[np.ndarray, float]:
+        """Bounding sphere of a geometry's shape: centre in the shape's own frame, radius."""
+        geometry = self.assembled.collision.geometryObjects[index]
+        geometry.geometry.computeLocalAABB()
+        return np.asarray(geometry.geometry.aabb_center), float(geometry.geometry.aabb_radius)
+
+    def _beyond_reach(self, static: int, moving: int) -> bool:
+        """True when robot geometry ``moving`` can never come within REACH_MARGIN of ``static``."""
+        owner = self.assembled.ownership[self.assembled.collision.geometryObjects[moving].name]
+        if owner.kind != "robot":
+            return False
+        region = self._region(moving)
+        if region is None:
+            return False
+        low, high, reach = region
+        centre, radius = self._sphere(static)
+        centre = self.geometry_data.oMg[static].act(centre)
+        gap = np.linalg.norm(centre - np.clip(centre, low, high))
+        return gap - radius - reach > REACH_MARGIN
+
+    def _region(self, index: int):
+        """``(low, high, R)``: every point of geometry ``index`` lies within ``R`` of the box ``[low, high]``
+        (a point unless a planar base moves it), or None when no bound is known (a free-flyer on the chain)."""
+        model, limits = self.model, self.motion.planar_boxes
+        geometry = self.assembled.collision.geometryObjects[index]
+        centre, radius = self._sphere(index)
+        reach = float(np.linalg.norm(geometry.placement.act(centre))) + radius
+        joint = geometry.parentJoint
+        while self.rigid_root[joint] != 0:
+            kind = model.joints[joint].shortname()
+            if joint in limits and model.parents[joint] == 0:
+                origin = model.jointPlacements[joint].translation
+                low, high = limits[joint]
+                return np.r_[low, origin[2]], np.r_[high, origin[2]], reach
+            if kind.startswith(_PRISMATIC):
+                i = model.idx_qs[joint]
+                reach += max(abs(model.lowerPositionLimit[i]), abs(model.upperPositionLimit[i]))
+            elif not kind.startswith(_ROTATIONS):
+                return None
+            reach += float(np.linalg.norm(model.jointPlacements[joint].translation))
+            joint = model.parents[joint]
+        origin = self.data.oMi[joint].translation.copy()
+        return origin, origin, reach
 
 
 def self_pair_cache_key(assembled: AssembledModel, robot: str, own: list[tuple[int, int]],

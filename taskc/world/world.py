@@ -15,6 +15,17 @@ per axis) of ``base_pose``'s, as a unit quaternion; velocity limits
 :data:`BASE_VELOCITY` (linear, angular). Its feet are :class:`~taskc.world.feet.FootInfo`.
 :attr:`World.robot_q` and :attr:`World.robot_joint_names` list a robot's joints (what its
 encoders measure), not its floating base.
+
+A mobile-base robot (``base: planar``) has a planar root (``"<robot>/root_joint"``, as HPP's
+``rootJointType='planar'``): ``q = (x, y, cos yaw, sin yaw)``, ``v = (vx, vy, wz)`` in the
+base frame, the planar joint at height ``base_pose.z`` (:class:`PlanarBaseInfo`). Its x and y
+limits are ``base_bounds`` (default ``base_pose`` +- :data:`PLANAR_RANGE`), its yaw is
+unbounded: sampled uniformly, and wrapped by Pinocchio's ``difference``/``interpolate``, which
+every distance, path and timing goes through. Velocity limits :data:`PLANAR_VELOCITY`. Unlike a
+floating base, it is one of the robot's joints: its four coordinates are in :attr:`World.robot_q`
+and named ``root_joint:x``, ``:y``, ``:cos``, ``:sin`` in :attr:`World.robot_joint_names`
+(a continuous joint's two coordinates are ``<joint>:cos``, ``:sin``). With ``base_locked`` the
+base is held at ``base_pose`` like a locked joint (HPP's ``lockPlanarJoint``).
 """
 
 from __future__ import annotations
@@ -30,7 +41,7 @@ from taskc.spec.loader import SpecDocument, load_spec
 from taskc.spec.models import Spec
 from taskc.spec.resolve import resolve_path
 from taskc.world.build import SurfaceGeometry, assemble, se3_from_pose
-from taskc.world.collision import select_pairs
+from taskc.world.collision import RobotMotion, select_pairs
 from taskc.world.feet import FootInfo, foot_info
 
 #: Metres, per axis (x, y, z): lower and upper offsets of a floating base's position from its base_pose.
@@ -40,6 +51,10 @@ BASE_POSITION_RANGE = (np.array([-0.25, -0.25, -0.35]), np.array([0.25, 0.25, 0.
 BASE_TILT = np.array([0.25, 0.25, 0.5])
 #: Velocity limits of a floating base: m/s (linear), rad/s (angular).
 BASE_VELOCITY = (0.2, 0.5)
+#: Metres: default x and y limits of a planar base around its base_pose (``base_bounds`` replaces them).
+PLANAR_RANGE = 2.0
+#: Velocity limits of a planar base: m/s (vx, vy), rad/s (yaw rate).
+PLANAR_VELOCITY = (0.5, 1.0)
 
 
 @dataclass(frozen=True)
@@ -85,6 +100,19 @@ class BaseInfo:
 
 
 @dataclass(frozen=True)
+class PlanarBaseInfo:
+    """The planar root of a mobile-base robot: ``q = (x, y, cos yaw, sin yaw)`` at ``q_slice``,
+    ``v = (vx, vy, wz)`` (base frame) at ``v_slice``; ``initial`` is its value at ``base_pose``."""
+
+    robot: str
+    joint_id: int
+    q_slice: slice
+    v_slice: slice
+    initial: np.ndarray
+    locked: bool
+
+
+@dataclass(frozen=True)
 class WorldData:
     """Scratch buffers of one consumer of a :class:`World` (from :meth:`World.new_data`).
 
@@ -123,12 +151,15 @@ class World:
     robot_joint_names: dict[str, list[str]] = field(default_factory=dict)
     bases: dict[str, BaseInfo] = field(default_factory=dict)  # floating-base robots, by name
     feet: dict[str, FootInfo] = field(default_factory=dict)  # "<robot>/<link>" -> foot
+    planar_bases: dict[str, PlanarBaseInfo] = field(default_factory=dict)  # mobile-base robots, by name
     data: pin.Data = field(init=False)
     collision_data: pin.GeometryData = field(init=False)
     limited: np.ndarray = field(init=False)
     #: q indices of the legs (the joints between a floating base and its feet) and their initial values
     stance_q: np.ndarray = field(init=False)
     stance_values: np.ndarray = field(init=False)
+    #: q index of the (cos, sin) pair of each planar base and continuous robot joint
+    unit_complex_q: list[int] = field(init=False)
 
     @property
     def spec(self) -> Spec:
@@ -144,6 +175,7 @@ class World:
         #: q coordinates with finite joint limits (continuous joints have none)
         self.limited = np.isfinite(self.model.lowerPositionLimit) & np.isfinite(self.model.upperPositionLimit)
         self.stance_q = _leg_coordinates(self.model, self.bases, self.feet)
+        self.unit_complex_q = _unit_complex_coordinates(self.model, self.objects)
         self.stance_values = self.initial_configuration()[self.stance_q] if len(self.stance_q) else np.zeros(0)
 
     def new_data(self) -> WorldData:
@@ -199,6 +231,8 @@ class World:
 
         Objects' quaternions are uniform on SO(3) (normalized Gaussian); a floating base's is
         ``R_base_pose · exp3(u)``, ``u`` uniform in ``[-BASE_TILT, BASE_TILT]`` (a unit quaternion).
+        The angle of a planar base or of a continuous joint is uniform in ``[-pi, pi]``, written
+        as its unit complex number ``(cos, sin)``.
         The legs of a floating-base robot (:attr:`stance_q`) are not sampled but set to their
         initial values: with the feet fixed, the base pose determines them, and Newton
         projection solves them from the standing posture where it fails from most uniform
@@ -211,19 +245,30 @@ class World:
         for base in self.bases.values():
             rotation = base.initial.rotation @ pin.exp3(rng.uniform(-BASE_TILT, BASE_TILT))
             q[base.q_slice.start + 3: base.q_slice.stop] = pin.Quaternion(rotation).coeffs()
+        for start in self.unit_complex_q:
+            angle = rng.uniform(-np.pi, np.pi)
+            q[start:start + 2] = np.cos(angle), np.sin(angle)
         q[self.stance_q] = self.stance_values
         for index, value in self.locked_q.items():
             q[index] = value
         return q
 
     def clamp(self, q: np.ndarray) -> np.ndarray:
-        """``q`` clipped to joint limits (objects are not clipped), quaternions normalized."""
+        """``q`` clipped to joint limits (objects are not clipped), quaternions and the (cos, sin) of planar
+        bases and continuous joints normalized."""
         q = q.copy()
         limited = self.limited
         q[limited] = np.clip(q[limited], self.model.lowerPositionLimit[limited], self.model.upperPositionLimit[limited])
         for info in list(self.objects.values()) + list(self.bases.values()):
             quaternion = q[info.q_slice.start + 3: info.q_slice.stop]
             q[info.q_slice.start + 3: info.q_slice.stop] = quaternion / np.linalg.norm(quaternion)
+        return self.normalize_unit_complex(q)
+
+    def normalize_unit_complex(self, q: np.ndarray) -> np.ndarray:
+        """``q`` with the (cos, sin) of every planar base and continuous joint scaled back to norm 1, in
+        place (a perturbation added to the robots' coordinates leaves them off the circle)."""
+        for start in self.unit_complex_q:
+            q[start:start + 2] /= np.linalg.norm(q[start:start + 2])
         return q
 
     def within_limits(self, q: np.ndarray, tolerance: float = 1e-9) -> bool:
@@ -264,8 +309,12 @@ class World:
         q = pin.neutral(self.model)
         lower, upper, limited = self.model.lowerPositionLimit, self.model.upperPositionLimit, self.limited
         q[limited] = np.clip(0.0, lower[limited], upper[limited])
+        for start in self.unit_complex_q:  # continuous joints at angle 0
+            q[start:start + 2] = 1.0, 0.0
         for base in self.bases.values():
             q[base.q_slice] = pin.SE3ToXYZQUAT(base.initial)
+        for planar in self.planar_bases.values():
+            q[planar.q_slice] = planar.initial
         for robot in self.spec.robots:
             for joint, value in self.spec.task.initial.robots.get(robot.name, {}).items():
                 q[self.joint_q_index(robot.name, joint)] = value
@@ -288,12 +337,25 @@ class World:
         return self.model.idx_qs[joint_id]
 
 
-#: Suffixes of a free-flyer's coordinates in q (position, quaternion xyzw) and in v (LOCAL twist).
-_FREE_FLYER_Q = ["x", "y", "z", "qx", "qy", "qz", "qw"]
-_FREE_FLYER_V = ["vx", "vy", "vz", "wx", "wy", "wz"]
+#: Suffixes of multi-coordinate joints' coordinates, by Pinocchio joint kind: a free-flyer's in q
+#: (position, quaternion xyzw) and v (LOCAL twist), a planar joint's, a continuous joint's.
+_SUFFIXES_Q = {"JointModelFreeFlyer": ["x", "y", "z", "qx", "qy", "qz", "qw"],
+               "JointModelPlanar": ["x", "y", "cos", "sin"]}
+_SUFFIXES_V = {"JointModelFreeFlyer": ["vx", "vy", "vz", "wx", "wy", "wz"],
+               "JointModelPlanar": ["vx", "vy", "wz"]}
+_CONTINUOUS_Q = ["cos", "sin"]
 
 
-def _coordinate_names(model: pin.Model, starts, counts, size: int, free_flyer: list[str]) -> list[str]:
+def _suffixes(model: pin.Model, joint: int, count: int, table: dict[str, list[str]]) -> list[str]:
+    kind = model.joints[joint].shortname()
+    if kind in table:
+        return table[kind]
+    if count == 2 and table is _SUFFIXES_Q:  # a continuous joint (JointModelRUB*): unit complex number
+        return _CONTINUOUS_Q
+    return [str(i) for i in range(count)]
+
+
+def _coordinate_names(model: pin.Model, starts, counts, size: int, table: dict[str, list[str]]) -> list[str]:
     """One name per coordinate: the joint's name, suffixed ``:x``... for multi-coordinate joints."""
     names = [""] * size
     for j in range(1, model.njoints):
@@ -301,19 +363,18 @@ def _coordinate_names(model: pin.Model, starts, counts, size: int, free_flyer: l
         if count == 1:
             names[start] = model.names[j]
         else:
-            suffixes = free_flyer if count == len(free_flyer) else [str(i) for i in range(count)]
-            for i in range(count):
-                names[start + i] = f"{model.names[j]}:{suffixes[i]}"
+            for i, suffix in enumerate(_suffixes(model, j, count, table)):
+                names[start + i] = f"{model.names[j]}:{suffix}"
     return names
 
 
 def _q_names(model: pin.Model) -> list[str]:
-    return _coordinate_names(model, model.idx_qs, model.nqs, model.nq, _FREE_FLYER_Q)
+    return _coordinate_names(model, model.idx_qs, model.nqs, model.nq, _SUFFIXES_Q)
 
 
 def v_names(model: pin.Model) -> list[str]:
     """Names of the velocity coordinates (a free-flyer's twist is in its LOCAL frame)."""
-    return _coordinate_names(model, model.idx_vs, model.nvs, model.nv, _FREE_FLYER_V)
+    return _coordinate_names(model, model.idx_vs, model.nvs, model.nv, _SUFFIXES_V)
 
 
 def _workspace_bounds(spec: Spec) -> tuple[np.ndarray, np.ndarray]:
@@ -332,15 +393,24 @@ def build_world(source: SpecDocument | str | Path) -> World:
     spec, base_dir = document.spec, document.base_dir
     assembled = assemble(spec, base_dir)
     model, collision = assembled.model, assembled.collision
-    pairs, report = _collision_pairs(document, assembled)
-    for a, b in pairs:
-        collision.addCollisionPair(pin.CollisionPair(a, b))
     grippers, robot_q, robot_joint_names, locked_q = _robot_parts(spec, model, collision)
     handles, objects = _object_parts(spec, model, collision)
     grippers.update({f"{o.name}/{g.name}": GripperInfo(f"{o.name}/{g.name}", "", model.getFrameId(f"{o.name}/{g.name}"),
                                                        g.clearance, (), o.name)
                      for o in spec.objects for g in o.grippers})  # after the robots': their indices stay
     bases, feet = _legged_parts(document, model, collision)
+    planar_bases = _planar_parts(spec, model)
+    for planar in planar_bases.values():
+        if planar.locked:
+            locked_q.update(zip(range(planar.q_slice.start, planar.q_slice.stop), planar.initial, strict=True))
+    pairs, report = _collision_pairs(document, assembled, _robot_motion(model, locked_q, planar_bases))
+    kept = set(pairs)
+    present = [(pair.first, pair.second) for pair in collision.collisionPairs]
+    for a, b in present:  # pin.appendModel paired the geometries of every two models it joined
+        if (a, b) not in kept:
+            collision.removeCollisionPair(pin.CollisionPair(a, b))
+    for a, b in pairs:
+        collision.addCollisionPair(pin.CollisionPair(a, b))
     lower, upper = _sampling_bounds(spec, model, objects)
     return World(
         document=document, model=model, collision_model=collision,
@@ -348,18 +418,32 @@ def build_world(source: SpecDocument | str | Path) -> World:
         surfaces=assembled.surfaces, q_names=_q_names(model), locked_q=locked_q,
         active_v=_active_velocities(model, locked_q),
         lower=lower, upper=upper, pair_report=report, robot_q=robot_q, robot_joint_names=robot_joint_names,
-        bases=bases, feet=feet,
+        bases=bases, feet=feet, planar_bases=planar_bases,
     )
 
 
-def _collision_pairs(document: SpecDocument, assembled) -> tuple[list[tuple[int, int]], dict[str, int]]:
+def _robot_motion(model: pin.Model, locked_q: dict[int, float], planar: dict[str, PlanarBaseInfo]) -> RobotMotion:
+    """The locked joints (at their values in ``q``) and the unlocked planar bases' x-y boxes."""
+    q = pin.neutral(model)
+    for index, value in locked_q.items():
+        q[index] = value
+    locked = {j for j in range(1, model.njoints) if model.nqs[j] == 1 and model.idx_qs[j] in locked_q}
+    locked |= {base.joint_id for base in planar.values() if base.locked}
+    boxes = {base.joint_id: (model.lowerPositionLimit[base.q_slice][:2].copy(),
+                             model.upperPositionLimit[base.q_slice][:2].copy())
+             for base in planar.values() if not base.locked}
+    return RobotMotion(q, frozenset(locked), boxes)
+
+
+def _collision_pairs(document: SpecDocument, assembled, motion: RobotMotion
+                     ) -> tuple[list[tuple[int, int]], dict[str, int]]:
     """The kept collision pairs (geometry indices) and why the others were dropped."""
     srdf_paths, urdf_texts = {}, {}
     for robot in document.spec.robots:
         srdf_paths[robot.name] = (resolve_path(robot.srdf, document.base_dir, robot.package_dirs, "SRDF")
                                   if robot.srdf else None)
         urdf_texts[robot.name] = assembled.urdf_paths[robot.name].read_text()
-    return select_pairs(assembled, srdf_paths, urdf_texts)
+    return select_pairs(assembled, srdf_paths, urdf_texts, motion)
 
 
 def _robot_parts(spec: Spec, model: pin.Model, collision: pin.GeometryModel):
@@ -377,7 +461,8 @@ def _robot_parts(spec: Spec, model: pin.Model, collision: pin.GeometryModel):
         joints = [j for j in range(1, model.njoints)
                   if model.names[j].startswith(f"{robot.name}/") and model.names[j] != root]
         robot_q[robot.name] = np.array([model.idx_qs[j] + k for j in joints for k in range(model.nqs[j])], dtype=int)
-        robot_joint_names[robot.name] = [model.names[j][len(robot.name) + 1:] for j in joints]
+        names = _q_names(model)  # one per coordinate: a planar base's and a continuous joint's are suffixed
+        robot_joint_names[robot.name] = [names[i][len(robot.name) + 1:] for i in robot_q[robot.name]]
         for joint, value in robot.locked_joints.items():
             joint_id = model.getJointId(f"{robot.name}/{joint}")
             if joint_id >= model.njoints:
@@ -435,6 +520,46 @@ def _legged_parts(document: SpecDocument, model: pin.Model, collision: pin.Geome
     return bases, feet
 
 
+def _planar_parts(spec: Spec, model: pin.Model) -> dict[str, PlanarBaseInfo]:
+    """Planar bases, their x, y limits (``base_bounds``, else ``base_pose`` +- :data:`PLANAR_RANGE`),
+    unit-complex limits and velocity limits written into the model."""
+    bases = {}
+    for robot in spec.robots:
+        if robot.base != "planar":
+            continue
+        joint_id = model.getJointId(f"{robot.name}/root_joint")
+        q_start, v_start = model.idx_qs[joint_id], model.idx_vs[joint_id]
+        pose = se3_from_pose(robot.base_pose)
+        yaw = float(np.arctan2(pose.rotation[1, 0], pose.rotation[0, 0]))
+        initial = np.array([pose.translation[0], pose.translation[1], np.cos(yaw), np.sin(yaw)])
+        if robot.base_bounds is None:
+            low, high = initial[:2] - PLANAR_RANGE, initial[:2] + PLANAR_RANGE
+        else:
+            low, high = np.array(robot.base_bounds, dtype=float)[:2].T
+        model.lowerPositionLimit[q_start:q_start + 4] = [*low, -1.0, -1.0]
+        model.upperPositionLimit[q_start:q_start + 4] = [*high, 1.0, 1.0]
+        model.velocityLimit[v_start:v_start + 2] = PLANAR_VELOCITY[0]
+        model.velocityLimit[v_start + 2] = PLANAR_VELOCITY[1]
+        bases[robot.name] = PlanarBaseInfo(robot.name, joint_id, slice(q_start, q_start + 4),
+                                           slice(v_start, v_start + 3), initial, robot.base_locked)
+    return bases
+
+
+def _unit_complex_coordinates(model: pin.Model, objects: dict[str, ObjectInfo]) -> list[int]:
+    """q index of the (cos, sin) pair of every planar and continuous joint (objects excluded)."""
+    object_joints = {info.joint_id for info in objects.values()}
+    out = []
+    for j in range(1, model.njoints):
+        kind = model.joints[j].shortname()
+        if j in object_joints:
+            continue
+        if kind == "JointModelPlanar":
+            out.append(int(model.idx_qs[j]) + 2)
+        elif kind.startswith(("JointModelRUB", "JointModelRevoluteUnbounded")):
+            out.append(int(model.idx_qs[j]))
+    return out
+
+
 def _leg_coordinates(model: pin.Model, bases: dict[str, BaseInfo], feet: dict[str, FootInfo]) -> np.ndarray:
     """q indices of the 1-DoF joints on the chains from each floating base to its feet (sorted)."""
     roots = {base.joint_id for base in bases.values()}
@@ -464,9 +589,11 @@ def _sampling_bounds(spec: Spec, model: pin.Model, objects: dict[str, ObjectInfo
 
 
 def _active_velocities(model: pin.Model, locked_q: dict[int, float]) -> np.ndarray:
-    """Mask over v of the coordinates the planner may move (every one but the locked joints')."""
+    """Mask over v of the coordinates the planner may move (every one but the locked joints': a locked
+    planar base locks its three)."""
     active_v = np.ones(model.nv, dtype=bool)
     for q_index in locked_q:
-        joint_id = next(j for j in range(1, model.njoints) if model.idx_qs[j] == q_index)
-        active_v[model.idx_vs[joint_id]] = False
+        joint_id = next((j for j in range(1, model.njoints) if model.idx_qs[j] == q_index), None)
+        if joint_id is not None:  # None: a locked planar base's y, cos, sin (its x locks the joint)
+            active_v[model.idx_vs[joint_id]:model.idx_vs[joint_id] + model.nvs[joint_id]] = False
     return active_v

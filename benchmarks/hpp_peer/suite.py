@@ -30,10 +30,12 @@ SCENES = {
     "pyrene_on_the_ground": ROOT / "specs" / "hpp_benchmark" / "pyrene_on_the_ground.yaml",
     # construction-set-mrrt: HPP 2024-04-24 100 %, 37.8 s mean (solve timeout 120 s on both sides here)
     "construction_set": ROOT / "specs" / "hpp_benchmark" / "construction_set.yaml",
+    # pr2-manipulation-two-hand: HPP 2024-04-24 100 %, 9.7 s mean
+    "pr2_two_hand": ROOT / "specs" / "hpp_benchmark" / "pr2_two_hand.yaml",
 }
 
 #: Scenes solved by another script than hpp_suite.py (same arguments, same JSON row).
-SOLVERS = {"pyrene_on_the_ground": HERE / "hpp_pyrene.py"}
+SOLVERS = {"pyrene_on_the_ground": HERE / "hpp_pyrene.py", "pr2_two_hand": HERE / "hpp_pr2.py"}
 
 #: Wall-clock bound of one HPP seed: its planning timeout (60 s, 120 s for the construction set),
 #: the shortcut and the scene build (up to 100 s for the construction set on a loaded machine).

@@ -31,7 +31,11 @@ def graph(world):
 
 
 def test_reference_geometry(world):
-    """The scene file's checks: TCP of the ready pose, 146 collision pairs, q layout."""
+    """The scene file's checks: TCP of the ready pose, 146 collision pairs, q layout.
+
+    HPP's 146 pairs are those its SRDF leaves; taskc then drops the 4 whose static body
+    lies beyond the robot body's reach in every configuration (``beyond_reach``).
+    """
     q = world.initial_configuration()
     tcp = world.frame_pose(q, G)
     assert np.allclose(tcp.translation, [0.3069, 0.0, 0.4869], atol=1e-4)
@@ -41,7 +45,10 @@ def test_reference_geometry(world):
     assert np.allclose(offset.translation, [0, 0, 0.2104], atol=1e-9)
     assert np.isclose(np.arctan2(offset.rotation[1, 0], offset.rotation[0, 0]), -np.pi / 4)
     assert (world.nq, world.nv) == (16, 15)
-    assert len(world.collision_model.collisionPairs) == 146
+    report = world.pair_report
+    assert report["candidates"] - report["srdf"] == 146
+    assert report["beyond_reach"] == 4 and report["rigid"] == 0
+    assert len(world.collision_model.collisionPairs) == report["kept"] == 142
     assert world.is_collision_free(q)
 
 

@@ -136,7 +136,7 @@ def dense_law(ss, chords, tangents, vmax: np.ndarray, amax: np.ndarray,
     the positions' rate (:func:`_speed_caps`); None when no coordinate is limited or TOPP-RA
     fails."""
     import toppra
-    from toppra import algorithm, constraint
+    from toppra import constraint
 
     toppra.setup_logging("WARNING")
     ss = np.asarray(ss, dtype=float)
@@ -156,6 +156,15 @@ def dense_law(ss, chords, tangents, vmax: np.ndarray, amax: np.ndarray,
                               _speed_caps(chords, tangents, tolerance[limited]))
     limits = [constraint.JointVelocityConstraintVarying(lambda s: bounds[float(s)]),
               constraint.JointAccelerationConstraint(np.stack([-amax[limited], amax[limited]], axis=1))]
+    return rest_to_rest_law(limits, path, grid)
+
+
+def rest_to_rest_law(limits, path, grid: np.ndarray) -> ConstAccelLaw | None:
+    """TOPP-RA (``seidel`` solver) on ``path`` under the toppra constraints ``limits`` at the
+    gridpoints ``grid``, from rest to rest, as a :class:`ConstAccelLaw`; None when TOPP-RA fails
+    or the law would stand still between two gridpoints."""
+    from toppra import algorithm
+
     solver = algorithm.TOPPRA(limits, path, gridpoints=grid, solver_wrapper="seidel")
     solver.compute_parameterization(0.0, 0.0)
     data = solver.problem_data

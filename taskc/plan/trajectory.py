@@ -50,7 +50,7 @@ import numpy as np
 import pinocchio as pin
 
 from taskc.errors import PlanningError
-from taskc.plan.dense_timing import ConstAccelLaw
+from taskc.plan.dense_timing import ConstAccelLaw, rest_to_rest_law
 from taskc.plan.timing import _on_leaf, consistency_ratios
 
 #: Kinds of segment after which / before which the robot must be at rest.
@@ -237,7 +237,7 @@ def _parameterize(xs: list[np.ndarray], knots: list[int], vmax, amax, grid_step:
     most ``grid_step`` apart), rest to rest; returns (spline, parameterization, s of each knot) or
     None when TOPP-RA fails."""
     import toppra
-    from toppra import algorithm, constraint
+    from toppra import constraint
 
     toppra.setup_logging("WARNING")
     points = np.asarray(xs)
@@ -252,15 +252,10 @@ def _parameterize(xs: list[np.ndarray], knots: list[int], vmax, amax, grid_step:
     grid = np.union1d(base[~near], knot_s)
     limits = [constraint.JointVelocityConstraint(np.stack([-vmax, vmax], axis=1)),
               constraint.JointAccelerationConstraint(np.stack([-amax, amax], axis=1))]
-    solver = algorithm.TOPPRA(limits, spline, gridpoints=grid, solver_wrapper="seidel")
-    solver.compute_parameterization(0.0, 0.0)
-    data = solver.problem_data
-    if data.return_code != algorithm.ParameterizationReturnCode.Ok or data.sd_vec is None:
+    law = rest_to_rest_law(limits, spline, grid)
+    if law is None:
         return None
-    sd = np.maximum(np.asarray(data.sd_vec, dtype=float), 0.0)
-    if np.any(sd[:-1] + sd[1:] <= 0.0):
-        return None
-    return spline, ConstAccelLaw(grid, sd), [float(s[index[k]]) for k in knots]
+    return spline, law, [float(s[index[k]]) for k in knots]
 
 
 def _piece_times(start: float, end: float, max_dt: float) -> np.ndarray:

@@ -2,8 +2,10 @@
 
 The cube's tag sits 5-7 cm from the wrist camera once the gripper has closed; a 1.2 cm slip
 towards the lens brought a corner inside the camera's former 5 cm near plane, the tag went
-unseen for the whole lift and put, and the cube was put 10 mm off (the example's camera has a
-2 cm near plane now). Real planner, PlaCo and PyBullet; oracle vision.
+unseen for the whole lift and put, and the cube was put 10 mm off. With a 2 cm near plane (this
+test's variant of the example) the slip is measured and corrected. The example keeps its 5 cm
+plane: at 2 cm the rendered camera sees the inside of the hand's hull instead of the tag
+(tests/test_run_vision.py). Real planner, PlaCo and PyBullet; oracle vision.
 """
 
 from __future__ import annotations
@@ -31,9 +33,14 @@ def seed4_bundle(tmp_path_factory, pick_place_spec):
     from taskc.world import build_world
 
     directory = tmp_path_factory.mktemp("slip")
-    outcome = plan_spec(pick_place_spec, directory / "plan.json", seed=4)
+    text = pick_place_spec.read_text()
+    intrinsics = "      intrinsics: {width: 640, height: 480, fx: 300, fy: 300, cx: 320.5, cy: 239.5}\n"
+    assert text.count(intrinsics) == 1
+    spec = directory / "panda_pick_place_near2cm.yaml"
+    spec.write_text(text.replace(intrinsics, intrinsics + "      near: 0.02\n"))
+    outcome = plan_spec(spec, directory / "plan.json", seed=4)
     assert outcome.success
-    world = build_world(pick_place_spec)
+    world = build_world(spec)
     return write_bundle(compile_bundle(outcome.plan, build_graph(world), world=world), directory / "bundle")
 
 

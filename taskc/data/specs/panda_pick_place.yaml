@@ -30,11 +30,6 @@ robots:
       # from where the spec says (a 600 px lens loses it, and visual servoing with it).
       pose: {position: [0.05, 0, 0.03], rpy: [0.6, 0, -1.5707963267948966]}
       intrinsics: {width: 640, height: 480, fx: 300, fy: 300, cx: 320.5, cy: 239.5}
-      # Near clipping plane at 2 cm: the cube's tag in the closed gripper is 5-7 cm from the lens,
-      # and after a 1 cm slip towards it a corner came closer than the default 5 cm; the tag was
-      # then clipped (rendered vision) or refused (oracle) for the whole lift and put, which ran on
-      # the grasp measured before the slip and put the cube 10-19 mm off.
-      near: 0.02
 
 objects:
   - name: cube

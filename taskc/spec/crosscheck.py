@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import re
 from pathlib import Path
 
 from pydantic import BaseModel
@@ -23,7 +22,7 @@ from taskc.spec.polygons import polygon_problem
 from taskc.spec.reach import chain_reach
 from taskc.spec.report import Report, resolve_reported
 from taskc.spec.resolve import mesh_package_dirs, resolve_urdf_mesh
-from taskc.spec.rule_checks import check_object_grippers, check_state_rules
+from taskc.spec.rule_checks import check_object_grippers, check_state_rules, compile_pattern
 from taskc.spec.rules import grasp_decisions, gripper_names, handle_names
 from taskc.spec.suggest import did_you_mean
 from taskc.spec.urdf_info import UrdfInfo, UrdfParseError, read_urdf
@@ -409,12 +408,8 @@ def check_transition_weights(spec: Spec, report: Report) -> None:
     """Each pattern compiles (which transitions it matches, ``taskc graph`` knows)."""
     for i, rule in enumerate(spec.planner.transition_weights):
         for j, pattern in enumerate(rule.transitions):
-            try:
-                re.compile(pattern)
-            except re.error as error:
-                report.error(("planner", "transition_weights", i, "transitions", j),
-                             f"invalid regular expression {pattern!r}: {error}",
-                             "patterns are Python regexes matched against whole transition names")
+            compile_pattern(pattern, ("planner", "transition_weights", i, "transitions", j), report,
+                            "whole transition names")
 
 
 def check_grasp_rules(spec: Spec, report: Report) -> bool:
@@ -425,11 +420,8 @@ def check_grasp_rules(spec: Spec, report: Report) -> bool:
         for key, names, what in (("grippers", grippers, "gripper"), ("handles", handles, "handle")):
             for j, pattern in enumerate(getattr(rule, key)):
                 path = ("grasp_rules", i, key, j)
-                try:
-                    regex = re.compile(pattern)
-                except re.error as error:
-                    report.error(path, f"invalid regular expression {pattern!r}: {error}",
-                                 "patterns are Python regexes matched against whole scoped names")
+                regex = compile_pattern(pattern, path, report)
+                if regex is None:
                     compiled = False
                     continue
                 if not any(regex.fullmatch(name) for name in names):

@@ -32,6 +32,17 @@ def check_object_grippers(spec: Spec, report: Report) -> None:
             seen.add(gripper.name)
 
 
+def compile_pattern(pattern: str, path: tuple, report: Report,
+                    matched_against: str = "whole scoped names") -> re.Pattern | None:
+    """``pattern`` compiled, or None after an error at ``path`` saying why it does not compile."""
+    try:
+        return re.compile(pattern)
+    except re.error as error:
+        report.error(path, f"invalid regular expression {pattern!r}: {error}",
+                     f"patterns are Python regexes matched against {matched_against}")
+        return None
+
+
 def check_state_rules(spec: Spec, report: Report) -> bool:
     """Each state rule's patterns compile and match something; True if all compile."""
     grippers, handles = gripper_names(spec), handle_names(spec)
@@ -40,11 +51,8 @@ def check_state_rules(spec: Spec, report: Report) -> bool:
         for key, names in (("grippers", grippers), ("handles", handles + [""])):
             for j, pattern in enumerate(getattr(rule, key)):
                 path = ("state_rules", i, key, j)
-                try:
-                    regex = re.compile(pattern)
-                except re.error as error:
-                    report.error(path, f"invalid regular expression {pattern!r}: {error}",
-                                 "patterns are Python regexes matched against whole scoped names")
+                regex = compile_pattern(pattern, path, report)
+                if regex is None:
                     compiled = False
                     continue
                 if any(regex.fullmatch(name) for name in names):

@@ -129,6 +129,9 @@ class RelativePose(Constraint):
     frame, which is the frame of ``b`` at the solution), Jacobian
     ``diag(R(X), Jlog3(R(X))) · (J_b - Ad(X_ab^{-1}) J_a)``: exact for a handle
     free to rotate about one axis (the rotation vector is then along that axis).
+    A complement whose free rows hold the whole rotation vector (``free_rotation``) takes its
+    difference on SO(3) (:meth:`difference`) and returns, for those rows, the Jacobian of that
+    error at its zero (``J_w``, the angular rows of the body twist), not ``d log3 / dv``.
 
     Used for grasp (``a`` = gripper, ``b`` = handle, target identity) and pregrasp
     (target = translation by ``(gripper clearance + handle clearance) · approach``).
@@ -147,6 +150,8 @@ class RelativePose(Constraint):
         if complement_of:
             self.angular = self.rows >= 3
             self.is_leaf = True
+        #: the free rows hold the whole rotation vector: their difference is taken on SO(3)
+        self.free_rotation = complement_of and int(np.count_nonzero(self.rows >= 3)) == 3
         if kind is not None:
             self.kind = kind
         self.frame_a = frame_a
@@ -167,8 +172,24 @@ class RelativePose(Constraint):
         value = np.concatenate([X.translation, pin.log3(R)])
         jac = np.empty((6, J.shape[1]))
         jac[:3] = R @ J[:3]
-        jac[3:] = pin.Jlog3(R) @ J[3:]
+        # a free rotation's error log3(exp3(w_rhs)^T R) (:meth:`difference`) has the Jacobian
+        # Jlog3(error) J_w, J_w at its zero: what Newton needs, also at angle pi
+        jac[3:] = J[3:] if self.free_rotation else pin.Jlog3(R) @ J[3:]
         return value[self.rows], jac[self.rows]
+
+    def difference(self, value: np.ndarray, rhs: np.ndarray | None) -> np.ndarray:
+        """``value - rhs``; on a complement whose free rows are the whole rotation vector ``w``
+        (a handle free to turn about every axis, e.g. a sphere on a magnet), the rotation rows are
+        ``log3(exp3(w_rhs)^T exp3(w))`` instead: ``log3`` jumps between ``pi a`` and ``-pi a`` at
+        angle pi, where a row-wise wrap of ``w - w_rhs`` is wrong unless ``a`` is a coordinate axis
+        (the same rotation then read as an error of up to 2.6 rad). One free rotation row
+        (the rotation vector along that axis) is an angle and is wrapped as before."""
+        if rhs is None or not self.free_rotation:
+            return super().difference(value, rhs)
+        error = value - rhs
+        rotation = self.angular
+        error[rotation] = pin.log3(pin.exp3(rhs[rotation]).T @ pin.exp3(value[rotation]))
+        return error
 
     def complement(self, name: str) -> RelativePose | None:
         """The free rows of a masked relative pose (None when the mask is full): a leaf constraint."""

@@ -127,15 +127,14 @@ task:
       cylinder1: {pose: {position: [0.5, -0.08, 0.025]}}
   goal:
     # HPP's q_goal: the spheres on the rod's magnets, the rod at (0, -0.15), the arms back.
-    # sphere0 as HPP's, xyzw (c, 0, -c, 0) (c = sqrt(2)/2): pi/2 about y from its magnet, its
-    # handle's x along the rod, inwards. HPP's sphere1, (c, 0, c, 0), is a turn by pi from its
-    # magnet, where the log of the free rotation (a leaf parameter) is singular; here it is
-    # pi/2 about y as sphere0's (the handle's x along the rod, inwards, the hand turned about it).
+    # As HPP's, xyzw (c = sqrt(2)/2): sphere0 (c, 0, -c, 0), pi/2 about y from its magnet, its
+    # handle's x along the rod, inwards; sphere1 (c, 0, c, 0), a turn by pi from its magnet (the
+    # free rotation's leaf parameter is compared on SO(3), so angle pi is no singularity).
     objects:
       sphere0: {pose: {position: [-0.062, -0.15, 0.025],
                        orientation: [0.7071067811865476, 0, -0.7071067811865476, 0]}}
       sphere1: {pose: {position: [0.062, -0.15, 0.025],
-                       orientation: [0, 0.7071067811865476, 0, 0.7071067811865476]}}
+                       orientation: [0.7071067811865476, 0, 0.7071067811865476, 0]}}
       cylinder0: {pose: {position: [0, -0.15, 0.025]}}
       cylinder1: {pose: {position: [0.5, -0.08, 0.025]}}
     robots:

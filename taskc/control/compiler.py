@@ -470,12 +470,14 @@ class _Compiler:
                                reason="no object is held by two grippers along this segment")
         if roles.gripper is None:
             return OmittedTask(name=task.display_name, reason="the transition involves no grasp")
+        kinematic = []  # the robot's own untagged grippers: their pose in its camera from its joints
         if task.relation == "object_in_gripper":
             frame_a, frame_b = roles.gripper, roles.object
             a_kind, b_kind = "robot", "measured"
             robot = self.robot_of_gripper(roles.gripper)
             needed = [(f"object `{roles.object}`", self.tags[roles.object]),
                       *self.gripper_features(robot, [roles.gripper])]
+            kinematic = [roles.gripper] if self.through_chain(robot, roles.gripper) else []
         elif task.relation == "object_in_surface":
             frame_a, frame_b = roles.surface, roles.object
             a_kind, b_kind = "measured", "held"
@@ -492,7 +494,7 @@ class _Compiler:
             a_kind = "robot" if self.robot_of_gripper(roles.second_gripper) == robot else "measured"
             b_kind = "robot"
             needed = self.gripper_features(robot, [roles.second_gripper, roles.gripper])
-        decision = self.decide_vision(task, robot, needed, times, qs)
+        decision = self.hand_change(task, roles) or self.decide_vision(task, robot, needed, times, qs)
         if not decision.used and task.fallback.measure == "omit":
             return OmittedTask(name=task.display_name, reason=f"vision not used ({decision.reason}) and the "
                                                               "template's fallback is `omit`")
@@ -513,6 +515,7 @@ class _Compiler:
         measured = ["joint encoders"]
         if decision.used:
             measured += [f"{t} pose in {decision.camera} (vision)" for t in decision.tags]
+            measured += [f"{g} pose in {decision.camera} (kinematic chain: joint encoders)" for g in kinematic]
         elif task.relation == "object_in_gripper":
             measured.append(f"{roles.object} pose (state estimate)")
         elif task.relation == "object_in_surface":
@@ -553,7 +556,8 @@ class _Compiler:
         """Tags to see for each gripper whose pose the camera of ``robot`` must measure.
 
         A gripper on the camera's own rigid body needs none: its pose in the camera frame is a
-        calibration constant (eye-in-hand). Any other gripper must show one of its tags.
+        calibration constant (eye-in-hand). Nor does a gripper of the camera's robot that carries no
+        tag (:meth:`through_chain`). Any other gripper must show one of its tags (eq. 2).
         """
         camera = self.cameras.get(robot)
         if camera is None:
@@ -561,7 +565,36 @@ class _Compiler:
         frames = self.world.model.frames
         camera_joint = frames[camera.frame_id].parentJoint
         return [(f"gripper `{g}`", self.tags[g]) for g in grippers
-                if frames[self.world.grippers[g].frame_id].parentJoint != camera_joint]
+                if frames[self.world.grippers[g].frame_id].parentJoint != camera_joint
+                and not self.through_chain(robot, g)]
+
+    def through_chain(self, robot: str, gripper: str) -> bool:
+        """Whether the camera of ``robot`` gets ``gripper``'s pose from the robot's joints: the gripper is
+        the robot's own, off the camera's rigid body, and carries no tag, so ``T_camera_gripper`` is the
+        kinematic chain camera -> gripper at the encoders (a humanoid's head camera and its hands, as on
+        Pyrene), and the task's measured value is ``T_camera_gripper(q)^-1 · T_camera_object`` (the object
+        from the image)."""
+        camera = self.cameras.get(robot)
+        if camera is None or self.robot_of_gripper(gripper) != robot or self.tags.get(gripper):
+            return False
+        frames = self.world.model.frames
+        return frames[self.world.grippers[gripper].frame_id].parentJoint != frames[camera.frame_id].parentJoint
+
+    def hand_change(self, task: TaskTemplate, roles: Roles) -> VisionDecision | None:
+        """No visual servoing on a change of hands when the template says so (``vision.hand_change``):
+        a grasp or release of an object that another gripper of the same robot holds at segment start
+        (the paper, Fig. 8: the box flip servoes the approaches, not the change of hand)."""
+        if task.vision.hand_change or task.relation != "object_in_gripper" or not self.visual_servoing:
+            return None
+        robot = self.robot_of_gripper(roles.gripper)
+        others = sorted(g for g, h in roles.held_start if g != roles.gripper and self.world.grippers[g].robot == robot
+                        and self.world.handles[h].object == roles.object)
+        if not others:
+            return None
+        return VisionDecision(task=task.display_name, used=False, camera=None, tags=[],
+                              reason=f"a change of hands: `{roles.object}` is held by `{others[0]}` of the same "
+                                     "robot, and the template does not servo a change of hands "
+                                     "(vision.hand_change: false)")
 
     def decide_vision(self, task: TaskTemplate, robot: str, needed: list[tuple[str, list]],
                       times, qs) -> VisionDecision:

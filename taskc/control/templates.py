@@ -67,6 +67,10 @@ class VisionOptions(_Strict):
         description="Fraction of the segment's samples at which every needed tag must be predicted visible.")
     min_tag_pixels: float = Field(default=15.0, ge=0,
                                   description="Smallest tag edge in the image (px) counted as visible.")
+    hand_change: bool = Field(
+        default=True,
+        description="Servo a grasp or release of an object another gripper of the same robot holds (a change "
+                    "of hands); `false`: the kinematic fallback there (the paper's box flip, Fig. 8).")
 
 
 class FallbackOptions(_Strict):

@@ -16,7 +16,9 @@ tasks:
     level: 2
     priority: scaled
     gain: 20.0
-    vision: {use: true, min_visible_fraction: 1.0, min_tag_pixels: 15}
+    # No visual servoing on a change of hands (an object another gripper of the same robot holds):
+    # the kinematic fallback there, as in the paper's box flip (Fig. 8).
+    vision: {use: true, min_visible_fraction: 1.0, min_tag_pixels: 15, hand_change: false}
     fallback: {measure: kinematics, reference: plan}
   # Level 3: posture task tracking the planned joint trajectory, T*(t) = T(Gamma(t)) (eq. 5).
   - {type: posture, level: 3, priority: soft, weight: 1.0e-3, gain: 50.0}

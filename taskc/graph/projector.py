@@ -47,10 +47,12 @@ class Projector:
     ``project(q0, constraints, rng=None, restarts=0)``: ``constraints`` is a list of
     :class:`Constraint` (right-hand side zero) or ``(constraint, rhs)`` pairs. On
     failure and with ``restarts > 0`` and an ``rng``, it starts again from
-    ``world.random_configuration(rng)`` (locked joints kept).
+    ``world.random_configuration(rng)`` (locked joints kept). Steps are clamped to the planning
+    limits (``World.planning_lower``/``planning_upper``), or to the model's with ``keep_margin=False``.
     """
 
-    def __init__(self, world, threshold: float = 1e-4, max_iterations: int = 40, damping: float = 1e-3):
+    def __init__(self, world, threshold: float = 1e-4, max_iterations: int = 40, damping: float = 1e-3,
+                 keep_margin: bool = True):
         self.world = world
         self.model = world.model
         self.data = self.model.createData()
@@ -62,6 +64,8 @@ class Projector:
         with np.errstate(over="ignore"):
             limited = np.isfinite(lower) & np.isfinite(upper) & (np.abs(upper) < 1e10) & (np.abs(lower) < 1e10)
         self._limited = np.flatnonzero(limited)
+        if keep_margin:  # the limits less the planner's joint-limit margin (World.planning_lower)
+            lower, upper = world.planning_lower, world.planning_upper
         self._lower = lower[self._limited].copy()
         self._upper = upper[self._limited].copy()
         self._v = np.zeros(self.model.nv)

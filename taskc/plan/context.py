@@ -56,8 +56,8 @@ class PlanningContext:
         limited &= world.limited
         #: q indices of the robots' coordinates with finite limits, and those limits
         self.limited_q_index = np.flatnonzero(limited)
-        self.lower = model.lowerPositionLimit[self.limited_q_index]
-        self.upper = model.upperPositionLimit[self.limited_q_index]
+        self.lower = world.planning_lower[self.limited_q_index]  # less the planner's joint-limit margin
+        self.upper = world.planning_upper[self.limited_q_index]
         self.metric = MotionMetric(world)
         self._sphere_bounds: SphereBounds | None = None
         self._motion: dict[GraspKey, np.ndarray] = {}

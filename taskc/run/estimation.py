@@ -96,7 +96,8 @@ class Estimator:
         self.use_vision = use_vision
         self.projection_period_s = projection_period_s
         self.scratch = world.new_data()
-        self.projector = Projector(world, threshold or world.spec.planner.error_threshold)
+        self.projector = Projector(world, threshold or world.spec.planner.error_threshold,
+                                   keep_margin=False)  # a measurement, not a plan: the model's limits
         self.encoder_q_index = np.asarray(encoder_q_index, dtype=int)
         self.owners = self._tag_owners()
         self.q_measured = world.initial_configuration()

@@ -530,6 +530,10 @@ class PlannerSettings(StrictModel):
     shortcut_iterations: int = Field(default=100, ge=0)
     preplacement_distance: float = Field(default=0.05, gt=0)
     placement_margin: float = Field(default=1e-4, ge=0)
+    joint_limit_margin: float = Field(
+        default=0.02, ge=0, description="Radians the planner keeps every unlocked revolute joint from its "
+        "limits (sampling, projection; less where the initial configuration is nearer): room for the "
+        "controller's corrections.")
     transition_weights: list[TransitionWeight] = Field(
         default_factory=list, description="Weights of transitions by name pattern (last match decides).")
 

@@ -160,6 +160,10 @@ class World:
     stance_values: np.ndarray = field(init=False)
     #: q index of the (cos, sin) pair of each planar base and continuous robot joint
     unit_complex_q: list[int] = field(init=False)
+    #: joint limits the planner keeps (sampling, projection): the model's, each unlocked revolute
+    #: robot joint's pulled in by ``planner.joint_limit_margin`` (see :func:`planning_limits`)
+    planning_lower: np.ndarray = field(init=False)
+    planning_upper: np.ndarray = field(init=False)
 
     @property
     def spec(self) -> Spec:
@@ -177,6 +181,10 @@ class World:
         self.stance_q = _leg_coordinates(self.model, self.bases, self.feet)
         self.unit_complex_q = _unit_complex_coordinates(self.model, self.objects)
         self.stance_values = self.initial_configuration()[self.stance_q] if len(self.stance_q) else np.zeros(0)
+        self.planning_lower, self.planning_upper = planning_limits(self)
+        inside = np.isfinite(self.planning_lower) & np.isfinite(self.planning_upper)
+        self.lower[inside] = np.maximum(self.lower[inside], self.planning_lower[inside])
+        self.upper[inside] = np.minimum(self.upper[inside], self.planning_upper[inside])
 
     def new_data(self) -> WorldData:
         """Fresh scratch buffers (kinematics and geometry data) owned by the caller.
@@ -558,6 +566,33 @@ def _unit_complex_coordinates(model: pin.Model, objects: dict[str, ObjectInfo]) 
         elif kind.startswith(("JointModelRUB", "JointModelRevoluteUnbounded")):
             out.append(int(model.idx_qs[j]))
     return out
+
+
+def planning_limits(world: World) -> tuple[np.ndarray, np.ndarray]:
+    """Joint limits over q for planning: ``[lower + m_i, upper - m_i]`` on every unlocked revolute
+    robot joint, the model's limits elsewhere.
+
+    ``m_i = min(m, (upper - lower) / 4, d_i)`` with ``m`` the spec's ``planner.joint_limit_margin``
+    and ``d_i`` the initial configuration's distance to the nearer limit, so the initial
+    configuration always lies inside. A plan kept off its limits leaves a controller that
+    corrects an object's pose (visual servoing) room to move every joint.
+    """
+    model = world.model
+    lower, upper = model.lowerPositionLimit.copy(), model.upperPositionLimit.copy()
+    margin = world.spec.planner.joint_limit_margin
+    if margin <= 0.0:
+        return lower, upper
+    robot = {int(i) for indices in world.robot_q.values() for i in np.atleast_1d(indices)}
+    q0 = world.initial_configuration()
+    for j in range(1, model.njoints):
+        i, kind = model.idx_qs[j], model.joints[j].shortname()
+        if model.nqs[j] != 1 or i not in robot or i in world.locked_q or not kind.startswith("JointModelR"):
+            continue
+        if not (np.isfinite(lower[i]) and np.isfinite(upper[i])):
+            continue
+        m = min(margin, (upper[i] - lower[i]) / 4, max(0.0, min(q0[i] - lower[i], upper[i] - q0[i])))
+        lower[i], upper[i] = lower[i] + m, upper[i] - m
+    return lower, upper
 
 
 def _leg_coordinates(model: pin.Model, bases: dict[str, BaseInfo], feet: dict[str, FootInfo]) -> np.ndarray:

@@ -203,7 +203,7 @@ class SphereBounds:
 
     def _evaluation_layout(self) -> None:
         """Index arrays of :meth:`lower_bounds`: spheres in their joint's frame (homogeneous),
-        the solids' placements, flat gather indices."""
+        the solids' placements and half extents, per entry."""
         self._joints = [int(j) for j in np.unique(self.geom_joint)]
         slot = {j: i for i, j in enumerate(self._joints)}
         self._sphere_slot = np.array([slot[int(self.geom_joint[g])] for g in self.sphere_geom],
@@ -219,7 +219,6 @@ class SphereBounds:
         solid_index = {g: i for i, g in enumerate(solids)}
         self._solid_slot = np.array([slot[int(self.geom_joint[g])] for g in solids], dtype=int)
         self._solid_placement = self.geom_placement[solids] if solids else np.zeros((0, 4, 4))
-        n_spheres = len(self.sphere_geom)
         # solid entries (boxes then cylinders): the solid and the sphere of each
         solid_of = [solid_index[g] for g in self.sb_g.tolist()] + \
             [solid_index[g] for g in self.sc_g.tolist()]
@@ -233,14 +232,20 @@ class SphereBounds:
         half[2, n_box:] = self.cyl_half
         self._solid_half = half
         self._solid_r = self.sphere_radius[np.array(spheres, dtype=int)] if spheres else np.zeros(0)
-        # flat gather indices: sphere centres from one (3 x joints, spheres) product, and sphere
-        # coordinates in the solids' frames from one (3 x solids, spheres) product
-        axes = np.arange(3)[:, None]
-        self._centre_flat = (3 * self._sphere_slot[None, :] + axes) * n_spheres \
-            + np.arange(n_spheres)[None, :]
-        entry_solid = np.array(solid_of, dtype=int)
-        entry_sphere = np.array(spheres, dtype=int)
-        self._solid_flat3 = (3 * entry_solid[None, :] + axes) * n_spheres + entry_sphere[None, :]
+        self._entry_layout(np.array(solid_of, dtype=int), np.array(spheres, dtype=int))
+
+    def _entry_layout(self, entry_solid: np.ndarray, entry_sphere: np.ndarray) -> None:
+        """What :meth:`lower_bounds` evaluates: only the spheres some entry uses (a sphere on a
+        body that no kept pair involves is never placed) and, per entry, positions into them."""
+        used = np.unique(np.r_[self.ss_a, self.ss_b, entry_sphere]).astype(int)
+        position = np.zeros(len(self.sphere_geom), dtype=int)
+        position[used] = np.arange(len(used))
+        self._used_slot = self._sphere_slot.take(used)
+        self._used_centre = self._c_h.take(used, axis=0)[:, :3].copy()  # in the joint frame
+        self._ss_a_used, self._ss_b_used = position.take(self.ss_a), position.take(self.ss_b)
+        self._entry_solid, self._entry_sphere = entry_solid, position.take(entry_sphere)
+        self._entry_half = np.ascontiguousarray(self._solid_half.T)  # (entries, 3)
+        self._entry_cylinder = np.flatnonzero(self._is_cyl)
 
     # ---------------------------------------------------------------- evaluation
 
@@ -251,26 +256,31 @@ class SphereBounds:
 
     def lower_bounds(self, q: np.ndarray) -> np.ndarray:
         """Per pair, a lower bound of its distance at ``q`` (-inf for geometries without
-        spheres)."""
+        spheres).
+
+        Only the entries the pairs use are evaluated: the used spheres' centres ``c`` are put in
+        the world by their joint's placement, then per sphere-sphere entry
+        ``|c_a - c_b| - r_a - r_b``, per sphere-solid entry the solid's frame coordinates
+        ``R^T (c - t)`` of the centre (``(R, t)`` the solid's world placement) and its distance
+        to the box / cylinder less the radius; a pair's bound is the smallest of its entries.
+        """
         H = self._joint_placements(q)
-        # sphere centres: all joints' (3 x 4) blocks times all local centres, then each sphere's
-        # own block (``take`` rather than fancy indexing: several times faster on these small
-        # arrays)
-        C = (H[:, :3, :].reshape(-1, 4) @ self._c_h.T).take(self._centre_flat)  # (3, spheres)
+        Hs = H.take(self._used_slot, axis=0)
+        C = np.einsum("sij,sj->si", Hs[:, :3, :3], self._used_centre) + Hs[:, :3, 3]  # (used, 3)
         parts = []
         if len(self.ss_a):
-            diff = C.take(self.ss_a, axis=1) - C.take(self.ss_b, axis=1)
-            parts.append(np.sqrt(np.einsum("ie,ie->e", diff, diff)) - self.ss_sum_r)
+            diff = C.take(self._ss_a_used, axis=0) - C.take(self._ss_b_used, axis=0)
+            parts.append(np.sqrt(np.einsum("ei,ei->e", diff, diff)) - self.ss_sum_r)
         if len(self._solid_r):
             S = H.take(self._solid_slot, axis=0) @ self._solid_placement
-            Rt = S[:, :3, :3].transpose(0, 2, 1)  # world -> solid frame
-            shift = np.einsum("nij,nj->ni", Rt, S[:, :3, 3]).reshape(-1, 1)
-            # (3 x solids, spheres): every centre in every solid's frame
-            P = Rt.reshape(-1, 3) @ C - shift
-            p = np.abs(P.take(self._solid_flat3))
-            p[0] = np.where(self._is_cyl, np.sqrt(p[0] ** 2 + p[1] ** 2), p[0])
-            out = np.maximum(p - self._solid_half, 0.0)
-            parts.append(np.sqrt(np.einsum("ie,ie->e", out, out)) - self._solid_r)
+            solid = self._entry_solid
+            offset = C.take(self._entry_sphere, axis=0) - S[:, :3, 3].take(solid, axis=0)
+            p = np.abs(np.einsum("eji,ej->ei", S[:, :3, :3].take(solid, axis=0), offset))
+            cylinder = self._entry_cylinder
+            if len(cylinder):  # radial distance in the first coordinate
+                p[cylinder, 0] = np.sqrt(p[cylinder, 0] ** 2 + p[cylinder, 1] ** 2)
+            out = np.maximum(p - self._entry_half, 0.0)
+            parts.append(np.sqrt(np.einsum("ei,ei->e", out, out)) - self._solid_r)
         out = np.full(self.n_pairs, -np.inf)
         if parts:
             out[self._start_pair] = np.minimum.reduceat(np.concatenate(parts), self._starts)

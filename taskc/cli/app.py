@@ -2,9 +2,19 @@
 
 Commands live in one module per stage (``spec_commands``, ``world_commands``, ...)
 and register themselves on :data:`app`; this module knows none of them.
+
+Every ``taskc`` process runs BLAS on one thread (``OPENBLAS_NUM_THREADS=1`` unless the
+environment already sets it; this module is the first the CLI imports, before numpy is): the
+planner's and checker's products are small and many, and OpenBLAS's threads made them up to 8-28
+times slower on loaded cores (docs/planning.md, "BLAS threads"); plans are the same bytes either
+way.
 """
 
 from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # read once, when numpy loads OpenBLAS
 
 import json
 import sys

@@ -4,7 +4,8 @@
         --seeds 0-19 -o out/humanoid
 
 For each seed: ``taskc plan`` (the spec's timeout), ``taskc check`` on the plan file, ``taskc compile``
-of it. Prints one line per seed and a summary; writes ``results.json`` in the output directory.
+of it (which segments are visual servoing: the first grasp, the approach, and any later one, a change of
+hands). Prints one line per seed and a summary; writes ``results.json`` in the output directory.
 Wall-clock and CPU times are both recorded: the machine is shared, and a plan's wall time there
 says as much about the load as about the planner.
 """
@@ -53,8 +54,13 @@ def one_seed(spec: Path, seed: int, out: Path, max_samples: int) -> dict:
     row["check_s"] = time.perf_counter() - start
     row["violations"] = [v.format() for v in violations][:5]
     start = time.perf_counter()
-    write_bundle(compile_bundle(plan_path), out / f"bundle-{seed}")
+    bundle = compile_bundle(plan_path)
+    write_bundle(bundle, out / f"bundle-{seed}")
     row["compile_s"] = time.perf_counter() - start
+    row["vs_segments"] = [f"{s.index}:{s.kind}" for s in bundle.segments if s.visual_servoing.used]
+    grasps = [s for s in bundle.segments if s.kind == "grasp"]
+    row["approach_vs"] = bool(grasps) and grasps[0].visual_servoing.used
+    row["hand_change_vs"] = any(s.visual_servoing.used for s in grasps[1:])
     return row
 
 
@@ -82,6 +88,10 @@ def main() -> None:
           f"{sum('compile_s' in r for r in solved)}; search median {statistics.median(walls):.1f} s "
           f"(max {max(walls):.1f}), plan_spec CPU median {statistics.median(cpus):.1f} s" if solved
           else "nothing solved")
+    compiled = [r for r in solved if "compile_s" in r]
+    if compiled:
+        print(f"visual servoing: the first grasp (approach) on {sum(r['approach_vs'] for r in compiled)}/"
+              f"{len(compiled)} bundles, a later grasp (hand change) on {sum(r['hand_change_vs'] for r in compiled)}")
 
 
 if __name__ == "__main__":

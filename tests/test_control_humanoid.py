@@ -5,6 +5,8 @@ The plan is the session's real plan of ``specs/talos_box_flip.yaml`` (seed 0, ``
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -95,6 +97,36 @@ def test_the_hand_change_grasps_the_box_the_other_hand_carries(talos, tmp_path):
         stack.step(k, data.q[k], pose)
     now, target = stack.relative_poses()[grasp.entry.name]
     assert np.linalg.norm(now.actInv(target).translation) < 1e-3
+
+
+def test_the_head_camera_servoes_the_approach_and_not_the_change_of_hands(talos, tmp_path):
+    """The paper's box flip (VI, Fig. 8) on TALOS: the first grasp (the hand approaching the box on the table)
+    is visual servoing on the head camera, the box's pose from its tags in the image and the hand's from the
+    kinematic chain head -> hand (TALOS's hands carry no tag); the change of hands (the second hand's grasp,
+    the first hand's release) is not, by the built-in templates' ``vision.hand_change: false``, and with
+    ``hand_change: true`` it is decided by visibility instead."""
+    from taskc.control import compile_bundle
+
+    world, graph, plan, bundle = talos
+    grasps = [s for s in bundle.segments if s.kind == "grasp"]
+    approach, change = grasps[0], grasps[1]
+    (task,) = [t for t in approach.tasks if t.type == "relative_pose"]
+    assert approach.visual_servoing.used and task.measurement == "vision", approach.visual_servoing.reason
+    assert task.visual_servoing.camera == "talos/head_camera" and task.visual_servoing.visibility.visible_fraction == 1
+    assert f"{approach.roles.gripper} pose in talos/head_camera (kinematic chain: joint encoders)" \
+        in task.measured_inputs
+    release = next(s for s in bundle.segments if s.kind == "release")  # the first hand lets go of the box
+    assert release.roles.gripper == approach.roles.gripper
+    for segment in (change, release):
+        assert not segment.visual_servoing.used and "change of hands" in segment.visual_servoing.reason
+    templates = tmp_path / "templates"
+    templates.mkdir()
+    for kind in ("grasp", "release"):
+        text = (Path(__file__).parents[1] / "templates" / f"{kind}.yaml").read_text()
+        assert "hand_change: false" in text
+        (templates / f"{kind}.yaml").write_text(text.replace("hand_change: false", "hand_change: true"))
+    servoing = compile_bundle(plan, graph, templates, world=world)
+    assert all("change of hands" not in servoing.segments[s.index].visual_servoing.reason for s in (change, release))
 
 
 def test_taskc_run_refuses_what_the_legged_runtime_does_not_do(talos, tmp_path):

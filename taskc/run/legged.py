@@ -309,9 +309,14 @@ class LeggedRunner:
     controller uses (held objects follow their gripper when unseen); ``"none"``: no vision at all,
     the objects where the model says (``taskc run --no-vs``'s baseline). The robot's own state
     (encoders, base pose) is the simulation's either way.
+
+    ``object_offsets``: object -> ``(R, t)``, an object-pose error for the vision to find: the object
+    truly starts at ``(R · R_planned, p_planned + t)`` (world frame, turned about its own origin), where
+    ``(R_planned, p_planned)`` is its pose at the plan's first configuration and the estimator's belief.
     """
 
-    def __init__(self, bundle: Bundle, world: World, vision: str = "oracle"):
+    def __init__(self, bundle: Bundle, world: World, vision: str = "oracle",
+                 object_offsets: dict[str, pin.SE3] | None = None):
         if vision not in ("oracle", "none"):
             raise SimulationError(f"the legged runtime's vision is `oracle` or `none`, not `{vision}`")
         self.bundle = bundle
@@ -334,6 +339,10 @@ class LeggedRunner:
         #: what the estimator takes as its "encoders": the base pose (the IMU + leg odometry stand-in) and joints
         self.state_index = np.concatenate([np.arange(base.start, base.stop), np.asarray(self.sim.q_index)])
         self.estimator = Estimator(world, _NoGraph(), self.state_index, use_vision=vision == "oracle")
+        unknown = sorted(set(object_offsets or {}) - set(world.objects))
+        if unknown:
+            raise SimulationError(f"object offset for {', '.join(unknown)}: not an object of {world.spec_path}")
+        self.object_offsets = dict(object_offsets or {})
 
     def sole_drift(self) -> dict[str, float]:
         """Each sole's horizontal distance (m) from where it stood when the run started."""
@@ -378,7 +387,12 @@ class LeggedRunner:
     def run(self) -> LeggedRunReport:
         started = time.perf_counter()
         first = self.bundle.segment_data(0).q[0]
-        self.sim.reset(first)
+        truth = first.copy()
+        for name, offset in self.object_offsets.items():
+            planned = self.world.object_pose(first, name)
+            self.world.set_object_pose(truth, name, pin.SE3(offset.rotation @ planned.rotation,
+                                                            planned.translation + offset.translation))
+        self.sim.reset(truth)
         self.estimator.reset(first, "")
         self.robot.set_joints(dict(zip(self.sim.joints, first[self.sim.q_index], strict=True)))
         initial = self.sim.base_pose()
@@ -476,8 +490,10 @@ class LeggedRunner:
         report.segments.append(entry)
 
 
-def run_legged_bundle(bundle_dir: str | Path, world: World | None = None, vision: str = "oracle") -> LeggedRunReport:
-    """Load a bundle of one legged robot and run it (its spec's world built when not given)."""
+def run_legged_bundle(bundle_dir: str | Path, world: World | None = None, vision: str = "oracle",
+                      object_offsets: dict[str, pin.SE3] | None = None) -> LeggedRunReport:
+    """Load a bundle of one legged robot and run it (its spec's world built when not given; object offsets:
+    :class:`LeggedRunner`)."""
     bundle = load_bundle(bundle_dir)
     world = world or build_world(bundle.manifest.spec.path)
     if world.planar_bases:  # not a legged robot: its base is not a free-flyer on feet (issue 11)
@@ -485,7 +501,7 @@ def run_legged_bundle(bundle_dir: str | Path, world: World | None = None, vision
                               "base, which no runtime moves yet (PyBullet loads robots fixed at their base_pose, the "
                               "legged runtime stands robots on their feet); the plan and the bundle are valid "
                               "(`taskc check` verifies the plan)")
-    return LeggedRunner(bundle, world, vision).run()
+    return LeggedRunner(bundle, world, vision, object_offsets).run()
 
 
 def is_legged_bundle(bundle_dir: str | Path) -> bool:

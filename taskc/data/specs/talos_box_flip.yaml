@@ -30,9 +30,12 @@ robots:
     # point a·h/g (h ~ 0.9 m) away from the CoM's projection; 0.3 m/s² keeps that under 3 cm.
     acceleration_limit: 0.3
     velocity_scale: 0.5
-    # Grippers open during planning; the head looks down at the table.
-    locked_joints: {gripper_left_joint: -0.5, gripper_right_joint: -0.5, head_1_joint: 0.0,
-                    head_2_joint: 0.45}
+    # Grippers open during planning. The head camera looks down at the table where the hands work:
+    # head_1 (pitch) 0.7 rad down, head_2 (yaw) 0, and the torso's yaw (torso_1) locked at 0 so that
+    # the table stays in front of the head (a torso turned 0.8 rad, as the planner drew it, put the box
+    # out of the image). The visual servoing of the approaches needs the box in view (docs/humanoid.md).
+    locked_joints: {gripper_left_joint: -0.5, gripper_right_joint: -0.5, head_1_joint: 0.7,
+                    head_2_joint: 0.0, torso_1_joint: 0.0}
     grippers:
       - name: left_gripper
         link: gripper_left_base_link
@@ -56,11 +59,15 @@ robots:
         joints:
           - {joint: gripper_right_joint, open: -0.5, closed: 0.0}
     camera:
-      # The head's RGB-D optical frame (z forward, x right, y down: the OpenCV convention).
+      # The head's RGB-D optical frame (z forward, x right, y down: the OpenCV convention), 4 cm ahead:
+      # the lens looks out of the head, whose collision hull (coarser than the head) wraps the optical
+      # frame's origin up to 3.5 cm ahead of it. A wide 1280 x 960 lens (77 x 62 degrees): the box on the
+      # table is 63-67 degrees below the horizon, and its side tags seen obliquely from above must keep
+      # 15 px edges (40-50 px here; the 640 x 480 / fx 600 lens saw them at 10-14 px, when in the image).
       name: head_camera
       link: rgbd_optical_frame
-      pose: {position: [0, 0, 0]}
-      intrinsics: {width: 640, height: 480, fx: 600, fy: 600, cx: 320.5, cy: 239.5}
+      pose: {position: [0, 0, 0.04]}
+      intrinsics: {width: 1280, height: 960, fx: 800, fy: 800, cx: 639.5, cy: 479.5}
 
 objects:
   - name: box
@@ -88,13 +95,20 @@ objects:
         polygon: [[-0.03, -0.03, -0.06], [-0.03, 0.03, -0.06], [0.03, 0.03, -0.06], [0.03, -0.03, -0.06]]
       - name: top
         polygon: [[-0.03, -0.03, 0.06], [0.03, -0.03, 0.06], [0.03, 0.03, 0.06], [-0.03, 0.03, 0.06]]
+    # 5 cm AprilTags, z out of the face: one on the top and bottom faces, two on each side face (its upper
+    # and lower halves). The head sees the box from above; the hand holding it by a top or bottom handle
+    # hides the top (bottom) face and the half of the side faces next to it, the other half stays in view.
     tags:
-      - {id: 10, size: 0.04, pose: {position: [0, 0, 0.06]}}
-      - {id: 11, size: 0.04, pose: {position: [0, 0, -0.06], orientation: [1, 0, 0, 0]}}
-      - {id: 12, size: 0.04, pose: {position: [0.03, 0, 0], orientation: [0, 0.7071067811865476, 0, 0.7071067811865476]}}
-      - {id: 13, size: 0.04, pose: {position: [-0.03, 0, 0], orientation: [0, -0.7071067811865476, 0, 0.7071067811865476]}}
-      - {id: 14, size: 0.04, pose: {position: [0, 0.03, 0], orientation: [-0.7071067811865476, 0, 0, 0.7071067811865476]}}
-      - {id: 15, size: 0.04, pose: {position: [0, -0.03, 0], orientation: [0.7071067811865476, 0, 0, 0.7071067811865476]}}
+      - {id: 10, size: 0.05, pose: {position: [0, 0, 0.06]}}
+      - {id: 11, size: 0.05, pose: {position: [0, 0, -0.06], orientation: [1, 0, 0, 0]}}
+      - {id: 12, size: 0.05, pose: {position: [0.03, 0, 0.03], orientation: [0, 0.7071067811865476, 0, 0.7071067811865476]}}   # +x face
+      - {id: 13, size: 0.05, pose: {position: [0.03, 0, -0.03], orientation: [0, 0.7071067811865476, 0, 0.7071067811865476]}}
+      - {id: 14, size: 0.05, pose: {position: [-0.03, 0, 0.03], orientation: [0, -0.7071067811865476, 0, 0.7071067811865476]}}   # -x face
+      - {id: 15, size: 0.05, pose: {position: [-0.03, 0, -0.03], orientation: [0, -0.7071067811865476, 0, 0.7071067811865476]}}
+      - {id: 16, size: 0.05, pose: {position: [0, 0.03, 0.03], orientation: [-0.7071067811865476, 0, 0, 0.7071067811865476]}}   # +y face
+      - {id: 17, size: 0.05, pose: {position: [0, 0.03, -0.03], orientation: [-0.7071067811865476, 0, 0, 0.7071067811865476]}}
+      - {id: 18, size: 0.05, pose: {position: [0, -0.03, 0.03], orientation: [0.7071067811865476, 0, 0, 0.7071067811865476]}}   # -y face
+      - {id: 19, size: 0.05, pose: {position: [0, -0.03, -0.03], orientation: [0.7071067811865476, 0, 0, 0.7071067811865476]}}
 
 environment:
   obstacles:

@@ -25,7 +25,9 @@ from taskc.world.build import se3_from_pose
 ROOT = Path(__file__).resolve().parent.parent
 BODIES = "bodies: [panda_hand, panda_leftfinger, panda_rightfinger]\n"
 GRIPPER_TAG = "        tags: [{id: 7, size: 0.03, pose: {position: [0, 0.04, -0.06], rpy: [1.5708, 0, 0]}}]\n"
-CAMERA_LINK = "      link: panda_hand\n      # 5 cm off"
+CAMERA_LINK = "      link: panda_hand\n      # On a bracket"
+#: The example cube's tags: its top and its four sides.
+CUBE_TAGS = [f"cube/tag{i}" for i in (0, 11, 12, 13, 14)]
 
 
 def _variant(tmp_path_factory, name: str, gripper_tag: bool, forearm_camera: bool, tag_id: int = 7) -> Path:
@@ -34,7 +36,7 @@ def _variant(tmp_path_factory, name: str, gripper_tag: bool, forearm_camera: boo
     if gripper_tag:
         text = text.replace(BODIES, BODIES + GRIPPER_TAG.replace("id: 7", f"id: {tag_id}"), 1)
     if forearm_camera:
-        text = text.replace(CAMERA_LINK, "      link: panda_link5\n      # 5 cm off", 1)
+        text = text.replace(CAMERA_LINK, "      link: panda_link5\n      # On a bracket", 1)
     path = tmp_path_factory.mktemp(name) / "spec.yaml"
     path.write_text(text)
     return path
@@ -63,7 +65,8 @@ def test_eye_in_hand_needs_no_gripper_tag(tmp_path_factory):
     world = build_world(_variant(tmp_path_factory, "eye_in_hand", gripper_tag=True, forearm_camera=False))
     decision = _grasp_decision(world)
     assert decision.used is True, decision.reason
-    assert decision.tags == ["cube/tag0"]  # the hand's own tag is not needed: the camera is on the hand
+    # the hand's own tag is not needed: the camera is on the hand
+    assert decision.tags == CUBE_TAGS
 
 
 def test_camera_off_the_gripper_needs_a_gripper_tag(tmp_path_factory):
@@ -76,7 +79,7 @@ def test_camera_off_the_gripper_needs_a_gripper_tag(tmp_path_factory):
 def test_camera_off_the_gripper_looks_for_the_gripper_tag(tmp_path_factory):
     world = build_world(_variant(tmp_path_factory, "forearm_tagged", gripper_tag=True, forearm_camera=True))
     decision = _grasp_decision(world)
-    assert set(decision.tags) == {"cube/tag0", "panda/gripper/tag7"}
+    assert set(decision.tags) == {*CUBE_TAGS, "panda/gripper/tag7"}
     assert decision.visibility.samples > 0
 
 

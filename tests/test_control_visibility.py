@@ -1,9 +1,9 @@
 """Visibility (paper IV-B h): the visual-servoing decision flips with the frustum and with occlusion.
 
 Cases are built on real worlds: the example spec's wrist camera, tilted towards the
-fingers (the tag is visible: visual servoing), the same camera looking straight along
-the hand (it looks past the cube at pregrasp: out of frustum), and the tilted camera
-with a small plate hung in the line of sight (occluded).
+fingers (the cube's tags are visible: visual servoing), the same camera tilted away from
+them (it looks past the cube at pregrasp: out of frustum), and the tilted camera with a
+small plate hung in the line of sight, 4 cm from the lens (occluded).
 """
 
 from __future__ import annotations
@@ -21,12 +21,12 @@ from taskc.control.visibility import VisibilityChecker, cameras, tags
 from taskc.world import build_world
 
 ROOT = Path(__file__).resolve().parent.parent
-STRAIGHT = "pose: {position: [0.05, 0, 0.03], rpy: [0, 0, -1.5707963267948966]}"
-TILTED = "pose: {position: [0.05, 0, 0.03], rpy: [0.6, 0, -1.5707963267948966]}"
+AWAY = "pose: {position: [0.1, 0, 0], rpy: [-0.6, 0, -1.5707963267948966]}"
+TILTED = "pose: {position: [0.1, 0, 0], rpy: [0.6, 0, -1.5707963267948966]}"
 
 
 def _without_table_tags(text: str) -> str:
-    """The example without the tags on its table (these cases test the cube's tag alone)."""
+    """The example without the tags on its table (these cases test the cube's tags alone)."""
     start = text.index("      tags:\n", text.index("    - name: table"))
     return text[:start] + text[text.index("  contact_surfaces:", start):]
 
@@ -36,10 +36,10 @@ def _variant(tmp_path_factory, name: str, camera: str, blocker: bool = False) ->
     assert TILTED in text  # the example's camera
     text = text.replace(TILTED, camera)
     if blocker:
-        # A 2 cm plate in the line of sight from the camera to the tag at pregrasp.
+        # A 4 cm plate in the line of sight from the camera to the cube at pregrasp.
         text = text.replace("  contact_surfaces:\n    - name: table_top",
-                            "    - name: blocker\n      shape: {type: box, size: [0.02, 0.02, 0.002]}\n"
-                            "      pose: {position: [0.4614, -0.15, 0.125]}\n"
+                            "    - name: blocker\n      shape: {type: box, size: [0.04, 0.04, 0.002]}\n"
+                            "      pose: {position: [0.5306, -0.15, 0.17]}\n"
                             "  contact_surfaces:\n    - name: table_top", 1)
     path = tmp_path_factory.mktemp(name) / "spec.yaml"
     path.write_text(text)
@@ -49,7 +49,7 @@ def _variant(tmp_path_factory, name: str, camera: str, blocker: bool = False) ->
 @pytest.fixture(scope="module")
 def cases(tmp_path_factory):
     worlds = {
-        "straight": build_world(_variant(tmp_path_factory, "straight", STRAIGHT)),
+        "away": build_world(_variant(tmp_path_factory, "away", AWAY)),
         "tilted": build_world(_variant(tmp_path_factory, "tilted", TILTED)),
         "occluded": build_world(_variant(tmp_path_factory, "occluded", TILTED, blocker=True)),
     }
@@ -68,7 +68,7 @@ def _compile(plan, world):
 
 def test_out_of_frustum_falls_back(cases):
     worlds, plan = cases
-    grasp = _grasp(_compile(plan, worlds["straight"]))
+    grasp = _grasp(_compile(plan, worlds["away"]))
     assert grasp.visual_servoing.used is False
     assert "out of the frustum of panda/wrist_camera" in grasp.visual_servoing.reason
     task = next(t for t in grasp.tasks if t.type == "relative_pose")

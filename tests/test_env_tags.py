@@ -192,7 +192,8 @@ def test_put_with_a_visible_table_tag_servos(put_cases):
     put = _segment(plan, worlds["with"], "put")
     assert put.visual_servoing.used is True, put.visual_servoing.reason
     reason = put.visual_servoing.reason
-    assert "cube/tag0, env/table/tag7 predicted visible from panda/wrist_camera on 100%" in reason
+    # the held cube's side facing the camera (its top is under the hand)
+    assert "cube/tag11, env/table/tag7 predicted visible from panda/wrist_camera on 100%" in reason
     task = next(t for t in put.tasks if t.type == "relative_pose")
     assert task.relation == "object_in_surface" and task.frame_a.name == "env/table_top"
     assert task.measurement == "vision"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +21,13 @@ from taskc.run.tags import (
     tag_image,
     tag_placements,
 )
-from taskc.run.vision import OracleVision, RenderedVision, VisionNoise
+from taskc.run.vision import (
+    OracleVision,
+    RenderedVision,
+    VisionNoise,
+    projection_matrix,
+    view_matrix,
+)
 from taskc.spec.loader import load_spec_text
 from taskc.world import build_world
 
@@ -30,16 +37,26 @@ HPP_BOX = ROOT / "specs" / "hpp_panda_box.yaml"
 BOX_FLIP = ROOT / "specs" / "dual_panda_box_flip.yaml"
 
 
-def pick_place_text() -> str:
-    """The example without the tags on its table: these tests look at the cube's tag alone."""
+def pick_place_text(side_tags: bool = False) -> str:
+    """The example without the tags on its table: these tests look at the cube's tags alone,
+    its top tag only unless ``side_tags`` (the four on its sides, ids 11-14, kept)."""
     text = PICK_PLACE.read_text()
     start = text.index("      tags:\n", text.index("    - name: table"))
-    return text[:start] + text[text.index("  contact_surfaces:", start):]
+    text = text[:start] + text[text.index("  contact_surfaces:", start):]
+    if side_tags:
+        return text
+    lines = text.splitlines(keepends=True)
+    return "".join(line for line in lines if not re.match(r"\s+- \{id: 1[1-4], ", line))
 
 
 @pytest.fixture(scope="module")
 def world():
     return build_world(load_spec_text(pick_place_text(), PICK_PLACE))
+
+
+@pytest.fixture(scope="module")
+def world_sides():
+    return build_world(load_spec_text(pick_place_text(side_tags=True), PICK_PLACE))
 
 
 def pose_error(measured: pin.SE3, true: pin.SE3) -> tuple[float, float]:
@@ -107,7 +124,8 @@ def test_cropped_rendering_gives_the_full_image_detections(world):
         )
         assert tag == tag_cropped == 0
         assert pose_error(T_cropped, T_full)[0] < 1e-4  # a few edge pixels differ: microns
-        sim.reset(world.initial_configuration())  # the cube far below the camera's view
+        cube = sim.object_poses()["cube"]  # moved 1 m sideways: out of the camera's view
+        sim.set_object_pose("cube", pin.SE3(cube.rotation, cube.translation + [0.0, 1.0, 0.0]))
         assert vision.tag_window(camera) is None and vision.update() == []
 
 
@@ -141,8 +159,10 @@ def test_oracle_and_rendering_agree_on_visibility(world):
             assert [tag for tag, _ in oracle.observe(camera)] == seen == ([] if beside else [0])
 
 
-def test_both_see_the_tag_of_the_cube_held_in_the_gripper(world):
-    """The wrist camera looks past its own hand, whose collision hull wraps the camera."""
+def test_the_wrist_camera_sees_its_hand_and_not_through_it(world):
+    """Nothing of the hand lies within the near plane: the held cube's top, under the hand, is
+    hidden from both (the camera once sat beside the hand and saw through it, its near plane
+    clipping the hand away)."""
     q = world.initial_configuration()
     T_handle_cube = world.frame_pose(q, "cube/top_x").actInv(world.object_pose(q, "cube"))
     with Simulation(world, SimSettings(grasp_mode="fixed")) as sim:
@@ -150,9 +170,40 @@ def test_both_see_the_tag_of_the_cube_held_in_the_gripper(world):
         sim.attach("panda/gripper", "cube")
         rendered, oracle = RenderedVision(sim), OracleVision(sim)
         (camera,) = oracle.cameras
-        ((tag, T_camera_tag),) = rendered.observe(camera)
-        assert tag == 0 and [t for t, _ in oracle.observe(camera)] == [0]
-        assert pose_error(T_camera_tag, oracle.true_tag_pose(camera, 0))[0] < 2e-3
+        hand = sim.anchors[camera.frame]
+        _, _, _, _, segmentation = pybullet.getCameraImage(
+            640, 480, view_matrix(rendered.camera_pose(camera)), projection_matrix(camera.spec),
+            renderer=pybullet.ER_TINY_RENDERER, physicsClientId=sim.client,
+            flags=pybullet.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX,
+        )
+        segmentation = np.asarray(segmentation).reshape(480, 640)
+        hand_pixels = segmentation == hand.body + ((hand.link + 1) << 24)
+        assert hand_pixels[:100].mean() > 0.9  # the hand fills the top of the image
+        assert rendered.observe(camera) == [] and oracle.observe(camera) == []
+
+
+@pytest.mark.parametrize("handle, side_tag", [("top_x", 11), ("top_y", 12)])
+@pytest.mark.parametrize("slip_m", [-0.015, 0.0, 0.015])  # along the pads; + towards the lens
+@pytest.mark.parametrize("turn_deg", [-10.0, 10.0])  # about the pads' normal
+def test_both_see_the_side_of_the_cube_held_after_a_slip(world_sides, handle, side_tag, slip_m, turn_deg):
+    """The cube's side facing the camera is seen past the hand, after the campaign's largest
+    slips, by the detector at its true pose and by the oracle; the oracle sees no tag that the
+    detector does not (at +1.5 cm the detector also finds the top one along the hand's edge,
+    which the hand's collision hull, wider than its shape there, hides from the oracle)."""
+    world = world_sides
+    q = world.initial_configuration()
+    T_handle_cube = world.frame_pose(q, f"cube/{handle}").actInv(world.object_pose(q, "cube"))
+    slip = pin.SE3(pin.exp3(np.array([0.0, math.radians(turn_deg), 0.0])), np.array([slip_m, 0.0, 0.0]))
+    with Simulation(world, SimSettings(grasp_mode="fixed")) as sim:
+        sim.set_object_pose("cube", sim.frame_pose("panda/gripper") * slip * T_handle_cube)
+        sim.attach("panda/gripper", "cube")
+        rendered, oracle = RenderedVision(sim), OracleVision(sim)
+        (camera,) = oracle.cameras
+        detected = dict(rendered.observe(camera))
+        seen = {tag for tag, _ in oracle.observe(camera)}
+        assert side_tag in detected and side_tag in seen and seen <= set(detected)
+        position, angle = pose_error(detected[side_tag], oracle.true_tag_pose(camera, side_tag))
+        assert position < 2e-3 and angle < math.radians(1.5), (position, angle)
 
 
 def test_oracle_does_not_see_a_tag_turned_away(world):

@@ -10,7 +10,9 @@ visible from the robot's camera. At a configuration ``q`` a tag is visible when
 3. its edge in the image is at least ``min_tag_pixels`` long (detection drops below ~15 px);
 4. no collision geometry cuts a line of sight: a thin coal capsule from the camera
    centre to each corner (stopping 2 mm short of the tag) is tested against every
-   collision geometry except the bodies carrying the tag and the bodies of the camera's link.
+   collision geometry except the bodies carrying the tag. The camera's own link is an
+   occluder like any other: a camera is mounted outside its link's geometry (the renderer
+   draws that link too, so a tag behind it is not seen).
 
 Frame poses come from the :class:`~taskc.world.World` at the plan's configurations.
 """
@@ -156,15 +158,6 @@ class VisibilityChecker:
         self._centres = np.array(centres).reshape(-1, 3)
         self._radii = np.array(radii)
 
-    def _excluded(self, camera: CameraInfo, tag: TagInfo) -> set[int]:
-        model = self.world.model
-        link_frame = model.getFrameId(camera.link_frame)
-        link_joint = model.frames[link_frame].parentJoint
-        excluded = set(tag.carrier_geometries)
-        for index, obj in enumerate(self.geometries):
-            if obj.parentJoint == link_joint and model.frames[obj.parentFrame].name == camera.link_frame:
-                excluded.add(index)
-        return excluded
 
     def view(self, q: np.ndarray, camera: CameraInfo, tag: TagInfo, *, update: bool = True) -> TagView:
         """Whether ``tag`` is seen by ``camera`` at ``q`` (geometry placements updated unless ``update`` is False)."""
@@ -203,7 +196,7 @@ class VisibilityChecker:
                                   f"{self.min_tag_pixels:g} px)", float(pixels))
         # 4. occlusion: a thin capsule along each line of sight.
         origin = T_world_camera.translation
-        excluded = self._excluded(camera, tag)
+        excluded = set(tag.carrier_geometries)
         corners_world = corners_tag @ T_world_tag.rotation.T + T_world_tag.translation
         for corner in corners_world:
             blocker = self._ray_blocker(origin, corner, excluded)

@@ -547,11 +547,9 @@ class OracleVision(_Vision):
         """Nothing lies between the camera and the tag's centre and (slightly inset) corners.
 
         Rays go from each point, lifted 1 mm off the tag's face towards the camera, to the
-        camera: the first thing a ray meets hides the point, unless it is the link the camera
-        is mounted on (the camera looks out of it, but its collision hull, which rays meet,
-        is coarser than its shape and may wrap the camera).
+        camera: the first thing a ray meets hides the point, the camera's own link included
+        (a camera is mounted outside its link's geometry, and the renderer draws that link).
         """
-        anchor = self.sim.anchors[camera.frame]
         T_world_tag = T_world_camera * T_camera_tag
         points = (
             np.vstack([np.zeros(3), 0.9 * corners]) @ T_world_tag.rotation.T
@@ -563,5 +561,4 @@ class OracleVision(_Vision):
         results = pybullet.rayTestBatch(
             starts.tolist(), [origin.tolist()] * len(starts), physicsClientId=self.sim.client
         )
-        return all(body < 0 or (body, link) == (anchor.body, anchor.link)
-                   for body, link, *_rest in results)
+        return all(body < 0 for body, *_rest in results)

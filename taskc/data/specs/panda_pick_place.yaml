@@ -24,11 +24,16 @@ robots:
     camera:
       name: wrist_camera
       link: panda_hand
-      # 5 cm off the hand axis, looking along the approach direction, tilted 0.6 rad towards the
-      # fingers so that a tag on the grasped face stays in view from pregrasp to grasp. Wide angle
-      # (fx 300 px: 94 deg across): the tag stays in the image when the cube lies centimetres
-      # from where the spec says (a 600 px lens loses it, and visual servoing with it).
-      pose: {position: [0.05, 0, 0.03], rpy: [0.6, 0, -1.5707963267948966]}
+      # On a bracket at the flange, 10 cm off the hand axis on the side the fingers do not move
+      # to (hand x), 7 cm clear of the hand's shell (|x| <= 3.2 cm), looking along the approach
+      # direction, tilted 0.6 rad towards the fingers: it sees the cube on the table from
+      # pregrasp to grasp, and the side of a held cube (its tags 11-14) past the hand, whatever the
+      # slip; the hand hides part of the cube's top. Nothing of the robot is within the near
+      # plane (1 cm), so what the renderer draws is what the lens would see. Wide angle (fx
+      # 300 px: 94 deg across): the tag stays in the image when the cube lies centimetres from
+      # where the spec says (a 600 px lens loses it, and visual servoing with it).
+      pose: {position: [0.1, 0, 0], rpy: [0.6, 0, -1.5707963267948966]}
+      near: 0.01
       intrinsics: {width: 640, height: 480, fx: 300, fy: 300, cx: 320.5, cy: 239.5}
 
 objects:
@@ -50,7 +55,13 @@ objects:
       - name: bottom   # normal -z, out of the cube
         polygon: [[-0.025, -0.025, -0.025], [-0.025, 0.025, -0.025], [0.025, 0.025, -0.025], [0.025, -0.025, -0.025]]
     tags:
-      - {id: 0, size: 0.04, pose: {position: [0, 0, 0.025]}}
+      - {id: 0, size: 0.04, pose: {position: [0, 0, 0.025]}}   # top
+      # One on each side face: the wrist camera sees the side facing it while the cube is held
+      # (the top is under the hand), whichever handle holds it.
+      - {id: 11, size: 0.04, pose: {position: [0.025, 0, 0], rpy: [0, 1.5707963267948966, 0]}}     # +x
+      - {id: 12, size: 0.04, pose: {position: [0, 0.025, 0], rpy: [-1.5707963267948966, 0, 0]}}    # +y
+      - {id: 13, size: 0.04, pose: {position: [-0.025, 0, 0], rpy: [0, -1.5707963267948966, 0]}}   # -x
+      - {id: 14, size: 0.04, pose: {position: [0, -0.025, 0], rpy: [1.5707963267948966, 0, 0]}}    # -y
 
 environment:
   obstacles:
@@ -58,14 +69,17 @@ environment:
       shape: {type: box, size: [0.6, 1.2, 0.05]}
       pose: {position: [0.5, 0, -0.025]}
       # AprilTags on the top face (z = 0.025 in the table frame), where the wrist camera sees one
-      # of them beside the cube while it lifts it at A or puts it at B, whichever of the two
-      # handles holds it (about 0.27 m away, 15 cm along the camera's offset): lift and put
-      # servo on the cube's pose in the table top, so an error of the arm's own joints cancels.
+      # of them beside the cube (10-14 cm from it) all along the lift at A and the put at B,
+      # whichever of the two handles holds it, two per handle so that one stays in view when
+      # the cube lies 2 cm / 15 deg off: lift and put servo on the cube's pose in the table top,
+      # so an error of the arm's own joints cancels.
       tags:
-        - {id: 1, size: 0.04, pose: {position: [0.05, 0.0, 0.025]}}     # put at B, top_y
-        - {id: 2, size: 0.04, pose: {position: [-0.2, 0.05, 0.025]}}    # put at B, top_x
-        - {id: 3, size: 0.04, pose: {position: [-0.2, -0.05, 0.025]}}   # lift at A, top_x
-        - {id: 4, size: 0.04, pose: {position: [0.05, -0.3, 0.025]}}    # lift at A, top_y
+        - {id: 3, size: 0.04, pose: {position: [-0.12, -0.10, 0.025]}}   # lift at A, top_y
+        - {id: 9, size: 0.04, pose: {position: [0.01, -0.09, 0.025]}}    # lift at A, top_y and top_x
+        - {id: 4, size: 0.04, pose: {position: [0.0, -0.22, 0.025]}}     # lift at A, top_x
+        - {id: 2, size: 0.04, pose: {position: [-0.12, 0.20, 0.025]}}    # put at B, top_y
+        - {id: 10, size: 0.04, pose: {position: [0.01, 0.21, 0.025]}}    # put at B, top_y and top_x
+        - {id: 1, size: 0.04, pose: {position: [0.0, 0.08, 0.025]}}      # put at B, top_x
   contact_surfaces:
     - name: table_top   # normal +z
       polygon: [[0.2, -0.6, 0], [0.8, -0.6, 0], [0.8, 0.6, 0], [0.2, 0.6, 0]]

@@ -43,13 +43,27 @@ from taskc.errors import PlanningError
 from taskc.plan.context import PlanningContext
 from taskc.plan.grasp_targets import GraspTargets
 from taskc.plan.node_index import NodeIndex
-from taskc.plan.path import Leaf, PathResult, grasped_objects, interpolate
+from taskc.plan.path import PROJECTED_SPACING, Leaf, PathResult, grasped_objects, interpolate
 from taskc.plan.stats import PlannerStats
 from taskc.plan.targets import PlacementTargets
 from taskc.plan.validation import PathValidator
 
 #: targets are projected to this fraction of ``error_threshold`` (see :meth:`ManipulationRRT._step`)
 TARGET_TOLERANCE = 0.25
+
+#: a loop's colliding extension keeps its first half, quarter, ... up to this many halvings
+PREFIX_HALVINGS = 3
+
+
+#: leaves and leaf parameters kept by :meth:`ManipulationRRT._leaf` (the most recent first out last)
+CACHED_LEAVES = 1024
+
+
+def _remember(cache: dict, key, value) -> None:
+    """Put ``value`` in ``cache``, dropping the oldest entry beyond :data:`CACHED_LEAVES`."""
+    if len(cache) >= CACHED_LEAVES:
+        cache.pop(next(iter(cache)))
+    cache[key] = value
 
 
 @dataclass
@@ -139,6 +153,12 @@ class ManipulationRRT:
         self.edges: list[Edge] = []
         self.adjacency: dict[int, list[int]] = {}
         self.parent: list[int] = []  # union-find over trees
+        # per node (id order, grown geometrically): its tree, and whether a move leaves its states
+        self._node_tree = np.zeros(16, dtype=int)
+        self._node_movable = np.zeros(16, dtype=bool)
+        self._goal_nodes: list[int] = []  # nodes :meth:`_is_goal` accepts
+        self._leaf_cache: dict = {}  # (transition name, q bytes) -> Leaf (:meth:`_leaf`)
+        self._rhs_cache: dict = {}  # (transition name, q bytes) -> leaf parameters
         self.robot_q_mask = np.zeros(world.nq, dtype=bool)  # over q: the robots' joints that move
         for indices in world.robot_q.values():
             self.robot_q_mask[indices] = True
@@ -200,11 +220,23 @@ class ManipulationRRT:
         self.grasp_targets.record(tree, q, self.graph.states[state].grasps,
                                   () if parent is None else self.graph.states[parent.states[0]].grasps)
         self.nodes.append(node)
+        if node.id == len(self._node_tree):
+            self._node_tree = np.concatenate([self._node_tree, np.zeros_like(self._node_tree)])
+            self._node_movable = np.concatenate([self._node_movable,
+                                                 np.zeros_like(self._node_movable)])
+        self._node_tree[node.id] = tree
+        self._node_states_changed(node)
         self.index.add(q, state)
         self.adjacency[node.id] = []
         self.stats.nodes += 1
         self.stats.reached_states.add(state)
         return node
+
+    def _node_states_changed(self, node: Node) -> None:
+        """Update the per-node flags that depend on the node's states (movable, a goal)."""
+        self._node_movable[node.id] = any(s in self._moves for s in node.states)
+        if node.id not in self._goal_nodes and self._is_goal(node):
+            self._goal_nodes.append(node.id)
 
     def _add_edge(self, a: Node, b: Node, transition: str, path: PathResult) -> None:
         self.edges.append(Edge(a.id, b.id, transition, path))
@@ -276,9 +308,32 @@ class ManipulationRRT:
     # ---------------------------------------------------------------- extension
 
     def _leaf(self, transition, q0, constraints=None) -> Leaf:
+        """The leaf of ``transition`` through ``q0`` (its constraints with ``q0``'s leaf
+        parameters), or the set ``constraints`` with ``q0``'s objects. Leaves of the first kind are
+        kept for the last :data:`CACHED_LEAVES` (transition, q0): a node is extended and joined
+        many times along the same transitions, and a leaf is a function of the two alone."""
         grasped = self._grasped[transition.containing_state]
-        return Leaf(self.context, transition, q0, grasped, self.threshold,
-                    self.settings.max_projection_iterations, constraints)
+        if constraints is not None:
+            return Leaf(self.context, transition, q0, grasped, self.threshold,
+                        self.settings.max_projection_iterations, constraints)
+        key = (transition.name, q0.tobytes())
+        leaf = self._leaf_cache.get(key)
+        if leaf is None:
+            leaf = Leaf(self.context, transition, q0, grasped, self.threshold,
+                        self.settings.max_projection_iterations,
+                        transition.constraints_with_rhs(self._leaf_params(transition, q0)))
+            _remember(self._leaf_cache, key, leaf)
+        return leaf
+
+    def _leaf_params(self, transition, q: np.ndarray) -> np.ndarray:
+        """``transition.leaf_of(q)``, read-only, kept for the last :data:`CACHED_LEAVES` calls."""
+        key = (transition.name, q.tobytes())
+        rhs = self._rhs_cache.get(key)
+        if rhs is None:
+            rhs = transition.leaf_of(q)
+            rhs.flags.writeable = False
+            _remember(self._rhs_cache, key, rhs)
+        return rhs
 
     def _step(self, transition, q0: np.ndarray, guesses: list[np.ndarray], tree: int):
         """One elementary transition from ``q0``: (target q, path) or (None, reason).
@@ -288,7 +343,7 @@ class ManipulationRRT:
         stats = self.stats
         stats.transition(transition.name).tried += 1
         target_state = self.graph.states[transition.target]
-        rhs = transition.leaf_of(q0)
+        rhs = self._leaf_params(transition, q0)
         target_constraints = [(c, None) for c in target_state.constraints] + \
             transition.split_leaf(rhs)
         leaf = self._leaf(transition, q0)
@@ -336,9 +391,44 @@ class ManipulationRRT:
         stats.time_collision_s += time.perf_counter() - start
         if collides:
             stats.failure(transition.name, "collision", self.validator.last_collision_pairs)
-            return None, "collision"
+            if transition.source != transition.target:
+                return None, "collision"
+            q_target, path = self._valid_prefix(leaf, target_leaf, path)
+            if q_target is None:
+                return None, "collision"
         stats.transition(transition.name).succeeded += 1
         return q_target, path
+
+    def _valid_prefix(self, leaf: Leaf, target_leaf: Leaf, path: PathResult):
+        """A loop's extension that collides keeps a collision-free beginning of its path (HPP's
+        extension keeps the valid part): the first half, then the first quarter, ... of its
+        parameter, up to :data:`PREFIX_HALVINGS` times, the end point re-projected to the
+        targets' tolerance; (end q, path) or (None, None) when no prefix is free.
+
+        A loop stays in its state: every point of its leaf satisfies the target state, so a
+        prefix is an extension like the whole (it only reaches less far)."""
+        stats = self.stats
+        qs, ss = path.qs, path.s
+        q0, q1 = qs[0], qs[-1]
+        for halving in range(1, PREFIX_HALVINGS + 1):
+            s_end = 0.5 ** halving
+            keep = [k for k, s in enumerate(ss) if s < s_end]
+            start = time.perf_counter()
+            q_end, ok = leaf.point(q0, q1, s_end)
+            if ok:
+                q_end, ok = target_leaf.project(q_end)
+            stats.time_projection_s += time.perf_counter() - start
+            if not ok or self.metric.distance(qs[keep[-1]], q_end) > \
+                    self.validator.step * PROJECTED_SPACING * (1.0 + 1e-9):
+                return None, None
+            prefix = PathResult(True, [qs[k] for k in keep] + [q_end],
+                                [ss[k] for k in keep] + [s_end], "", 0)
+            start = time.perf_counter()
+            collides = self.validator.path_collision(prefix.qs, leaf.follow)
+            stats.time_collision_s += time.perf_counter() - start
+            if not collides:
+                return q_end, prefix
+        return None, None
 
     def _extend(self, node: Node, move: list[str], q_rand: np.ndarray) -> list[Node]:
         created = []
@@ -350,15 +440,17 @@ class ManipulationRRT:
             if last and self._residual(transition.target, q) < self.threshold:
                 # the last waypoint is already in the final state
                 current.states.append(transition.target)
+                self._node_states_changed(current)
                 self.index.add_state(current.id, transition.target)
                 self.stats.reached_states.add(transition.target)
                 break
             if i == 0:
+                loop = transition.source == transition.target
                 near = q.copy()
                 near[self.robot_q_mask] += self.rng.normal(scale=0.05,
                                                            size=int(self.robot_q_mask.sum()))
                 self.world.normalize_unit_complex(near)  # a planar base's or continuous joint's (cos, sin)
-                guesses = [near, q_rand] if self.rng.random() < 0.7 else [q_rand, near]
+                guesses = [near, q_rand] if self.rng.random() < 0.7 and not loop else [q_rand, near]
             else:
                 guesses = [q, q_rand]
             q_target, path = self._step(transition, q, guesses, current.tree)
@@ -375,7 +467,7 @@ class ManipulationRRT:
     def _leaf_equal(self, transition, qa, qb) -> bool:
         if not transition.leaf_constraints:
             return True
-        ra, rb = transition.leaf_of(qa), transition.leaf_of(qb)
+        ra, rb = self._leaf_params(transition, qa), self._leaf_params(transition, qb)
         start = 0
         total = 0.0
         for c in transition.leaf_constraints:
@@ -384,9 +476,16 @@ class ManipulationRRT:
             start += c.dim
         return total ** 0.5 < self.threshold
 
-    def _try_connect(self, a: Node, b: Node) -> bool:
+    def _try_connect(self, a: Node, b: Node, tried: set[str] | None = None,
+                     skip: set[str] = frozenset()) -> bool:
+        """Join ``a`` to ``b`` along a transition from one of ``a``'s states into one of ``b``'s, on
+        one leaf: the first whose projected path is collision-free becomes an edge. The names of
+        the transitions whose paths were built are added to ``tried``; those in ``skip`` are not
+        tried (:meth:`_connect`: the reverse of a path already refused is that path)."""
         for state in a.states:
             for transition in self.graph.transitions_from(state):
+                if transition.name in skip:
+                    continue
                 # b must have been reached in the target state (not merely satisfy it): a connection
                 # never skips a waypoint (e.g. a descent onto the table straight into a
                 # grasp-placement)
@@ -400,6 +499,8 @@ class ManipulationRRT:
                 if not leaf.holds(b.q):
                     continue
                 self.stats.transition(transition.name).tried += 1
+                if tried is not None:
+                    tried.add(transition.name)
                 start = time.perf_counter()
                 path = interpolate(leaf, a.q, b.q, self.validator.step, self.metric)
                 self.stats.time_projection_s += time.perf_counter() - start
@@ -426,7 +527,9 @@ class ManipulationRRT:
         return self.index.distances(q)
 
     def _roots(self) -> np.ndarray:
-        return np.array([self._find(node.tree) for node in self.nodes])
+        """The root tree of every node (node id order)."""
+        tree_root = np.array([self._find(t) for t in range(len(self.parent))], dtype=int)
+        return tree_root[self._node_tree[:len(self.nodes)]]
 
     def _connect(self, new_nodes: list[Node], k: int = 4) -> None:
         for a in new_nodes:
@@ -440,7 +543,13 @@ class ManipulationRRT:
                 ids = np.flatnonzero((roots == root) & candidates)
                 order = ids[np.argsort(distances[ids], kind="stable")[:k]]  # ties: smaller id first
                 for b in (self.nodes[i] for i in order.tolist()):
-                    if self._try_connect(a, b) or self._try_connect(b, a):
+                    tried: set[str] = set()
+                    if self._try_connect(a, b, tried):
+                        break
+                    # b -> a along the reverse of a transition tried a -> b is the same path on the
+                    # same leaf (a loop is its own reverse): refused already
+                    skip = {self._reverse[t] for t in tried if t in self._reverse}
+                    if self._try_connect(b, a, skip=skip):
                         break
 
     def tree_report(self) -> list[dict]:
@@ -532,8 +641,7 @@ class ManipulationRRT:
 
     def _nearest(self, tree: int, q_rand: np.ndarray) -> Node | None:
         roots = self._roots()
-        movable = np.array([any(s in self._moves for s in node.states) for node in self.nodes])
-        ids = np.flatnonzero((roots == tree) & movable)
+        ids = np.flatnonzero((roots == tree) & self._node_movable[:len(self.nodes)])
         if not len(ids):
             return None
         return self.nodes[int(ids[np.argmin(self._distances(q_rand)[ids])])]  # ties: smaller id
@@ -550,8 +658,7 @@ class ManipulationRRT:
         initial tree reaches no goal (a goal tree's root, or a node :meth:`_is_goal` accepts)."""
         init_tree = self._find(root.tree)
         targets = {g.id for g in goal_roots if self._find(g.tree) == init_tree}
-        targets |= {n.id for n in self.nodes
-                    if self._find(n.tree) == init_tree and self._is_goal(n)}
+        targets |= {i for i in self._goal_nodes if self._find(self.nodes[i].tree) == init_tree}
         if not targets:
             return None
         previous = {root.id: None}

@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import pinocchio as pin
 
 from taskc.control.bundle import Bundle, PostureTask, RelativePoseTask, SegmentData
 from taskc.errors import TaskcError
@@ -201,6 +202,41 @@ def joined(data: SegmentData, postures: list[PostureTask], offsets: dict[str, di
     return SegmentData(arrays)
 
 
+@dataclass(frozen=True)
+class Anchor:
+    """Where a released object stays while its gripper leaves it (a release segment).
+
+    ``T`` is measured once the fingers have opened: ``T_carrier_object`` when another gripper
+    (``carrier``) still holds the object (a change of hands), ``T_world_object`` when it rests on
+    a surface (``carrier`` None). The release's relative task then regulates the leaving gripper
+    against :meth:`pose`, not against the object as seen: a box that follows the gripper (a
+    finger dragging it) shows no error when the gripper is regulated against the box itself,
+    and the retreat carries it further; against the anchor the gripper retreats as planned.
+    """
+
+    object: str
+    carrier: str | None
+    T: pin.SE3
+
+    @classmethod
+    def measured(cls, obj: str, carrier: str | None, q_measured: np.ndarray, pose) -> Anchor:
+        """The anchor of ``obj`` at ``q_measured`` (``pose(name, q)``: world poses, as in the stacks)."""
+        T_world_object = pose(obj, q_measured)
+        if carrier is not None:
+            return cls(obj, carrier, pose(carrier, q_measured).actInv(T_world_object))
+        return cls(obj, None, T_world_object)
+
+    def pose(self, q_measured: np.ndarray, pose) -> pin.SE3:
+        """``T_world_object`` where the object is taken to be: world-fixed, or moving with its carrier."""
+        return self.T if self.carrier is None else pose(self.carrier, q_measured) * self.T
+
+    def drift(self, q_measured: np.ndarray, pose) -> tuple[float, float]:
+        """How far (m, rad) the object measured in ``q_measured`` stands from the anchor."""
+        anchor, measured = self.pose(q_measured, pose), pose(self.object, q_measured)
+        return (float(np.linalg.norm(measured.translation - anchor.translation)),
+                float(np.linalg.norm(pin.log3(anchor.rotation.T @ measured.rotation))))
+
+
 class SegmentController:
     """The stacks of one bundle segment, one per robot, stepped tick by tick (module docstring)."""
 
@@ -230,6 +266,16 @@ class SegmentController:
                        for name, robot in robots.items()}
         self.pose = world_pose_function(world)
         self._limits: dict[str, dict[str, tuple[float, float]]] = {}
+        #: a release's object held where the fingers opened (:class:`Anchor`; set by the supervisor)
+        self.anchor: Anchor | None = None
+
+    def anchored(self, q_measured: np.ndarray) -> np.ndarray:
+        """``q_measured`` with the anchored object at its :class:`Anchor` pose (unchanged without one)."""
+        if self.anchor is None:
+            return q_measured
+        q = q_measured.copy()
+        self.world.set_object_pose(q, self.anchor.object, self.anchor.pose(q_measured, self.pose))
+        return q
 
     @property
     def ticks(self) -> int:
@@ -264,6 +310,7 @@ class SegmentController:
         """Segment entry: the robots at their (corrected) encoders, held frames at the measured grasps,
         frozen references."""
         self._set_encoders(self.corrected(encoders, calibration))
+        q_measured = self.anchored(q_measured)
         for stack in self.stacks.values():
             stack.start(q_measured, self.pose)
 
@@ -275,6 +322,7 @@ class SegmentController:
         """
         k = min(k, self.ticks - 2)
         joints = self.corrected(encoders, calibration)
+        q_measured = self.anchored(q_measured)
         for name, stack in self.stacks.items():
             stack.refresh_held(q_measured, self.pose)
             try:

@@ -52,6 +52,7 @@ import pinocchio as pin
 
 from taskc.control.bundle import Bundle, BundleSegment, GripperAction, RelativePoseTask
 from taskc.run.control import (
+    Anchor,
     CommandGuard,
     InfeasibleStack,
     Join,
@@ -222,6 +223,7 @@ class Supervisor:
         if not self._gripper_actions(index, segment.gripper_actions.at_start, candidates):
             return False
         self._tick_estimate(candidates)
+        controller.anchor = self._release_anchor(segment, controller)
         controller.start(self.estimate.q_measured, self._encoders(), self.estimate.calibration)
         last_measured = {task.name: self.sim.time for task in controller.servoed}
         for k in range(controller.ticks - 1):
@@ -250,6 +252,8 @@ class Supervisor:
                        f"segment {index} ({segment.transition}): task error {worst[0] * 1e3:.1f} mm / "
                        f"{np.degrees(worst[1]):.1f}° after settling (bound {self.settings.error_bound_m * 1e3:.0f} mm"
                        f" / {np.degrees(self.settings.error_bound_rad):.0f}°)")
+            return False
+        if not self._stayed_put(index, segment, controller):
             return False
         if not self._gripper_actions(index, segment.gripper_actions.at_end, candidates):
             return False
@@ -380,6 +384,30 @@ class Supervisor:
                        f"segment {index} ({segment.transition}) starts with joint `{joint}` {gap.max():.3f} "
                        f"from its reference{' shifted by the servoing before' if np.any(self.servo_offset) else ''} "
                        f"(entry tolerance {tolerance:g})")
+            return False
+        return True
+
+    def _release_anchor(self, segment: BundleSegment, controller: SegmentController) -> Anchor | None:
+        """A release's object where the fingers opened: in the gripper still holding it, or in the world."""
+        obj = segment.roles.object
+        if segment.kind != "release" or obj is None or obj not in self.world.objects:
+            return None
+        return Anchor.measured(obj, self.held.get(obj), self.estimate.q_measured, controller.pose)
+
+    def _stayed_put(self, index: int, segment: BundleSegment, controller: SegmentController) -> bool:
+        """After a release onto a surface: the object (as measured) within the error bound of where the
+        fingers opened. (Released into another hand, a grasp that moved is re-measured by that hand's
+        next servoed segment: not a failure here.)"""
+        anchor = controller.anchor
+        if anchor is None or anchor.carrier is not None:
+            return True
+        moved, turned = anchor.drift(self.estimate.q_measured, controller.pose)
+        bound_m, bound_rad = self.settings.error_bound_m, self.settings.error_bound_rad
+        if moved > bound_m or turned > bound_rad:
+            self._fail(index, FailureCause.ERROR_BEYOND_BOUND,
+                       f"segment {index} ({segment.transition}): `{anchor.object}` moved {moved * 1e3:.1f} mm / "
+                       f"{np.degrees(turned):.1f}° while the gripper left it (bound {bound_m * 1e3:.0f} mm / "
+                       f"{np.degrees(bound_rad):.0f}°)")
             return False
         return True
 

@@ -1,0 +1,90 @@
+"""A release regulates the leaving gripper against where the object was when the fingers opened.
+
+Box flip, campaign trial 9 (before): the fingers opened, a finger kept touching the box, and the
+release's relative task, measured against the box as seen, showed no error while the box moved
+with the gripper: the retreat carried it 49 mm and turned it 8°. Against the :class:`Anchor`
+(the box's pose at opening, world-fixed on a surface or fixed in the hand still holding it) the
+gripper retreats as planned. Real planner, PlaCo stacks, kinematic joints.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from taskc.run.control import Anchor, SegmentController, build_robots
+
+
+@pytest.fixture(scope="module")
+def release_bundle(tmp_path_factory, pick_place_spec):
+    """The example pick-and-place planned (seed 0) and compiled, with its world."""
+    from taskc.control import compile_bundle, write_bundle
+    from taskc.control.bundle import load_bundle
+    from taskc.graph import build_graph
+    from taskc.plan.planner import plan_spec
+    from taskc.world import build_world
+
+    directory = tmp_path_factory.mktemp("release")
+    outcome = plan_spec(pick_place_spec, directory / "plan.json", seed=0)
+    assert outcome.success
+    world = build_world(pick_place_spec)
+    bundle = load_bundle(write_bundle(compile_bundle(outcome.plan, build_graph(world), world=world),
+                                      directory / "bundle"))
+    return world, bundle
+
+
+def _dragged_release(world, bundle, anchored: bool) -> tuple[float, float]:
+    """The last release run kinematically while the measured cube moves with the gripper (a finger
+    dragging it): how far the gripper ends from its planned final world pose (m), and how far the
+    cube was dragged (m)."""
+    index = max(s.index for s in bundle.segments if s.kind == "release")
+    names = [f"panda/{j}" for j in world.robot_joint_names["panda"]]
+    arm = tuple(j for j in names if "finger" not in j)
+    controller = SegmentController(world, bundle, index, build_robots(bundle), arm)
+    gripper, cube = controller.segment.roles.gripper, "cube"
+    q = controller.reference(0).copy()
+    rows = np.array([world.model.idx_qs[world.model.getJointId(j)] for j in arm])
+    pose = controller.pose
+    grasp = pose(gripper, q).actInv(pose(cube, q))  # the cube stuck to the gripper from here on
+    start = pose(cube, q)
+    if anchored:
+        controller.anchor = Anchor.measured(cube, None, q, pose)
+    fingers = {j.split("/", 1)[1]: float(q[world.model.idx_qs[world.model.getJointId(j)]])
+               for j in names if "finger" in j}
+    encoders = {"panda": {**{j.split("/", 1)[1]: float(v) for j, v in zip(arm, q[rows], strict=True)}, **fingers}}
+    controller.start(q, encoders)
+    for k in range(controller.ticks - 1):
+        q[rows] = controller.targets(k, q, encoders)
+        encoders["panda"].update({j.split("/", 1)[1]: float(v) for j, v in zip(arm, q[rows], strict=True)})
+        world.set_object_pose(q, cube, pose(gripper, q) * grasp)
+    planned = pose(gripper, controller.reference(controller.ticks - 1))
+    final = pose(gripper, q)
+    dragged = float(np.linalg.norm(pose(cube, q).translation - start.translation))
+    return float(np.linalg.norm(pin.log6(planned.actInv(final)).vector[:3])), dragged
+
+
+def test_an_anchored_release_retreats_as_planned_while_the_object_is_dragged(release_bundle):
+    world, bundle = release_bundle
+    chased, chased_drag = _dragged_release(world, bundle, anchored=False)
+    kept, kept_drag = _dragged_release(world, bundle, anchored=True)
+    print(f"gripper off its planned retreat: {chased * 1e3:.1f} mm against the cube as seen, "
+          f"{kept * 1e3:.2f} mm against the anchor; cube dragged {chased_drag * 1e3:.1f} / {kept_drag * 1e3:.1f} mm")
+    # Against the cube as seen, the gripper never reaches its retreat: it keeps moving, cube in tow.
+    assert chased > 0.02 and chased_drag > 0.02
+    assert kept < 0.002  # against the anchor, the planned retreat (the drag is the finger's, not chased)
+    assert kept_drag < chased_drag
+
+
+def test_anchor_pose_follows_its_carrier(release_bundle):
+    """Released into another hand, the anchor moves with that hand (measured grasp at opening)."""
+    world, bundle = release_bundle
+    q = bundle.segment_data(0).q[0].copy()
+    pose = SegmentController(world, bundle, 0, build_robots(bundle), ()).pose
+    anchor = Anchor.measured("cube", "panda/gripper", q, pose)
+    assert anchor.drift(q, pose) == pytest.approx((0.0, 0.0), abs=1e-9)
+    joint = world.model.idx_qs[world.model.getJointId("panda/panda_joint1")]
+    q[joint] += 0.1  # the hand moves, the cube as measured stays: it is off the anchor by the hand's motion
+    moved, _ = anchor.drift(q, pose)
+    expected = np.linalg.norm(anchor.pose(q, pose).translation - pose("cube", q).translation)
+    assert moved == pytest.approx(expected, rel=1e-6) and moved > 0.01

@@ -27,6 +27,7 @@ from taskc.plan.artifact import (
     PlanStats,
     spec_reference,
 )
+from taskc.plan.dense_chain import split_dense_chains, time_dense_chain
 from taskc.plan.detours import remove_detours
 from taskc.plan.shortcut import shortcut
 from taskc.plan.straighten import straighten_transports
@@ -125,12 +126,16 @@ def _timed_pieces(world, graph, planner, groups, vmax, amax):
     start = time.perf_counter()
     coords = RobotCoordinates(world, planner.context.robot_v_index)
     kinds = [graph.transitions[group[0].transition].kind for group in groups]
-    # chains of several pieces (a lone piece of dense points is timed along them by time_piece)
-    chains = [c for c in split_chains(chain_pieces, kinds, coords) if len(c) > 1] if coords.ok else []
+    # chains of several pieces (a lone piece of dense points is timed along them by time_piece); a
+    # floating-base robot's whole-body pieces as dense chains
+    split = split_chains(chain_pieces, kinds, coords) if coords.ok else split_dense_chains(chain_pieces, kinds)
+    chains = [c for c in split if len(c) > 1]
     timed: list = [None] * len(chain_pieces)
     fallbacks = 0
     for chain in chains:
-        result = time_chain(world, [chain_pieces[k] for k in chain], coords, vmax, amax, planner.validator)
+        pieces_of = [chain_pieces[k] for k in chain]
+        result = time_chain(world, pieces_of, coords, vmax, amax, planner.validator) if coords.ok \
+            else time_dense_chain(world, pieces_of, vmax, amax, planner.validator)
         if result is None or sum(r[0][-1] for r in result) >= sum(durations[k] for k in chain):
             fallbacks += 1
             continue

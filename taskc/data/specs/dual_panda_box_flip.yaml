@@ -140,3 +140,7 @@ grasp_rules:
 planner:
   seed: 0
   timeout_s: 120
+  # Keep every arm joint 0.15 rad inside its limits (the default is 0.02): a hand change planned
+  # with the receiving arm's elbow (joint 4) 0.02 rad from its stretched limit could not follow a
+  # slipped box (campaign seeds 8 and 22: the grasp ended 34-137 mm off); with 0.15 both succeed.
+  joint_limit_margin: 0.15

@@ -146,7 +146,8 @@ def _newton_error(leaf, q) -> np.ndarray:
 
 def _project_offset(leaf, q: np.ndarray, target: np.ndarray) -> np.ndarray:
     """``q`` moved (robots only, objects following) until the leaf's Newton error equals ``target``
-    (damped least squares as :meth:`~taskc.plan.path.Leaf.project`, joint limits clamped)."""
+    (damped least squares as :meth:`~taskc.plan.path.Leaf.project`, joint limits clamped), or as
+    close as ``max_iterations`` steps get it."""
     model = leaf.model
     q = leaf.follow(np.array(q, dtype=float))
     for _ in range(leaf.max_iterations):
@@ -162,7 +163,7 @@ def _project_offset(leaf, q: np.ndarray, target: np.ndarray) -> np.ndarray:
         q = pin.integrate(model, q, dv)
         q[leaf._limited_q_index] = np.clip(q[leaf._limited_q_index], leaf._lower, leaf._upper)
         q = leaf.follow(q)
-    raise PlanningError("a blend point does not project on its leaf")
+    return q  # as close as Newton got: the caller's residual test decides
 
 
 def _project_blend(model, leaf, knot, end, xs) -> list[np.ndarray]:
@@ -180,7 +181,7 @@ def _project_blend(model, leaf, knot, end, xs) -> list[np.ndarray]:
         share = k / (len(xs) + 1)
         q = _project_offset(leaf, pin.integrate(model, previous, x - x_previous),
                             (1.0 - share) * e_knot + share * e_end)
-        out.append(_on_leaf(leaf, q, 0.0, movable=False))
+        out.append(_on_leaf(leaf, q, 0.0))
         previous, x_previous = out[-1], x
     return out
 

@@ -88,3 +88,34 @@ def test_anchor_pose_follows_its_carrier(release_bundle):
     moved, _ = anchor.drift(q, pose)
     expected = np.linalg.norm(anchor.pose(q, pose).translation - pose("cube", q).translation)
     assert moved == pytest.approx(expected, rel=1e-6) and moved > 0.01
+
+
+def test_a_release_fails_when_the_object_did_not_stay_put(release_bundle):
+    """The supervisor's check after a release onto a surface: the measured object within the error
+    bound (1 cm) of its anchor; released into another hand, not checked (that hand re-measures it)."""
+    from types import SimpleNamespace
+
+    from taskc.run.report import FailureCause
+    from taskc.run.supervisor import Supervisor, SupervisorSettings
+
+    world, bundle = release_bundle
+    index = max(s.index for s in bundle.segments if s.kind == "release")
+    controller = SegmentController(world, bundle, index, build_robots(bundle), ())
+    q = bundle.segment_data(index).q[0].copy()
+    failures = []
+    supervisor = SimpleNamespace(settings=SupervisorSettings(), estimate=SimpleNamespace(q_measured=q),
+                                 _fail=lambda *args: failures.append(args))
+    check = Supervisor._stayed_put.__get__(supervisor)
+    segment = bundle.segments[index]
+    cube = world.objects["cube"].q_slice.start
+
+    controller.anchor = Anchor.measured("cube", None, q, controller.pose)
+    q[cube] += 0.006  # 6 mm: within the bound
+    assert check(index, segment, controller) and not failures
+    q[cube] += 0.006  # 12 mm from where the fingers opened
+    assert not check(index, segment, controller)
+    assert failures[0][1] == FailureCause.ERROR_BEYOND_BOUND and "while the gripper left it" in failures[0][2]
+
+    controller.anchor = Anchor.measured("cube", "panda/gripper", q, controller.pose)
+    q[cube] += 0.02
+    assert check(index, segment, controller) and len(failures) == 1

@@ -84,3 +84,72 @@ def test_sparse_bounds_stay_below_coals_distance(bounds):
             assert lb[k] <= (0.0 if c.isCollision() else d.min_distance + 1e-9), cm.collisionPairs[k]
             proven += bool(lb[k] > 0)
     assert proven > 0.5 * len(configurations) * bounds.n_pairs  # and they prove most pairs free
+
+
+def _model_arrays(b: SphereBounds) -> dict[str, np.ndarray]:
+    return {k: v for k, v in vars(b).items() if isinstance(v, np.ndarray)}
+
+
+def test_cached_mesh_covers_equal_fresh_ones(bounds, monkeypatch):
+    """A second model of the same world takes its mesh covers from the process's cache
+    (:func:`~taskc.plan.bounds.object_spheres`): every array equals a model covered afresh."""
+    from taskc.plan import bounds as module
+
+    cached = SphereBounds(bounds.world)
+    assert any(key[1] for key in module._MESH_COVERS)  # the meshes were cached (by their file)
+    monkeypatch.setattr(module, "_MESH_COVERS", {})
+    fresh = SphereBounds(bounds.world)
+    a, b = _model_arrays(cached), _model_arrays(fresh)
+    assert a.keys() == b.keys()
+    for name in a:
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+
+
+def test_entries_pair_every_sphere_of_one_side_with_every_sphere_or_the_solid_of_the_other(bounds):
+    """The vectorized entry layout against the loops it replaced: each pair's entries in pair
+    order, every (sphere of a, sphere of b), or every sphere of the covered side with the solid."""
+    b = bounds
+    spheres_of = [np.flatnonzero(b.sphere_geom == g).tolist() for g in range(len(b.geom_joint))]
+    ends = np.r_[b._starts[1:], len(b.ss_a) + len(b._solid_r)]
+    pair_of = np.repeat(b._start_pair, ends - b._starts).tolist()
+    n_ss, n_box = len(b.ss_a), len(b.sb_s)
+    got = list(zip(pair_of[:n_ss], b.ss_a.tolist(), b.ss_b.tolist(), strict=True))
+    want = [(k, sa, sb) for k in dict.fromkeys(pair_of[:n_ss])
+            for sa in spheres_of[b.pairs[k][0]] for sb in spheres_of[b.pairs[k][1]]]
+    assert got == want
+    for pairs, spheres, solids in ((pair_of[n_ss:n_ss + n_box], b.sb_s, b.sb_g),
+                                   (pair_of[n_ss + n_box:], b.sc_s, b.sc_g)):
+        got = list(zip(pairs, spheres.tolist(), solids.tolist(), strict=True))
+        want = []
+        for k, solid in dict.fromkeys(zip(pairs, solids.tolist(), strict=True)):
+            other = b.pairs[k][1] if solid == b.pairs[k][0] else b.pairs[k][0]
+            want += [(k, s, solid) for s in spheres_of[other]]
+        assert got == want
+
+
+def test_motion_matrix_equals_the_per_pair_loop(bounds):
+    """The vectorized motion bounds, against the loop over pairs they replaced: per pair and
+    joint moving exactly one of its bodies, that body's reach (at least 1 if prismatic)."""
+    from taskc.plan.context import PlanningContext
+    from taskc.plan.validation import PathValidator
+
+    world, model = bounds.world, bounds.model
+    validator = PathValidator(PlanningContext(world), 0.01)
+    object_joint = {info.joint_id: name for name, info in world.objects.items()}
+    leaves = [None, *({name: gripper} for name in world.objects for gripper in world.grippers)]
+    for grasped in leaves:
+        validator.use_leaf(grasped)
+        active = validator._active.copy()
+        radii = bounds._object_radii()
+        columns = [bounds._column(bounds._body(g, grasped or {}, object_joint, radii), object_joint)
+                   for g in range(len(bounds.geom_joint))]
+        want = np.zeros((model.nv, bounds.n_pairs))
+        for k in np.flatnonzero(active).tolist():
+            a, b = bounds.pairs[k]
+            for own, other in ((columns[a], columns[b]), (columns[b], columns[a])):
+                for j, reach in own.items():
+                    if j not in other:
+                        rows = slice(model.idx_vs[j], model.idx_vs[j] + model.nvs[j])
+                        want[rows, k] += reach if bounds._is_revolute(j) else max(reach, 1.0)
+        want[~world.active_v] = 0.0
+        np.testing.assert_array_equal(bounds.motion_matrix(grasped, active), want)

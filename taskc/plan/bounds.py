@@ -27,6 +27,7 @@ object's radius about any of its handles); other objects do not move.
 
 from __future__ import annotations
 
+import hashlib
 import math
 
 import numpy as np
@@ -110,6 +111,40 @@ def geometry_spheres(geometry, mesh_spheres: int = 8):
     return "unknown", [], None
 
 
+#: Mesh covers computed in this process, by content (:func:`_mesh_key`): the planner's and the
+#: checker's sphere models of one world (each context builds its own) cover each mesh once.
+_MESH_COVERS: dict[tuple, tuple] = {}
+
+
+def _mesh_key(geometry_object, mesh_spheres: int) -> tuple | None:
+    """What a mesh's cover is a function of: its file, scale, vertices (their bytes' digest),
+    triangle count, swept radius and sphere count; None for another geometry or a mesh with no
+    file (covered afresh each time)."""
+    geometry = geometry_object.geometry
+    name = type(geometry).__name__
+    if not name.startswith("BVHModel") or not geometry_object.meshPath:
+        return None
+    vertices = np.ascontiguousarray(geometry.vertices(), dtype=float)
+    swept = float(geometry.getSweptSphereRadius()) if hasattr(geometry, "getSweptSphereRadius") else 0.0
+    return (name, geometry_object.meshPath, tuple(np.asarray(geometry_object.meshScale).tolist()),
+            int(geometry.num_tris), swept, mesh_spheres, hashlib.sha1(vertices.tobytes()).hexdigest())
+
+
+def object_spheres(geometry_object, mesh_spheres: int = MESH_SPHERES):
+    """:func:`geometry_spheres` of a geometry object, a mesh's computed once per process (its
+    triangle clustering is a Python loop over the triangles)."""
+    key = _mesh_key(geometry_object, mesh_spheres)
+    if key is None:
+        return geometry_spheres(geometry_object.geometry, mesh_spheres)
+    cover = _MESH_COVERS.get(key)
+    if cover is None:
+        kind, spheres, solid = geometry_spheres(geometry_object.geometry, mesh_spheres)
+        for centre, _ in spheres:
+            centre.setflags(write=False)  # shared by every model that covers this mesh
+        cover = _MESH_COVERS[key] = (kind, spheres, solid)
+    return cover
+
+
 class SphereBounds:
     """Lower bounds of the distance of every collision pair of ``world``, vectorized."""
 
@@ -119,9 +154,10 @@ class SphereBounds:
         model, cm = world.model, world.collision_model
         self.model = model
         self.data = model.createData()
-        self.geom_joint = np.array([g.parentJoint for g in cm.geometryObjects], dtype=int)
-        self.geom_placement = np.array([g.placement.homogeneous for g in cm.geometryObjects])
-        kinds, solids = self._cover(cm.geometryObjects, mesh_spheres)
+        geometries = list(cm.geometryObjects)  # each access to the C++ vector copies an object
+        self.geom_joint = np.array([g.parentJoint for g in geometries], dtype=int)
+        self.geom_placement = np.array([g.placement.homogeneous for g in geometries])
+        kinds, solids = self._cover(geometries, mesh_spheres)
         self.pairs = [(int(p.first), int(p.second)) for p in cm.collisionPairs]
         self.n_pairs = len(self.pairs)
         self._pair_entries(kinds, solids)
@@ -132,7 +168,7 @@ class SphereBounds:
         kind and solid parameters. A geometry's radius is about its parent joint's origin."""
         kinds, solids, sphere_geom, centres, radii, geom_radius = [], [], [], [], [], []
         for gi, g in enumerate(geometries):
-            kind, spheres, solid = geometry_spheres(g.geometry, mesh_spheres)
+            kind, spheres, solid = object_spheres(g, mesh_spheres)
             kinds.append(kind)
             solids.append(solid)
             reach = 0.0
@@ -166,34 +202,28 @@ class SphereBounds:
         """The entries of each pair: (sphere, sphere), or (sphere, box) / (sphere, cylinder) when
         a side is a primitive solid; grouped by kind, contiguous per pair. A pair with a geometry
         of unknown kind has none (its bound stays -inf)."""
-        ss_a, ss_b, ss_pair = [], [], []
-        sb_s, sb_g, sb_pair = [], [], []
-        sc_s, sc_g, sc_pair = [], [], []
+        two_covers, boxes, cylinders = [], [], []  # (pair, side, other side) per kind
         for k, (a, b) in enumerate(self.pairs):
             if kinds[a] == "unknown" or kinds[b] == "unknown":
                 continue
             sides = self._solid_and_other(a, b, kinds)
             if sides is None:
-                for sa in self._spheres_of[a]:
-                    for sb in self._spheres_of[b]:
-                        ss_a.append(sa)
-                        ss_b.append(sb)
-                        ss_pair.append(k)
-                continue
-            solid, other = sides
-            target = (sb_s, sb_g, sb_pair) if kinds[solid] == "box" else (sc_s, sc_g, sc_pair)
-            for sphere in self._spheres_of[other]:
-                target[0].append(sphere)
-                target[1].append(solid)
-                target[2].append(k)
-        self.ss_a, self.ss_b = np.array(ss_a, dtype=int), np.array(ss_b, dtype=int)
-        self.sb_s, self.sb_g = np.array(sb_s, dtype=int), np.array(sb_g, dtype=int)
-        self.sc_s, self.sc_g = np.array(sc_s, dtype=int), np.array(sc_g, dtype=int)
+                two_covers.append((k, a, b))
+            else:
+                (boxes if kinds[sides[0]] == "box" else cylinders).append((k, *sides))
+        count = np.bincount(self.sphere_geom, minlength=len(kinds))
+        first = np.cumsum(count) - count  # a geometry's spheres are consecutive
+        ss_pair, self.ss_a, self.ss_b = _sphere_pairs(np.array(two_covers, dtype=int).reshape(-1, 3),
+                                                      first, count)
+        sb_pair, self.sb_g, self.sb_s = _solid_entries(np.array(boxes, dtype=int).reshape(-1, 3),
+                                                       first, count)
+        sc_pair, self.sc_g, self.sc_s = _solid_entries(np.array(cylinders, dtype=int).reshape(-1, 3),
+                                                       first, count)
         self.box_half = np.array([solids[g] for g in self.sb_g]).reshape(-1, 3)
         cyl = np.array([solids[g] for g in self.sc_g]).reshape(-1, 2)
         self.cyl_radius, self.cyl_half = cyl[:, 0], cyl[:, 1]
         self.ss_sum_r = self.sphere_radius[self.ss_a] + self.sphere_radius[self.ss_b]
-        entry_pair = np.array(ss_pair + sb_pair + sc_pair, dtype=int)
+        entry_pair = np.r_[ss_pair, sb_pair, sc_pair].astype(int)
         # entries are contiguous per pair within each kind and each pair has one kind
         if len(entry_pair):
             self._starts = np.flatnonzero(np.r_[True, entry_pair[1:] != entry_pair[:-1]])
@@ -340,13 +370,14 @@ class SphereBounds:
             centres = np.zeros((len(self.geom_joint), 4))
             centres[:, 3] = 1.0
             radii = np.full(len(self.geom_joint), np.inf)
-            for g, spheres in enumerate(self._spheres_of):
-                if len(spheres):
-                    local = self._c_h[spheres, :3]
-                    centre = 0.5 * (local.min(axis=0) + local.max(axis=0))
-                    centres[g, :3] = centre
-                    radii[g] = float(np.max(np.linalg.norm(local - centre, axis=1)
-                                            + self.sphere_radius[spheres]))
+            if len(self.sphere_geom):  # a geometry's spheres are consecutive: reduce per run
+                local = self._c_h[:, :3]
+                covered, begin = np.unique(self.sphere_geom, return_index=True)
+                centre = 0.5 * (np.minimum.reduceat(local, begin) + np.maximum.reduceat(local, begin))
+                centres[covered, :3] = centre
+                reach = np.linalg.norm(local - np.repeat(centre, np.diff(np.r_[begin, len(local)]), axis=0),
+                                       axis=1) + self.sphere_radius
+                radii[covered] = np.maximum.reduceat(reach, begin)
             slot = {j: i for i, j in enumerate(self._joints)}
             geom_slot = np.array([slot[int(j)] for j in self.geom_joint], dtype=int)
             first = np.array([a for a, _ in self.pairs], dtype=int)
@@ -464,26 +495,54 @@ class SphereBounds:
 
     def motion_matrix(self, grasped: dict[str, str] | None, active_pairs: np.ndarray) -> np.ndarray:
         """(nv, n_pairs): bound of the relative displacement of each pair's bodies per unit
-        |dq_i|."""
+        |dq_i|: for a joint that moves one body of the pair and not the other, its reach to that
+        body (at least 1 for a prismatic joint); 0 for a joint moving both or neither."""
         world, model = self.world, self.model
         object_joint = {info.joint_id: name for name, info in world.objects.items()}
         grasped = grasped or {}
         object_radius = self._object_radii()
         M = np.zeros((model.nv, self.n_pairs))
-        columns: dict[int, dict[int, float]] = {}
-        for k, (a, b) in enumerate(self.pairs):
-            if not active_pairs[k]:
-                continue
-            for g in (a, b):
-                if g not in columns:
-                    columns[g] = self._column(self._body(g, grasped, object_joint, object_radius),
-                                              object_joint)
-            ca, cb = columns[a], columns[b]
-            for own, other in ((ca, cb), (cb, ca)):
-                for j, reach in own.items():
-                    if j in other:
-                        continue
-                    start, count = model.idx_vs[j], model.nvs[j]
-                    M[start:start + count, k] += reach if self._is_revolute(j) else max(reach, 1.0)
+        active = np.flatnonzero(active_pairs)
+        ends = np.array(self.pairs, dtype=int).reshape(-1, 2).take(active, axis=0)
+        columns = {int(g): self._column(self._body(int(g), grasped, object_joint, object_radius),
+                                        object_joint) for g in np.unique(ends)}
+        joints = sorted({j for column in columns.values() for j in column})
+        if not joints:
+            return M
+        slot = {j: i for i, j in enumerate(joints)}
+        reach = np.zeros((len(self.geom_joint), len(joints)))  # geometry x joint
+        moves = np.zeros(reach.shape, dtype=bool)
+        for g, column in columns.items():
+            for j, value in column.items():
+                reach[g, slot[j]], moves[g, slot[j]] = value, True
+        a, b = ends[:, 0], ends[:, 1]
+        only_a = moves.take(a, axis=0) & ~moves.take(b, axis=0)
+        only_b = moves.take(b, axis=0) & ~moves.take(a, axis=0)
+        entry = np.where(only_a, reach.take(a, axis=0), 0.0) + np.where(only_b, reach.take(b, axis=0), 0.0)
+        for j, i in slot.items():
+            value = entry[:, i] if self._is_revolute(j) else \
+                np.where(only_a[:, i] | only_b[:, i], np.maximum(entry[:, i], 1.0), 0.0)
+            start, count = model.idx_vs[j], model.nvs[j]
+            M[start:start + count, active] = value
         M[~world.active_v] = 0.0
         return M
+
+def _sphere_pairs(pairs: np.ndarray, first: np.ndarray, count: np.ndarray):
+    """(pair, sphere a, sphere b) of every sphere-sphere entry of ``pairs`` (rows: pair, geometry
+    a, geometry b), each pair's in the order ``for sa in a's spheres: for sb in b's spheres``."""
+    k, a, b = pairs.T
+    nb = count.take(b)
+    n = count.take(a) * nb
+    local = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
+    nb_of = np.repeat(nb, n)
+    return (np.repeat(k, n), np.repeat(first.take(a), n) + local // np.maximum(nb_of, 1),
+            np.repeat(first.take(b), n) + local % np.maximum(nb_of, 1))
+
+
+def _solid_entries(pairs: np.ndarray, first: np.ndarray, count: np.ndarray):
+    """(pair, solid, sphere) of every sphere-solid entry of ``pairs`` (rows: pair, solid, the other
+    geometry), each pair's in the order of the other geometry's spheres."""
+    k, solid, other = pairs.T
+    n = count.take(other)
+    local = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
+    return np.repeat(k, n), np.repeat(solid, n), np.repeat(first.take(other), n) + local

@@ -520,10 +520,11 @@ class _PolylineMotion:
         k, f = self.locate(t)
         return self.cumulative[k].take(pairs) + f * self.segment[k].take(pairs)
 
-    def per_pair(self) -> tuple[list[list[float]], list[list[float]]]:
-        """``cumulative`` and ``segment`` transposed to per-pair lists of floats (built once)."""
+    def per_pair(self) -> tuple[_Columns, _Columns]:
+        """``cumulative`` and ``segment`` as per-pair lists of floats, each pair's built when first
+        asked (a dense polyline of hundreds of points has hundreds of pairs, few of them split)."""
         if self._per_pair is None:
-            self._per_pair = (self.cumulative.T.tolist(), self.segment.T.tolist())
+            self._per_pair = (_Columns(self.cumulative), _Columns(self.segment))
         return self._per_pair
 
     def middle(self, ta: float, tb: float) -> tuple[float, np.ndarray]:
@@ -538,6 +539,18 @@ class _PolylineMotion:
         if self.follow is not None:
             q = self.follow(q)
         return tm, q
+
+
+class _Columns(dict):
+    """``columns[p]``: column ``p`` of ``matrix`` as a list of floats, converted on first use."""
+
+    def __init__(self, matrix: np.ndarray):
+        super().__init__()
+        self.matrix = matrix
+
+    def __missing__(self, p: int) -> list[float]:
+        column = self[p] = self.matrix[:, p].tolist()
+        return column
 
 
 #: Geometry types whose pairs get coal's exact distance as their bound (GJK on two primitives).

@@ -120,7 +120,9 @@ class CollisionSweep:
         object off its leaf: a violation already) every pair the leaf keeps rigid is bounded."""
         result = SweepResult()
         n = len(qs) - 1
-        inactive = np.setdiff1d(np.arange(self.n_pairs), active)
+        rigid = np.ones(self.n_pairs, dtype=bool)
+        rigid[active] = False
+        inactive = np.flatnonzero(rigid)
         self._rigid_pairs(qs, inactive, result, drifted)
         if not len(active):
             return result

@@ -108,6 +108,10 @@ def test_falls_name_their_cause():
     assert fall_of(upright, upright, 0.5) is None
     sunk = pin.SE3(np.eye(3), np.array([0.0, 0.0, 1.0 - FALL_DROP - 0.01]))
     fall = fall_of(upright, sunk, 2.5)
-    assert fall.t == 2.5 and "below its initial height" in fall.cause
+    assert fall.t == 2.5 and "below its planned height" in fall.cause
     tilted = pin.SE3(pin.rpy.rpyToMatrix(FALL_TILT + 0.1, 0.0, 0.0), np.array([0.0, 0.0, 1.0]))
-    assert "tilted 0.600 rad from upright" in fall_of(upright, tilted, 1.0).cause
+    assert "tilted 0.600 rad from its planned orientation" in fall_of(upright, tilted, 1.0).cause
+    # a base the plan itself leans (the pelvis 0.6 rad, the torso back over it) has not fallen there
+    assert fall_of(tilted, tilted, 1.0) is None
+    fallen_further = pin.SE3(tilted.rotation @ pin.rpy.rpyToMatrix(0.0, FALL_TILT + 0.1, 0.0), tilted.translation)
+    assert "tilted 0.600 rad from its planned orientation" in fall_of(tilted, fallen_further, 1.0).cause

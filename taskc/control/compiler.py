@@ -88,6 +88,10 @@ CONTACT_TOLERANCE = CONTACT_DISTANCE
 #: by 0.26 rad when the lift brings it back onto the plan); half a radian still catches a segment that
 #: ended somewhere else.
 ENTRY_JOINT_TOLERANCE = 0.5
+#: Key of ``controller.gains`` giving the gain of a relative-pose task when it runs on vision (default: the
+#: task's own gain). The paper keeps it low for its humanoid: the correction of an error seen at 30 Hz must
+#: not jerk the robot (a TALOS servoing a 1.4 cm error at 20/s tipped over; at 2/s it holds).
+VISION_GAIN = "visual_servoing"
 #: Metres: the controller keeps a legged robot's CoM this far inside its support polygon, half the
 #: planner's margin, so that the plan (at the planner's margin) is well inside what the hard constraint allows.
 CONTROL_SUPPORT_MARGIN = SUPPORT_MARGIN / 2
@@ -495,6 +499,7 @@ class _Compiler:
             b_kind = "robot"
             needed = self.gripper_features(robot, [roles.second_gripper, roles.gripper])
         decision = self.hand_change(task, roles) or self.decide_vision(task, robot, needed, times, qs)
+        common = self.vision_gain(common, decision)
         if not decision.used and task.fallback.measure == "omit":
             return OmittedTask(name=task.display_name, reason=f"vision not used ({decision.reason}) and the "
                                                               "template's fallback is `omit`")
@@ -551,6 +556,13 @@ class _Compiler:
                    else "log((T_a_b(q))^-1 T*_a_b(t)) (eq. 6)"),
             visual_servoing=decision,
         )
+
+    def vision_gain(self, common: dict, decision: VisionDecision) -> dict:
+        """The task's fields with the spec's visual-servoing gain (``controller.gains.visual_servoing``) when it
+        runs on vision."""
+        if decision.used and VISION_GAIN in self.gains:
+            return {**common, "gain": self.gains[VISION_GAIN]}
+        return common
 
     def gripper_features(self, robot: str, grippers: list[str]) -> list[tuple[str, list]]:
         """Tags to see for each gripper whose pose the camera of ``robot`` must measure.

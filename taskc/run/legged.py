@@ -39,8 +39,10 @@ ends with a ``close`` gripper action on a grasp, removed when a segment starts w
 it would push it out of the weld); the fingers are driven to their spec values with
 :data:`FINGER_FORCE`.
 
-Fall: the base more than :data:`FALL_DROP` below its initial height, or tilted more than
-:data:`FALL_TILT` from upright, ends the run as a failure naming the cause and the time.
+Fall: the base more than :data:`FALL_DROP` below its planned height, or its vertical axis more
+than :data:`FALL_TILT` from the planned one (both at the same tick), ends the run as a failure
+naming the cause and the time. Against the plan, not against upright: a plan may lean the pelvis
+itself (TALOS seed 5 tilts it 0.61 rad, the torso leaning back over it), which is no fall.
 """
 
 from __future__ import annotations
@@ -81,8 +83,8 @@ FINGER_FORCE = 5.0  # N·m
 POSITION_GAIN, VELOCITY_GAIN = 0.5, 1.0  # PyBullet's position-control gains (stiff: a sagging hip tips TALOS)
 LATERAL_FRICTION = 1.0
 SPINNING_FRICTION = 0.01
-FALL_DROP = 0.25  # m below the initial base height
-FALL_TILT = 0.5  # rad from upright
+FALL_DROP = 0.25  # m below the planned base height
+FALL_TILT = 0.5  # rad between the base's vertical axis and the planned one
 #: A run succeeds when it did not fall and every object ends this close to its goal (issue 12's bound).
 GOAL_POSITION_TOLERANCE, GOAL_ANGLE_TOLERANCE = 0.01, float(np.radians(5.0))
 
@@ -280,14 +282,15 @@ class LeggedSimulation:
         pybullet.disconnect(self.client)
 
 
-def fall_of(initial: pin.SE3, base: pin.SE3, t: float) -> Fall | None:
-    """The fall a base pose shows (height or tilt beyond bounds), or None."""
-    drop = float(initial.translation[2] - base.translation[2])
+def fall_of(planned: pin.SE3, base: pin.SE3, t: float) -> Fall | None:
+    """The fall a base pose shows against the planned base pose at that time (height or tilt beyond
+    bounds), or None; the tilt is the angle between the two poses' vertical axes."""
+    drop = float(planned.translation[2] - base.translation[2])
     if drop > FALL_DROP:
-        return Fall(t, f"fall: the base is {drop:.3f} m below its initial height (bound {FALL_DROP} m)")
-    tilt = float(np.arccos(np.clip(base.rotation[2, 2], -1.0, 1.0)))
+        return Fall(t, f"fall: the base is {drop:.3f} m below its planned height (bound {FALL_DROP} m)")
+    tilt = float(np.arccos(np.clip(planned.rotation[:, 2] @ base.rotation[:, 2], -1.0, 1.0)))
     if tilt > FALL_TILT:
-        return Fall(t, f"fall: the base is tilted {tilt:.3f} rad from upright (bound {FALL_TILT} rad)")
+        return Fall(t, f"fall: the base is tilted {tilt:.3f} rad from its planned orientation (bound {FALL_TILT} rad)")
     return None
 
 
@@ -395,11 +398,10 @@ class LeggedRunner:
         self.sim.reset(truth)
         self.estimator.reset(first, "")
         self.robot.set_joints(dict(zip(self.sim.joints, first[self.sim.q_index], strict=True)))
-        initial = self.sim.base_pose()
         self.sole_start = {sole: self.sim.robot_link_pose(sole).translation[:2].copy() for sole in self.soles}
         report = LeggedRunReport(success=False, fall=None, object_errors={}, vision=self.vision_mode)
         for index, segment in enumerate(self.bundle.segments):
-            fall = self._segment(index, segment, initial, report)
+            fall = self._segment(index, segment, report)
             if fall is not None:
                 report.fall = fall
                 break
@@ -433,8 +435,9 @@ class LeggedRunner:
                 worst = tuple(values)
         return worst
 
-    def _segment(self, index: int, segment, initial: pin.SE3, report: LeggedRunReport) -> Fall | None:
+    def _segment(self, index: int, segment, report: LeggedRunReport) -> Fall | None:
         data = self.bundle.segment_data(index)
+        base = self.world.bases[self.name].q_slice
         self._gripper_actions(segment.gripper_actions.at_start, segment, at_end=False)
         q, _ = self._measure()
         self.robot.set_joints(self._sync(q))
@@ -461,7 +464,7 @@ class LeggedRunner:
                 errors = self._relative_errors(stack, k + 1, q, q_true)
                 for key, value in zip(series, (float(data.t[k + 1] - data.t[0]), *errors), strict=True):
                     series[key].append(value)
-            fall = fall_of(initial, self.sim.base_pose(), self.t)
+            fall = fall_of(pin.XYZQUATToSE3(data.q[k + 1][base]), self.sim.base_pose(), self.t)
             if fall is not None:
                 return fall
         self._gripper_actions(segment.gripper_actions.at_end, segment, at_end=True)

@@ -148,3 +148,9 @@ grasp_rules:
 planner:
   seed: 0
   timeout_s: 60
+
+controller:
+  # Visual servoing at 2/s (the tasks' 20/s when measured by kinematics): an error the head camera sees is
+  # corrected over half a second, not in one jerk of the arm, which tips the standing robot over (the paper
+  # keeps the gain low too, Fig. 9). With the box 1.4 cm off its spec pose, 20/s and 5/s fell, 2/s holds.
+  gains: {visual_servoing: 2.0}

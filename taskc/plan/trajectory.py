@@ -70,9 +70,11 @@ LEG = 1 / 4
 #: of a handover chain overshot the acceleration limit by 23 %: slowed down by 11 %, it lost to
 #: rest to rest).
 GRID_STEP, FINE_GRID_STEP = 0.02, 0.005
-#: TOPP-RA is given the limits times this (its constraints hold at gridpoints only; the samples
-#: between them then rarely need the chain slowed down).
-LIMIT_MARGIN = 0.99
+#: TOPP-RA is given the limits times this. Its constraints hold at gridpoints only, and the samples
+#: are measured and the chain slowed down where they exceed a limit; at 0.99 a velocity-bound transit
+#: lost its 1 % and chains with a sharp corner lost to rest to rest by less than that (issue 13:
+#: 0.3-0.4 points of reduction on panda, hpp and handover seeds).
+LIMIT_MARGIN = 1.0
 #: Points of a straight piece at most this far apart (rad) and per Bezier blend.
 LINE_STEP, BLEND_POINTS = 0.02, 12
 

@@ -470,7 +470,21 @@ class Simulation:
         values = info.open if action == "open" else info.closed
         for k, value in zip(info.joints, values, strict=False):
             self._targets[k], self._target_velocities[k] = value, 0.0
+        self._anchor_fingers(info, action == "close")
         self._drive_fingers(info)
+
+    def _anchor_fingers(self, gripper: _Gripper, anchored: bool) -> None:
+        """Bullet's friction anchors on ``gripper``'s finger links: on while it closes and holds, off once it opens.
+
+        An anchor (``<friction_anchor/>``, which the Panda URDF sets on its fingers) pins a contact
+        point to both bodies: it keeps a squeezed grasp from creeping, and, left on while the fingers
+        open, makes the object follow a finger (the box flip's releases slid the box 7-10 mm along
+        the table at the finger's speed, then the retreat lifted it). A real pad pushes, never pulls.
+        """
+        for k in gripper.joints:
+            joint = self._joints[k]
+            pybullet.changeDynamics(joint.body, joint.index, frictionAnchor=int(anchored),
+                                    physicsClientId=self.client)
 
     def _drive_fingers(self, gripper: _Gripper) -> None:
         """Send ``gripper``'s finger targets, the speed capped at the fingers' URDF limit and ``finger_speed``."""

@@ -134,11 +134,28 @@ def test_off_centre_principal_point_is_rendered_where_the_intrinsics_say():
     world = build_world(load_spec_text(text, PICK_PLACE))
     with Simulation(world) as sim:
         sim.reset(looking_down(world, 0.3, 0.0))
-        vision = RenderedVision(sim)
+        vision = RenderedVision(sim, max_ambiguity=1.0)  # a head-on view: keep it even if ambiguous
         (camera,) = vision.cameras
         (detection,) = vision.detect(camera, vision.render(camera))
         position, _ = pose_error(detection[1], vision.true_tag_pose(camera, 0))
         assert position < 4e-3
+
+
+def test_an_ambiguous_far_head_on_view_is_dropped(world):
+    """From 0.5 m straight above, both IPPE poses fit the corners alike and differ by more than
+    5 deg: the detection is dropped; the pregrasp's oblique view is not ambiguous."""
+    with Simulation(world) as sim:
+        vision = RenderedVision(sim)
+        (camera,) = vision.cameras
+        sim.reset(looking_down(world, 0.5, 0.5))
+        image = vision.render(camera)
+        assert vision.detect(camera, image) == []
+        vision.max_ambiguity = 1.0  # the rule off: the same corners give a pose
+        assert [tag for tag, _ in vision.detect(camera, image)] == [0]
+        vision.max_ambiguity = 0.2
+        sim.reset(pregrasp(world, 0.075))
+        ((tag, T_camera_tag),) = vision.detect(camera, vision.render(camera))
+        assert tag == 0 and pose_error(T_camera_tag, vision.true_tag_pose(camera, 0))[1] < math.radians(1)
 
 
 def test_oracle_and_rendering_agree_on_visibility(world):

@@ -335,7 +335,10 @@ class RenderedVision(_Vision):
     """Tags detected by pupil-apriltags in images rendered by PyBullet's TinyRenderer.
 
     ``max_hamming``: bit errors accepted in a decoded tag; ``min_decision_margin``: the
-    detector's confidence below which a detection is dropped.
+    detector's confidence below which a detection is dropped; ``max_ambiguity`` and
+    ``ambiguous_angle_rad``: when a detection's pose is ambiguous and dropped
+    (:meth:`_ambiguous`; the oracle's noise has no such flips, so a rendered detection it
+    would not reproduce is not used).
 
     ``crop`` (default): render and search only the window where a tag can appear, the
     bounding box of every tag facing the camera (its whole image, quiet zone included) padded
@@ -353,6 +356,8 @@ class RenderedVision(_Vision):
         min_decision_margin: float = 20.0,
         crop: bool = True,
         crop_margin_px: int = 16,
+        max_ambiguity: float = 0.2,
+        ambiguous_angle_rad: float = math.radians(5.0),
     ):
         super().__init__(sim, noise, extrinsic_errors)
         if not self.cameras:
@@ -367,6 +372,7 @@ class RenderedVision(_Vision):
         weakref.finalize(self, _free_detector, self.detector)
         self.max_hamming, self.min_decision_margin = max_hamming, min_decision_margin
         self.crop, self.crop_margin_px = crop, crop_margin_px
+        self.max_ambiguity, self.ambiguous_angle_rad = max_ambiguity, ambiguous_angle_rad
 
     def render(self, camera: CameraModel, window: Window | None = None) -> np.ndarray:
         """The grey image now (``H x W`` uint8; ``window`` only if given), tags in place."""
@@ -427,9 +433,10 @@ class RenderedVision(_Vision):
 
         Poses are of the spec's tag frame in the OpenCV camera frame. pupil-apriltags finds
         the corners; the pose is OpenCV's IPPE for squares (both solutions of the planar
-        ambiguity, the better reprojection kept) refined by Levenberg-Marquardt on the
-        reprojection error. (pupil-apriltags' own pose estimate prints to standard output
-        when it meets the ambiguity, which would corrupt a run's JSON output.)
+        ambiguity, the better reprojection kept, none when they fit alike:
+        :meth:`_ambiguous`) refined by Levenberg-Marquardt on the reprojection error.
+        (pupil-apriltags' own pose estimate prints to standard output when it meets the
+        ambiguity, which would corrupt a run's JSON output.)
         """
         K = (
             camera
@@ -450,13 +457,36 @@ class RenderedVision(_Vision):
             square = np.array(
                 [[-half, half, 0.0], [half, half, 0.0], [half, -half, 0.0], [-half, -half, 0.0]]
             )
-            ok, rvec, tvec = cv2.solvePnP(square, corners, K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)
-            if not ok:
+            count, rvecs, tvecs, errors = cv2.solvePnPGeneric(
+                square, corners, K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE
+            )
+            if count == 0:
                 continue
-            rvec, tvec = cv2.solvePnPRefineLM(square, corners, K, None, rvec, tvec)
+            order = np.argsort(np.ravel(errors))
+            if count > 1 and self._ambiguous(
+                np.ravel(errors)[order], [rvecs[k] for k in order[:2]]
+            ):
+                continue
+            best = order[0]
+            rvec, tvec = cv2.solvePnPRefineLM(square, corners, K, None, rvecs[best], tvecs[best])
             T_camera_detector = pin.SE3(cv2.Rodrigues(rvec)[0], tvec.reshape(3))
             found.append((detection.tag_id, T_camera_detector * DETECTOR_TAG_FROM_SPEC))
         return found
+
+    def _ambiguous(self, errors: np.ndarray, rvecs: list[np.ndarray]) -> bool:
+        """Whether the planar pose ambiguity leaves the tag's orientation undecided.
+
+        IPPE gives the two poses of a square that fit its corners (a view and its mirror about
+        the line of sight); ``errors`` are their reprojection errors, best first. When the
+        second fits nearly as well (``errors[0] / errors[1] > max_ambiguity``) and the two
+        differ by more than ``ambiguous_angle_rad``, the corners cannot tell which is true: a
+        far or head-on view, where the best fit was measured 22-82 deg off (pick-and-place,
+        0.3-0.5 m). Such a detection is dropped rather than trusted.
+        """
+        if errors[1] <= 0 or errors[0] / errors[1] <= self.max_ambiguity:
+            return False
+        first, second = (cv2.Rodrigues(r)[0] for r in rvecs)
+        return float(np.linalg.norm(pin.log3(first.T @ second))) > self.ambiguous_angle_rad
 
     def observe(self, camera: CameraModel) -> list[tuple[int, pin.SE3]]:
         """The tags detected in ``camera``'s image now (see the class docstring for ``crop``)."""

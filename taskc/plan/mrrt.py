@@ -12,11 +12,14 @@ transition's target state (Newton projection of a guess: ``q_rand`` or the
 current configuration for the first waypoint, the previous waypoint for the
 next ones), build the projected straight path on the leaf (continuity-checked),
 collision-check it (:class:`~taskc.plan.validation.PathValidator`). Every
-configuration reached becomes a node. New nodes are then connected to the
+configuration reached becomes a node. A loop (a transition within one state) aims at
+``q_rand`` first and, when its path collides, keeps a collision-free first half, quarter or
+eighth of it (HPP's extension keeps the valid part). New nodes are then connected to the
 nearest nodes of the other trees when a transition links their states and both
-lie on its leaf. When the initial tree meets a goal tree (or, when the goal does
-not fix the robots, reaches a configuration of a goal state with the goal's
-object poses), the path is read off the roadmap.
+lie on its leaf; a connection refused one way is not tried back along the reverse
+transition. When the initial tree meets a goal tree (or, when the goal does not fix the
+robots, reaches a configuration of a goal state with the goal's object poses), the path is
+read off the roadmap.
 
 A chain is stopped at its last waypoint when that configuration is already in the
 chain's final state (the preplacement of a pick is in the grasp state): the

@@ -119,3 +119,31 @@ def test_a_release_fails_when_the_object_did_not_stay_put(release_bundle):
     controller.anchor = Anchor.measured("cube", "panda/gripper", q, controller.pose)
     q[cube] += 0.02
     assert check(index, segment, controller) and len(failures) == 1
+
+
+@pytest.mark.slow
+def test_box_flip_release_leaves_the_box_where_it_was_put(tmp_path):
+    """Campaign trial 0 (seed 0 and its fault draw, in ``box_flip_trial0_faults.yaml``), real planner,
+    PyBullet and PlaCo, oracle vision. With the Panda URDF's friction anchors left on while the
+    fingers opened, the last release slid the box 8.6 mm along the table at the finger's speed and
+    turned it 5°: 6.65 mm / 5.3° at the end, a failure. Anchors dropped at the opening: a success."""
+    from pathlib import Path
+
+    from taskc.control import compile_bundle, write_bundle
+    from taskc.graph import build_graph
+    from taskc.plan.planner import plan_spec
+    from taskc.run.runner import RunOptions, run_bundle
+    from taskc.world import build_world
+
+    spec = Path(__file__).resolve().parent.parent / "specs" / "dual_panda_box_flip.yaml"
+    outcome = plan_spec(spec, tmp_path / "plan.json", seed=0)
+    assert outcome.success
+    world = build_world(spec)
+    bundle = write_bundle(compile_bundle(outcome.plan, build_graph(world), world=world), tmp_path / "bundle")
+    faults = Path(__file__).resolve().parent / "box_flip_trial0_faults.yaml"
+    result = run_bundle(bundle, RunOptions(vision="oracle", seed=0, faults_file=faults))
+    assert result.report.success, result.report.failure
+    release = max(s.index for s in result.report.segments if s.kind == "release")
+    start, end = (result.log.segments[release].t_start, result.log.segments[release].t_end)
+    boxes = [world.object_pose(q, "box").translation for t, q in result.log.trajectory if start <= t <= end]
+    assert np.linalg.norm(boxes[-1] - boxes[0]) < 0.002  # put down, not dragged

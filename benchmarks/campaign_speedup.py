@@ -63,7 +63,7 @@ def run_campaign(spec: Path, trials: int, vision: str, seed: int, workers: int, 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("spec", nargs="?", type=Path, default=DEFAULT_SPEC)
-    parser.add_argument("--trials", type=int, default=6, help="trials per campaign (default 6)")
+    parser.add_argument("--trials", type=int, default=20, help="trials per campaign (default 20)")
     parser.add_argument("--vision", default="oracle", choices=["oracle", "render"])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("campaign_speedup"),

@@ -4,8 +4,8 @@
         --seeds 0-19 -o out/humanoid
 
 For each seed: ``taskc plan`` (the spec's timeout), ``taskc check`` on the plan file, ``taskc compile``
-of it (which segments are visual servoing: the first grasp, the approach, and any later one, a change of
-hands). Prints one line per seed and a summary; writes ``results.json`` in the output directory.
+of it (which segments are visual servoing: the first grasp, the approach, and any grasp or release of a
+change of hands). Prints one line per seed and a summary; writes ``results.json`` in the output directory.
 Wall-clock and CPU times are both recorded: the machine is shared, and a plan's wall time there
 says as much about the load as about the planner.
 """
@@ -60,7 +60,10 @@ def one_seed(spec: Path, seed: int, out: Path, max_samples: int) -> dict:
     row["vs_segments"] = [f"{s.index}:{s.kind}" for s in bundle.segments if s.visual_servoing.used]
     grasps = [s for s in bundle.segments if s.kind == "grasp"]
     row["approach_vs"] = bool(grasps) and grasps[0].visual_servoing.used
-    row["hand_change_vs"] = any(s.visual_servoing.used for s in grasps[1:])
+    # a change of hands: a grasp or release of the object another gripper holds at the segment's start
+    changes = [s for s in bundle.segments if s.kind in ("grasp", "release")
+               and any(g != s.roles.gripper for g, _ in s.roles.held_at_start)]
+    row["hand_change_vs"] = any(s.visual_servoing.used for s in changes)
     return row
 
 
@@ -91,7 +94,7 @@ def main() -> None:
     compiled = [r for r in solved if "compile_s" in r]
     if compiled:
         print(f"visual servoing: the first grasp (approach) on {sum(r['approach_vs'] for r in compiled)}/"
-              f"{len(compiled)} bundles, a later grasp (hand change) on {sum(r['hand_change_vs'] for r in compiled)}")
+              f"{len(compiled)} bundles, a change of hands on {sum(r['hand_change_vs'] for r in compiled)}")
 
 
 if __name__ == "__main__":

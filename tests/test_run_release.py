@@ -147,3 +147,29 @@ def test_box_flip_release_leaves_the_box_where_it_was_put(tmp_path):
     start, end = (result.log.segments[release].t_start, result.log.segments[release].t_end)
     boxes = [world.object_pose(q, "box").translation for t, q in result.log.trajectory if start <= t <= end]
     assert np.linalg.norm(boxes[-1] - boxes[0]) < 0.002  # put down, not dragged
+
+
+def test_a_release_anchors_on_the_hand_that_still_holds_the_object(release_bundle):
+    """The carrier comes from the plan's roles (who holds the object at the segment's end), not from
+    the supervisor's ``held``, which keeps one gripper per object: a change of hands undone (the
+    second gripper lets go again, the box flip's trial 25) left no carrier, so the box, moving with
+    the first hand, was anchored in the world and the stays-put check failed the run."""
+    from types import SimpleNamespace
+
+    from taskc.run.supervisor import Supervisor
+
+    world, bundle = release_bundle
+    index = max(s.index for s in bundle.segments if s.kind == "release")
+    controller = SegmentController(world, bundle, index, build_robots(bundle), ())
+    q = bundle.segment_data(index).q[0].copy()
+    handle = next(h for h, info in world.handles.items() if info.object == "cube")
+    supervisor = SimpleNamespace(world=world, estimate=SimpleNamespace(q_measured=q), held={})
+    anchor_of = Supervisor._release_anchor.__get__(supervisor)
+
+    def segment(held_at_end):
+        roles = SimpleNamespace(object="cube", gripper="other/gripper", held_at_end=held_at_end)
+        return SimpleNamespace(kind="release", roles=roles)
+
+    assert anchor_of(segment([("panda/gripper", handle)]), controller).carrier == "panda/gripper"
+    assert anchor_of(segment([]), controller).carrier is None
+    assert anchor_of(SimpleNamespace(kind="put", roles=segment([]).roles), controller) is None

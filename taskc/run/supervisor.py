@@ -392,7 +392,12 @@ class Supervisor:
         obj = segment.roles.object
         if segment.kind != "release" or obj is None or obj not in self.world.objects:
             return None
-        return Anchor.measured(obj, self.held.get(obj), self.estimate.q_measured, controller.pose)
+        # the gripper that still holds it at the segment's end (the plan's roles: the supervisor's
+        # ``held`` keeps one gripper per object, the last to close)
+        carrier = next((gripper for gripper, handle in segment.roles.held_at_end
+                        if gripper != segment.roles.gripper and handle in self.world.handles
+                        and self.world.handles[handle].object == obj), None)
+        return Anchor.measured(obj, carrier, self.estimate.q_measured, controller.pose)
 
     def _stayed_put(self, index: int, segment: BundleSegment, controller: SegmentController) -> bool:
         """After a release onto a surface: the object (as measured) within the error bound of where the

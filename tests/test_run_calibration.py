@@ -57,13 +57,20 @@ def put_scene(real_plans):
         q_true = _truth(world, q_encoders, T_grasp)
         samples.append((k / 30, q_encoders, q_true, _seen(world, q_true, k / 30)))
     ids = {o.tag_id for *_, observations in samples for o in observations}
-    assert 0 in ids and ids - {0}, f"the put should see the cube's tag and a table tag: {ids}"
+    cube = _cube_tags(world)
+    assert ids & cube and ids - cube, f"the put should see a cube's tag and a table tag: {ids}"
     return world, graph, samples
 
 
-def _full_view(samples):
-    """The first sample whose image shows the cube's tag and a table tag."""
-    return next(s for s in samples if {o.tag_id for o in s[3]} > {0})
+def _cube_tags(world) -> set[int]:
+    """The ids of the cube's tags (its top and, in the example, its sides)."""
+    return {tag.tag_id for tag in tags(world)["cube"]}
+
+
+def _full_view(samples, world):
+    """The first sample whose image shows a cube's tag and a table tag."""
+    cube = _cube_tags(world)
+    return next(s for s in samples if {o.tag_id for o in s[3]} & cube and {o.tag_id for o in s[3]} - cube)
 
 
 def _estimator(world, graph):
@@ -127,7 +134,7 @@ def test_the_grasp_is_measured_through_the_camera_whatever_the_calibration(put_s
     first image on, before the calibration has converged (eq. 7)."""
     world, graph, samples = put_scene
     estimator = _estimator(world, graph)
-    t, q_encoders, q_true, observations = _full_view(samples)
+    t, q_encoders, q_true, observations = _full_view(samples, world)
     estimator.update(t, _encoders(world, q_encoders), observations, [])
     assert estimator.calibrations["panda"].updates == 1
     estimator.grasped("cube", GRIPPER)
@@ -140,7 +147,7 @@ def test_a_late_detection_is_taken_where_the_arm_was(put_scene):
     """Latency: the image of time 0 arrives at 0.1 s, after the arm moved; it is evaluated at the
     encoders of time 0, so the estimate is the one without latency."""
     world, graph, samples = put_scene
-    t, q_encoders, _, observations = _full_view(samples)
+    t, q_encoders, _, observations = _full_view(samples, world)
     observations = [TagObservation(0.0, o.camera, o.tag_id, o.T_camera_tag) for o in observations]
     on_time = _estimator(world, graph).update(0.0, _encoders(world, q_encoders), observations, [])
     late = _estimator(world, graph)

@@ -142,15 +142,16 @@ def test_off_centre_principal_point_is_rendered_where_the_intrinsics_say():
 
 
 def test_an_ambiguous_far_head_on_view_is_dropped(world):
-    """From 0.5 m straight above, both IPPE poses fit the corners alike and differ by more than
-    5 deg: the detection is dropped; the pregrasp's oblique view is not ambiguous."""
+    """With the ambiguity rule on (``max_ambiguity=0.2``): from 0.5 m straight above, both IPPE
+    poses fit the corners alike and differ by more than 5 deg, so the detection is dropped; the
+    pregrasp's oblique view is not ambiguous."""
     with Simulation(world) as sim:
-        vision = RenderedVision(sim)
+        vision = RenderedVision(sim, max_ambiguity=0.2)
         (camera,) = vision.cameras
         sim.reset(looking_down(world, 0.5, 0.5))
         image = vision.render(camera)
         assert vision.detect(camera, image) == []
-        vision.max_ambiguity = 1.0  # the rule off: the same corners give a pose
+        vision.max_ambiguity = 1.0  # the rule off (the default): the same corners give a pose
         assert [tag for tag, _ in vision.detect(camera, image)] == [0]
         vision.max_ambiguity = 0.2
         sim.reset(pregrasp(world, 0.075))

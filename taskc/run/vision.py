@@ -337,8 +337,10 @@ class RenderedVision(_Vision):
     ``max_hamming``: bit errors accepted in a decoded tag; ``min_decision_margin``: the
     detector's confidence below which a detection is dropped; ``max_ambiguity`` and
     ``ambiguous_angle_rad``: when a detection's pose is ambiguous and dropped
-    (:meth:`_ambiguous`; the oracle's noise has no such flips, so a rendered detection it
-    would not reproduce is not used).
+    (:meth:`_ambiguous`; the oracle's noise has no such flips). 1.0, the default, keeps every
+    detection: with 0.2 the pick-and-place's rendered trials 11 and 18 (of 20) succeed instead
+    of ending 32-42 mm off, but seed 4 with a 1.2 cm slip drops the cube 0.2 s into the lift,
+    which it does not without the rule (docs/results.md); the net effect is not measured.
 
     ``crop`` (default): render and search only the window where a tag can appear, the
     bounding box of every tag facing the camera (its whole image, quiet zone included) padded
@@ -356,7 +358,7 @@ class RenderedVision(_Vision):
         min_decision_margin: float = 20.0,
         crop: bool = True,
         crop_margin_px: int = 16,
-        max_ambiguity: float = 0.2,
+        max_ambiguity: float = 1.0,
         ambiguous_angle_rad: float = math.radians(5.0),
     ):
         super().__init__(sim, noise, extrinsic_errors)

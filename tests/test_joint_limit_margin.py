@@ -18,7 +18,7 @@ from taskc.world import build_world
 
 SPECS = Path(__file__).resolve().parent.parent / "specs"
 FLIP = SPECS / "dual_panda_box_flip.yaml"
-MARGIN = 0.02  # the default
+MARGIN = 0.15  # the box flip's planner.joint_limit_margin (the default is 0.02)
 
 
 @pytest.fixture(scope="module")
@@ -39,6 +39,7 @@ def _margins(world, qs: np.ndarray) -> np.ndarray:
 
 
 def test_planning_limits_pull_in_unlocked_joints_only(world):
+    assert world.spec.planner.joint_limit_margin == MARGIN
     model, arm = world.model, _arm_q(world)
     assert np.allclose(world.planning_lower[arm], model.lowerPositionLimit[arm] + MARGIN)
     assert np.allclose(world.planning_upper[arm], model.upperPositionLimit[arm] - MARGIN)
@@ -58,7 +59,7 @@ def test_margin_gives_way_to_an_initial_configuration_near_a_limit(world, tmp_pa
     spec.write_text(text)
     near = build_world(spec)
     i = near.joint_q_index("left", "panda_joint6")
-    assert np.isclose(near.planning_lower[i], float(start))  # 0.01 from the limit, not 0.02
+    assert np.isclose(near.planning_lower[i], float(start))  # 0.01 from the limit, not the margin
     assert near.initial_configuration()[i] >= near.planning_lower[i]
 
 

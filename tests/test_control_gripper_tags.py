@@ -1,8 +1,9 @@
-"""Tags on grippers: a camera that is not on the gripper's rigid body must see the gripper too (eq. 7).
+"""Tags on grippers: a camera that is not on the gripper's rigid body must measure the gripper too (eq. 7).
 
 Variants of the example spec: a tag stuck on the back of the hand, and the camera moved
 from the hand (eye-in-hand: the gripper's pose in the camera frame is a constant) to the
-forearm (``panda_link5``, another rigid body: the gripper's pose must be measured).
+forearm (``panda_link5``, another rigid body: the gripper's pose must be measured, by its
+tag when it carries one, else through the robot's own kinematic chain camera -> gripper).
 """
 
 from __future__ import annotations
@@ -69,11 +70,17 @@ def test_eye_in_hand_needs_no_gripper_tag(tmp_path_factory):
     assert decision.tags == CUBE_TAGS
 
 
-def test_camera_off_the_gripper_needs_a_gripper_tag(tmp_path_factory):
+def test_untagged_gripper_off_the_camera_body_is_measured_through_the_kinematic_chain(tmp_path_factory):
+    """The robot's own gripper without a tag: its pose in the forearm camera comes from the joints
+    (as a humanoid's head camera has its hands), so only the cube's tags must be visible."""
     world = build_world(_variant(tmp_path_factory, "forearm", gripper_tag=False, forearm_camera=True))
-    decision = _grasp_decision(world)
-    assert decision.used is False
-    assert "no visual feature (tag) on gripper `panda/gripper`" in decision.reason
+    plan = synthetic_plan(world)
+    bundle = compile_bundle(plan, world=world)
+    grasp = next(s for s in bundle.segments if s.kind == "grasp")
+    task = next(t for t in grasp.tasks if t.type == "relative_pose")
+    assert task.visual_servoing.used is True, task.visual_servoing.reason
+    assert set(task.visual_servoing.tags) <= set(CUBE_TAGS)
+    assert "panda/gripper pose in panda/wrist_camera (kinematic chain: joint encoders)" in task.measured_inputs
 
 
 def test_camera_off_the_gripper_looks_for_the_gripper_tag(tmp_path_factory):

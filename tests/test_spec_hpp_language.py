@@ -72,7 +72,10 @@ def test_the_world_plans_within_the_spec_limits():
     lift = names.index("ur3/shoulder_lift_joint")
     assert world.model.upperPositionLimit[pan] == 4.0
     assert world.model.upperPositionLimit[lift] == 0.0
-    assert world.lower[lift] == pytest.approx(-3.141592653589793)
+    assert world.model.lowerPositionLimit[lift] == pytest.approx(-3.141592653589793)
+    # sampling keeps the planner's joint-limit margin inside the spec's limits
+    margin = world.spec.planner.joint_limit_margin
+    assert world.lower[lift] == pytest.approx(-3.141592653589793 + margin)
 
 
 @needs_hpp_environments

@@ -48,7 +48,8 @@ def test_load_spec_text_reports_every_model_error_at_once():
 
 
 def test_cross_check_errors_are_all_reported():
-    text = (PICK_PLACE.read_text().replace("link: panda_hand\n      # 5 cm", "link: nowhere\n      # 5 cm")
+    camera = "name: wrist_camera\n      link: "
+    text = (PICK_PLACE.read_text().replace(camera + "panda_hand", camera + "nowhere")
             .replace("cube: {pose: {position: [0.45, 0.15", "ball: {pose: {position: [0.45, 0.15"))
     with pytest.raises(SpecError) as caught:
         load_spec_text(text, PICK_PLACE)

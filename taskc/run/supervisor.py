@@ -358,6 +358,10 @@ class Supervisor:
         self._record()
 
     def _record(self, force: bool = False) -> None:
+        """Log the true configuration every ``record_period_s`` (``force``: now), once per instant: the
+        animation's times increase strictly (a run that ends on a recording tick is not logged twice)."""
+        if self.log.trajectory and self.sim.time <= self.log.trajectory[-1][0]:
+            return
         if force or self.sim.time - self._last_record >= self.settings.record_period_s:
             q = self._true_configuration()
             self.log.trajectory.append((self.sim.time, q))

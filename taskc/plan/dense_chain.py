@@ -53,6 +53,7 @@ from taskc.plan.timing import (
 from taskc.plan.trajectory import (
     TURNING_KINDS,
     ChainPiece,
+    _bezier,
     _limit_ratio,
     _object_velocities,
     _valid,
@@ -113,16 +114,6 @@ def _lengths(model, qs, limited) -> np.ndarray:
 def _unit(x: np.ndarray) -> np.ndarray | None:
     norm = float(np.linalg.norm(x))
     return None if norm < 1e-9 else x / norm
-
-
-def _bezier(p0, p1, p2, p3, n: int) -> list[np.ndarray]:
-    """Points of a cubic Bezier at ``k / n``, k = 1..n-1 (ends excluded)."""
-    out = []
-    for k in range(1, n):
-        t = k / n
-        c = 1.0 - t
-        out.append(c ** 3 * p0 + 3 * c * c * t * p1 + 3 * c * t * t * p2 + t ** 3 * p3)
-    return out
 
 
 class _Side:

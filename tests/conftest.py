@@ -35,6 +35,24 @@ def pick_place_spec() -> Path:
 
 
 @pytest.fixture(scope="session")
+def pick_place_bundle(tmp_path_factory, pick_place_spec):
+    """The example pick-and-place planned (seed 0) and compiled, with its world (read-only)."""
+    from taskc.control import compile_bundle, write_bundle
+    from taskc.control.bundle import load_bundle
+    from taskc.graph import build_graph
+    from taskc.plan.planner import plan_spec
+    from taskc.world import build_world
+
+    directory = tmp_path_factory.mktemp("pick_place_bundle")
+    outcome = plan_spec(pick_place_spec, directory / "plan.json", seed=0)
+    assert outcome.success
+    world = build_world(pick_place_spec)
+    bundle = load_bundle(write_bundle(compile_bundle(outcome.plan, build_graph(world), world=world),
+                                      directory / "bundle"))
+    return world, bundle
+
+
+@pytest.fixture(scope="session")
 def pick_place_world(pick_place_spec):
     from taskc.world import build_world
 

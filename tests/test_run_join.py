@@ -52,24 +52,6 @@ def test_join_stretch_slows_a_segment_whose_joining_would_be_too_fast():
     assert join_stretch(data, Join(np.array([5.0, 0.0, 0.0]), speed), 8) == 8  # at most max_stretch
 
 
-@pytest.fixture(scope="module")
-def lift_bundle(tmp_path_factory, pick_place_spec):
-    """The example pick-and-place planned (seed 0) and compiled, with its world."""
-    from taskc.control import compile_bundle, write_bundle
-    from taskc.control.bundle import load_bundle
-    from taskc.graph import build_graph
-    from taskc.plan.planner import plan_spec
-    from taskc.world import build_world
-
-    directory = tmp_path_factory.mktemp("join")
-    outcome = plan_spec(pick_place_spec, directory / "plan.json", seed=0)
-    assert outcome.success
-    world = build_world(pick_place_spec)
-    bundle = load_bundle(write_bundle(compile_bundle(outcome.plan, build_graph(world), world=world),
-                                      directory / "bundle"))
-    return world, bundle
-
-
 def _kinematic_run(world, bundle, index: int, offset: np.ndarray, join: Join | None):
     """Segment ``index`` run kinematically (the joints reach each target) from the plan's start + ``offset``:
     the commanded joints at every tick, with real PlaCo stacks."""
@@ -95,8 +77,8 @@ def _kinematic_run(world, bundle, index: int, offset: np.ndarray, join: Join | N
     return np.array(path) - plan  # off the plan, tick by tick
 
 
-def test_a_segment_joins_the_plan_from_an_offset_wrist_instead_of_snapping_back(lift_bundle):
-    world, bundle = lift_bundle
+def test_a_segment_joins_the_plan_from_an_offset_wrist_instead_of_snapping_back(pick_place_bundle):
+    world, bundle = pick_place_bundle
     # the transfer after the lift: posture only (the cube follows the hand); a kinematic run moves no object
     index = next(s.index for s in bundle.segments if s.index > 0 and s.kind == "other"
                  and not any(isinstance(t, RelativePoseTask) for t in s.tasks))

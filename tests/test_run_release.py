@@ -16,24 +16,6 @@ import pytest
 from taskc.run.control import Anchor, SegmentController, build_robots
 
 
-@pytest.fixture(scope="module")
-def release_bundle(tmp_path_factory, pick_place_spec):
-    """The example pick-and-place planned (seed 0) and compiled, with its world."""
-    from taskc.control import compile_bundle, write_bundle
-    from taskc.control.bundle import load_bundle
-    from taskc.graph import build_graph
-    from taskc.plan.planner import plan_spec
-    from taskc.world import build_world
-
-    directory = tmp_path_factory.mktemp("release")
-    outcome = plan_spec(pick_place_spec, directory / "plan.json", seed=0)
-    assert outcome.success
-    world = build_world(pick_place_spec)
-    bundle = load_bundle(write_bundle(compile_bundle(outcome.plan, build_graph(world), world=world),
-                                      directory / "bundle"))
-    return world, bundle
-
-
 def _dragged_release(world, bundle, anchored: bool) -> tuple[float, float]:
     """The last release run kinematically while the measured cube moves with the gripper (a finger
     dragging it): how far the gripper ends from its planned final world pose (m), and how far the
@@ -64,8 +46,8 @@ def _dragged_release(world, bundle, anchored: bool) -> tuple[float, float]:
     return float(np.linalg.norm(pin.log6(planned.actInv(final)).vector[:3])), dragged
 
 
-def test_an_anchored_release_retreats_as_planned_while_the_object_is_dragged(release_bundle):
-    world, bundle = release_bundle
+def test_an_anchored_release_retreats_as_planned_while_the_object_is_dragged(pick_place_bundle):
+    world, bundle = pick_place_bundle
     chased, chased_drag = _dragged_release(world, bundle, anchored=False)
     kept, kept_drag = _dragged_release(world, bundle, anchored=True)
     print(f"gripper off its planned retreat: {chased * 1e3:.1f} mm against the cube as seen, "
@@ -76,9 +58,9 @@ def test_an_anchored_release_retreats_as_planned_while_the_object_is_dragged(rel
     assert kept_drag < chased_drag
 
 
-def test_anchor_pose_follows_its_carrier(release_bundle):
+def test_anchor_pose_follows_its_carrier(pick_place_bundle):
     """Released into another hand, the anchor moves with that hand (measured grasp at opening)."""
-    world, bundle = release_bundle
+    world, bundle = pick_place_bundle
     q = bundle.segment_data(0).q[0].copy()
     pose = SegmentController(world, bundle, 0, build_robots(bundle), ()).pose
     anchor = Anchor.measured("cube", "panda/gripper", q, pose)
@@ -90,7 +72,7 @@ def test_anchor_pose_follows_its_carrier(release_bundle):
     assert moved == pytest.approx(expected, rel=1e-6) and moved > 0.01
 
 
-def test_a_release_fails_when_the_object_did_not_stay_put(release_bundle):
+def test_a_release_fails_when_the_object_did_not_stay_put(pick_place_bundle):
     """The supervisor's check after a release onto a surface: the measured object within the error
     bound (1 cm) of its anchor; released into another hand, not checked (that hand re-measures it)."""
     from types import SimpleNamespace
@@ -98,7 +80,7 @@ def test_a_release_fails_when_the_object_did_not_stay_put(release_bundle):
     from taskc.run.report import FailureCause
     from taskc.run.supervisor import Supervisor, SupervisorSettings
 
-    world, bundle = release_bundle
+    world, bundle = pick_place_bundle
     index = max(s.index for s in bundle.segments if s.kind == "release")
     controller = SegmentController(world, bundle, index, build_robots(bundle), ())
     q = bundle.segment_data(index).q[0].copy()
@@ -149,7 +131,7 @@ def test_box_flip_release_leaves_the_box_where_it_was_put(tmp_path):
     assert np.linalg.norm(boxes[-1] - boxes[0]) < 0.002  # put down, not dragged
 
 
-def test_a_release_anchors_on_the_hand_that_still_holds_the_object(release_bundle):
+def test_a_release_anchors_on_the_hand_that_still_holds_the_object(pick_place_bundle):
     """The carrier comes from the plan's roles (who holds the object at the segment's end), not from
     the supervisor's ``held``, which keeps one gripper per object: a change of hands undone (the
     second gripper lets go again, the box flip's trial 25) left no carrier, so the box, moving with
@@ -158,7 +140,7 @@ def test_a_release_anchors_on_the_hand_that_still_holds_the_object(release_bundl
 
     from taskc.run.supervisor import Supervisor
 
-    world, bundle = release_bundle
+    world, bundle = pick_place_bundle
     index = max(s.index for s in bundle.segments if s.kind == "release")
     controller = SegmentController(world, bundle, index, build_robots(bundle), ())
     q = bundle.segment_data(index).q[0].copy()

@@ -9,7 +9,9 @@ time is ``plan_time_s``, what HPP's ``solve()`` measures. Prints one table per s
 success rates, medians, p90, path lengths (arm, box, TCP: ``median_*_path_length_*`` on each
 side) and the time ratio, and per path length the number of seeds on which taskc's is longer
 than HPP's; ``--json`` prints ``{"scene", "taskc", "hpp", "ratio", "longer_than_hpp"}`` per
-scene (a list for ``all``), ``--json FILE`` writes that plus every seed's row to FILE.
+scene (a list for ``all``), ``--json FILE`` writes that plus every seed's row to FILE. The
+planners alternate seed by seed (taskc seed i, then HPP seed i), and ``--json FILE`` is rewritten
+after every seed, so a stopped run keeps the seeds it finished.
 """
 
 from __future__ import annotations
@@ -32,48 +34,57 @@ def run_taskc(seeds: list[int], check: bool = False, spec: Path = SPEC) -> list[
 
     ``check``: also run the independent plan checker (``taskc check``) on every plan (untimed).
     """
+    solve = taskc_solver(spec, check)
+    return [solve(seed) for seed in seeds]
+
+
+def taskc_solver(spec: Path = SPEC, check: bool = False):
+    """Build the world and graph of ``spec`` once; return ``seed -> row`` (one plan per call)."""
     import tempfile
 
     from taskc.graph import build_graph
-    from taskc.plan.planner import plan_world
     from taskc.world import build_world
 
     world = build_world(spec)
     graph = build_graph(world)
-    out_path = Path(tempfile.gettempdir()) / "race_plan.json"
-    rise = 2 * world.spec.planner.preplacement_distance
-    out = []
-    for seed in seeds:
-        outcome = plan_world(world, graph, spec, out_path, seed=seed)
-        result = outcome.result
-        row = {"seed": seed, "success": result.success, "plan_time_s": result.plan_time_s,
-               "optimize_time_s": outcome.timing.get("optimize_time_s"),
-               "collision_checks": result.stats.collision_checks,
-               "time_collision_s": result.stats.time_collision_s,
-               "time_projection_s": result.stats.time_projection_s}
-        if result.success:
-            metrics = outcome.plan.metrics
-            kinds = [s.kind for s in outcome.plan.segments]
-            box = next(iter(metrics.object_path_length_m.values()), 0.0)
-            cycles = kinds.count("grasp")
-            # the box must rise and come down by the preplacement distance and travel A -> B at least
-            pose = {name: world.object_pose(outcome.plan.segments[0].q[0], name) for name in world.objects}
-            goal = world.goal_object_poses()
-            straight = sum(float(np.linalg.norm((goal[n].translation - pose[n].translation)[:2])) for n in goal)
-            row.update(arm_path_length_rad=metrics.arm_path_length_rad,
-                       raw_arm_path_length_rad=metrics.raw_arm_path_length_rad,
-                       tcp_path_length_m=metrics.tcp_path_length_m, box_path_length_m=box,
-                       n_transitions=len(kinds), n_grasp_cycles=cycles, useless_regrasp=cycles > 1,
-                       lift_cut=box < cycles * rise + straight - 1e-4,
-                       trajectory_duration_s=metrics.duration_s)
-            if check:
-                from taskc.plan.check import PlanChecker
+    out_path = Path(tempfile.gettempdir()) / f"race_plan_{spec.stem}.json"
+    return lambda seed: _taskc_row(world, graph, spec, out_path, seed, check)
 
-                violations = PlanChecker(world, graph, outcome.plan).run()
-                row["check_ok"] = not violations
-                row["check_violations"] = [v.format() for v in violations[:3]]
-        out.append(row)
-    return out
+
+def _taskc_row(world, graph, spec: Path, out_path: Path, seed: int, check: bool) -> dict:
+    """One seed of taskc: its row (see ``run_taskc``)."""
+    from taskc.plan.planner import plan_world
+
+    rise = 2 * world.spec.planner.preplacement_distance
+    outcome = plan_world(world, graph, spec, out_path, seed=seed)
+    result = outcome.result
+    row = {"seed": seed, "success": result.success, "plan_time_s": result.plan_time_s,
+           "optimize_time_s": outcome.timing.get("optimize_time_s"),
+           "collision_checks": result.stats.collision_checks,
+           "time_collision_s": result.stats.time_collision_s,
+           "time_projection_s": result.stats.time_projection_s}
+    if result.success:
+        metrics = outcome.plan.metrics
+        kinds = [s.kind for s in outcome.plan.segments]
+        box = next(iter(metrics.object_path_length_m.values()), 0.0)
+        cycles = kinds.count("grasp")
+        # the box must rise and come down by the preplacement distance and travel A -> B at least
+        pose = {name: world.object_pose(outcome.plan.segments[0].q[0], name) for name in world.objects}
+        goal = world.goal_object_poses()
+        straight = sum(float(np.linalg.norm((goal[n].translation - pose[n].translation)[:2])) for n in goal)
+        row.update(arm_path_length_rad=metrics.arm_path_length_rad,
+                   raw_arm_path_length_rad=metrics.raw_arm_path_length_rad,
+                   tcp_path_length_m=metrics.tcp_path_length_m, box_path_length_m=box,
+                   n_transitions=len(kinds), n_grasp_cycles=cycles, useless_regrasp=cycles > 1,
+                   lift_cut=box < cycles * rise + straight - 1e-4,
+                   trajectory_duration_s=metrics.duration_s)
+        if check:
+            from taskc.plan.check import PlanChecker
+
+            violations = PlanChecker(world, graph, outcome.plan).run()
+            row["check_ok"] = not violations
+            row["check_violations"] = [v.format() for v in violations[:3]]
+    return row
 
 
 def _q(values, q):
@@ -110,19 +121,33 @@ def scene_names(choice: str) -> list[str]:
     return [choice]
 
 
-def race(scene: str, seeds: list[int], check: bool, with_hpp: bool) -> tuple[dict, dict]:
-    """Both planners on one scene: (summary ``{"scene", "taskc", "hpp", "ratio"}``, every row)."""
+def race(scene: str, seeds: list[int], check: bool, with_hpp: bool, on_row=None) -> tuple[dict, dict]:
+    """Both planners on one scene: (summary ``{"scene", "taskc", "hpp", "ratio"}``, every row).
+
+    The two planners alternate seed by seed (taskc seed i, then HPP seed i), so that a change of
+    the machine's load hits both sides alike. ``on_row(result, rows)`` is called after every seed
+    with the summary and rows so far (``--json FILE`` rewrites FILE there: a stopped run keeps them).
+    """
     from benchmarks.hpp_peer.suite import SCENES, run_hpp_suite
 
     spec = SPEC if scene == "panda_box" else SCENES[scene]
-    taskc_rows = run_taskc(seeds, check=check, spec=spec)
-    hpp_rows = []
-    if with_hpp and scene == "panda_box":
-        from benchmarks.hpp_peer.run_hpp import run_hpp
+    solve = taskc_solver(spec, check)
+    taskc_rows, hpp_rows = [], []
+    for seed in seeds:
+        taskc_rows.append(solve(seed))
+        if with_hpp and scene == "panda_box":
+            from benchmarks.hpp_peer.run_hpp import run_hpp
 
-        hpp_rows = run_hpp(seeds)
-    elif with_hpp:
-        hpp_rows = run_hpp_suite(scene, seeds)
+            hpp_rows.extend(run_hpp([seed]))
+        elif with_hpp:
+            hpp_rows.extend(run_hpp_suite(scene, [seed]))
+        if on_row is not None:
+            on_row(*race_summary(scene, taskc_rows, hpp_rows))
+    return race_summary(scene, taskc_rows, hpp_rows)
+
+
+def race_summary(scene: str, taskc_rows: list[dict], hpp_rows: list[dict]) -> tuple[dict, dict]:
+    """(summary ``{"scene", "taskc", "hpp", "ratio", "longer_than_hpp"}``, rows) of the seeds so far."""
     a, b = summary(taskc_rows), summary(hpp_rows) if hpp_rows else None
     ratio = a["median_time_s"] / b["median_time_s"] if b and b["median_time_s"] == b["median_time_s"] else None
     return ({"scene": scene, "taskc": a, "hpp": b, "ratio": ratio,
@@ -191,17 +216,22 @@ def main() -> int:
     args = parser.parse_args()
     seeds = list(range(10 if args.quick else args.seeds))
     results, rows = [], []
+
+    def write(partial: list[dict], partial_rows: list[dict]) -> None:
+        if args.json and args.json != "-":
+            payload = _finite(partial[0] if len(partial) == 1 else partial)
+            Path(args.json).write_text(json.dumps({"summary": payload, "rows": _finite(partial_rows)}, indent=1))
+
     for scene in scene_names(args.scene):
-        result, scene_rows = race(scene, seeds, args.check, not args.no_hpp)
+        result, scene_rows = race(scene, seeds, args.check, not args.no_hpp,
+                                  on_row=lambda r, sr: write([*results, r], [*rows, sr]))
         results.append(result)
         rows.append(scene_rows)
         if args.json != "-":
             print_table(result, scene_rows["taskc"], args.check)
-    payload = _finite(results[0] if len(results) == 1 else results)
     if args.json == "-":
-        print(json.dumps(payload, indent=1))
-    elif args.json:
-        Path(args.json).write_text(json.dumps({"summary": payload, "rows": _finite(rows)}, indent=1))
+        print(json.dumps(_finite(results[0] if len(results) == 1 else results), indent=1))
+    write(results, rows)
     return 0
 
 

@@ -43,6 +43,8 @@ UNBOUNDED = 2**31 - 1  # HPP's default iteration limit is none: the timeout deci
 PLANNER_TIMEOUT_S = 60.0
 CONSTRUCTION_TIMEOUT_S = 120.0  # HPP's 2024 runs of construction-set-mrrt took 9-98 s (mean 37.8 s)
 SHORTCUT_ITER = 100
+PLACEMENT_MARGIN = 1e-3  # contact margin hpp-manipulation-corba gives placements (pyhpp's default: 1e-4)
+BAXTER_PREPLACE_M = 0.05  # the factory's default preplacement distance (the script sets none)
 SAMPLE_STEP = 0.005  # path parameter step (HPP distance units) for the path lengths
 IDENTITY = pin.SE3.Identity()
 
@@ -175,6 +177,11 @@ def build_baxter_boxes() -> Scene:
 
     Fingers and head locked graph-wide; handle ``handle2`` and surface ``box_surface`` of
     hpp-environments' box; error threshold 1e-3; no path projector (the script sets none).
+    The placements are made here with a 1 mm contact margin (``PLACEMENT_MARGIN``), what
+    hpp-manipulation-corba passes and what the script's box height assumes (0.746 = table
+    top 0.73 + half box 0.015 + 1 mm); with pyhpp's default margin (1e-4) the boxes start
+    0.9 mm off their placement, which the states accept (threshold 1e-3) but the edges'
+    path constraints (half of it) do not, so no extension from either end ever succeeded.
     """
     robot = Device("baxter-manip")
     urdf.loadModel(robot, 0, "baxter", "anchor", f"{ERD}/baxter_description/urdf/baxter.urdf",
@@ -191,9 +198,12 @@ def build_baxter_boxes() -> Scene:
     graph = Graph("graph", robot, problem)
     graph.errorThreshold(1e-3)
     graph.maxIterations(40)
-    factory = ConstraintGraphFactory(graph)
+    table = ["table/pancake_table_table_top"]
+    constraints = _contact_placements(graph, {n: [f"{n}/box_surface"] for n in boxes}, table,
+                                      BAXTER_PREPLACE_M, PLACEMENT_MARGIN)
+    factory = ConstraintGraphFactory(graph, constraints)
     factory.setGrippers(["baxter/r_gripper", "baxter/l_gripper"])
-    factory.environmentContacts(["table/pancake_table_table_top"])
+    factory.environmentContacts(table)
     factory.setObjects(boxes, [[f"{n}/handle2"] for n in boxes], [[f"{n}/box_surface"] for n in boxes])
     factory.generate()
     locks = {f"baxter/{side}_gripper_{finger}_finger_joint": value
@@ -218,7 +228,23 @@ def build_baxter_boxes() -> Scene:
         for q in (q_init, q_goal):
             q[robot.model().idx_qs[robot.model().getJointId(joint)]] = value
     # The script sets no iteration limit (HPP's default: none) and no path projector.
-    return _finish(robot, problem, graph, q_init, q_goal, "baxter/", [locked], max_iterations=UNBOUNDED)
+    return _finish(robot, problem, graph, q_init, q_goal, "baxter/", [locked, constraints],
+                   max_iterations=UNBOUNDED)
+
+
+def _contact_placements(graph, surfaces: dict, env_surfaces: list, preplace_m: float, margin: float) -> dict:
+    """Placement, complement, hold and preplacement constraints of each object on ``env_surfaces``,
+    under the names the factory looks for (``place_<o>``, ``place_<o>/complement``, ``/hold``,
+    ``preplace_<o>``), made with contact ``margin``: the factory uses them instead of its own."""
+    out = {}
+    for name, own in surfaces.items():
+        place, complement, hold = graph.createPlacementConstraint(f"place_{name}", own, env_surfaces, margin)
+        out[f"place_{name}"], out[f"place_{name}/complement"] = place, complement
+        if hold:
+            out[f"place_{name}/hold"] = hold
+        out[f"preplace_{name}"] = graph.createPrePlacementConstraint(f"preplace_{name}", own, env_surfaces,
+                                                                    preplace_m, margin)
+    return out
 
 
 # --------------------------------------------------------------------------- construction-set-mrrt

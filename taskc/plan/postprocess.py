@@ -2,7 +2,9 @@
 
 ``finish_plan`` turns the pieces the Manipulation RRT found (straight pieces on the leaves of
 the constraint graph, in the world's configuration layout) into a :class:`Plan`: it removes
-useless cycles through other states (:mod:`taskc.plan.detours`), shortens runs of pieces
+useless cycles through other states (:mod:`taskc.plan.detours`), re-chooses the junction
+configurations next to contact pieces on their neighbour's branch (:mod:`taskc.plan.junctions`),
+shortens runs of pieces
 (random shortcut, :mod:`taskc.plan.shortcut`), carries transports along Cartesian lines
 (:mod:`taskc.plan.straighten`), groups consecutive pieces of one transition into a segment,
 times the pieces under the joint velocity and acceleration limits (chains of pieces without a
@@ -29,6 +31,7 @@ from taskc.plan.artifact import (
 )
 from taskc.plan.dense_chain import split_dense_chains, time_dense_chain
 from taskc.plan.detours import remove_detours
+from taskc.plan.junctions import rechoose_junctions
 from taskc.plan.shortcut import shortcut
 from taskc.plan.straighten import straighten_transports
 from taskc.plan.timing import joint_limits, rest_to_rest_duration, time_piece
@@ -89,6 +92,7 @@ def finish_plan(world, graph, planner, pieces, spec_path, out_path) -> tuple[Pla
     start = time.perf_counter()
     raw_metrics = path_metrics(world, pieces, piece_follower(planner))
     pieces, detours = remove_detours(planner, pieces)
+    pieces, rechosen = rechoose_junctions(planner, pieces)
     pieces, merges = shortcut(planner, pieces, world.spec.planner.shortcut_iterations)
     pieces, straightened = straighten_transports(planner, pieces, piece_follower(planner))
     plan, counts, chain_time_s = _assemble(world, graph, planner, pieces, spec_path, out_path)
@@ -103,6 +107,9 @@ def finish_plan(world, graph, planner, pieces, spec_path, out_path) -> tuple[Pla
     plan = plan.model_copy(update={"metrics": PlanMetrics(**metrics)})
     # wall clock, not in the plan file: what timing across pieces added to optimize_time_s
     metrics["chain_timing_time_s"] = chain_time_s
+    # not in the plan file either (its metrics keep their keys): junctions re-chosen on the branch of
+    # their contact neighbour (:mod:`taskc.plan.junctions`)
+    metrics["junctions_rechosen"] = rechosen
     return plan, metrics, optimize_time_s
 
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +33,8 @@ SPEC = ROOT / "specs" / "hpp_panda_box.yaml"
 def run_taskc(seeds: list[int], check: bool = False, spec: Path = SPEC) -> list[dict]:
     """plan + shortcut + timing per seed (what ``taskc plan`` does); lengths after the shortcut.
 
-    ``check``: also run the independent plan checker (``taskc check``) on every plan (untimed).
+    ``check``: also run the independent plan checker (``taskc check``) on every plan (outside the
+    plan time; its setup and run are ``check_time_s``).
     """
     solve = taskc_solver(spec, check)
     return [solve(seed) for seed in seeds]
@@ -81,7 +83,9 @@ def _taskc_row(world, graph, spec: Path, out_path: Path, seed: int, check: bool)
         if check:
             from taskc.plan.check import PlanChecker
 
+            start = time.perf_counter()
             violations = PlanChecker(world, graph, outcome.plan).run()
+            row["check_time_s"] = time.perf_counter() - start  # its setup and run, as check_bench.py
             row["check_ok"] = not violations
             row["check_violations"] = [v.format() for v in violations[:3]]
     return row
@@ -106,7 +110,11 @@ def summary(rows: list[dict]) -> dict:
             "median_tcp_path_length_m": _median(ok, "tcp_path_length_m"),
             "median_box_path_length_m": _median(ok, "box_path_length_m"),
             "lift_cuts": sum(1 for r in ok if r.get("lift_cut")),
-            "useless_regrasps": sum(1 for r in ok if r.get("useless_regrasp"))}
+            "useless_regrasps": sum(1 for r in ok if r.get("useless_regrasp")),
+            "median_check_over_search": _q([r["check_time_s"] / r["plan_time_s"] for r in ok
+                                            if r.get("check_time_s") is not None], 0.5),
+            "max_check_over_search": max((r["check_time_s"] / r["plan_time_s"] for r in ok
+                                          if r.get("check_time_s") is not None), default=float("nan"))}
 
 
 def scene_names(choice: str) -> list[str]:
@@ -190,7 +198,8 @@ def print_table(result: dict, taskc_rows: list[dict], check: bool) -> None:
               + ", ".join(f"{key} {longer[key]}" for key in PATH_KEYS))
     if check:
         checked = [r for r in taskc_rows if r.get("success")]
-        print(f"taskc check: {sum(1 for r in checked if r.get('check_ok'))}/{len(checked)} plans pass")
+        print(f"taskc check: {sum(1 for r in checked if r.get('check_ok'))}/{len(checked)} plans pass, "
+              f"check / search median {a['median_check_over_search']:.3g}, max {a['max_check_over_search']:.3g}")
 
 
 def _finite(value):
@@ -212,7 +221,8 @@ def main() -> int:
     parser.add_argument("--no-hpp", action="store_true", help="taskc only")
     parser.add_argument("--json", nargs="?", const="-", default=None, metavar="FILE",
                         help="print the summaries as JSON (FILE: write them and every row there)")
-    parser.add_argument("--check", action="store_true", help="run taskc's plan checker on every plan (untimed)")
+    parser.add_argument("--check", action="store_true",
+                        help="run taskc's plan checker on every plan (outside the plan time)")
     args = parser.parse_args()
     seeds = list(range(10 if args.quick else args.seeds))
     results, rows = [], []

@@ -33,7 +33,8 @@ where one of the two runs is a contact run with far end ``F`` (``A``'s start, or
 3. It is kept when the contact run's joint travel (sum of the Euclidean norms of the robot-joint
    steps between stored points, as ``arm_path_length_rad``) drops by more than :data:`MIN_GAIN`
    and the other side, when it is a contact piece too, does not get longer: a junction already on
-   its neighbour's branch is left as it is (its re-projection only moves it by Newton's noise).
+   its neighbour's branch is left as it is (its re-projection only moves it within the arm's
+   redundancy, by at most 0.14 rad on the box flip's seeds 0-39).
 
 Junctions are visited in path order; where both runs are contact runs (the grasp configuration
 between an approach and a lift or a retreat), ``J`` is re-projected from each far end and the
@@ -50,8 +51,10 @@ from taskc.plan.mrrt import TARGET_TOLERANCE, Piece
 
 #: Transition kinds whose piece is a short gripper motion at an object.
 CONTACT_KINDS = ("grasp", "release", "lift", "put")
-#: A new junction is kept only when the joint travel over the pieces it touches drops by more (rad).
-MIN_GAIN = 0.05
+#: A new junction is kept only when its contact run's joint travel drops by more (rad). On the box
+#: flip's seeds 0-39 the re-projection gains either at most 0.14 rad (the arm's redundancy: the
+#: junction is on its neighbour's branch already) or at least 1.07 rad (another branch).
+MIN_GAIN = 0.5
 
 
 def joint_travel(planner, pieces: list[Piece]) -> float:

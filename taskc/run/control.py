@@ -264,10 +264,41 @@ class SegmentController:
         self.robots = robots
         self.stacks = {name: SegmentStack(robot, self.segment, self.data, bundle.manifest)
                        for name, robot in robots.items()}
+        #: a change of hands between robots (:meth:`_hand_change`): the holding robot takes a share of the grasp
+        self.hand_change = self._hand_change()
+        if self.hand_change is not None:
+            receiver, holder, gripper, task = self.hand_change
+            self.stacks[holder].add_carry(task, gripper)
+        #: the order the stacks are stepped in: a receiving robot before the robot that carries the object to it
+        self.order = sorted(self.stacks, key=lambda name: self.hand_change is not None
+                            and name == self.hand_change[1])
         self.pose = world_pose_function(world)
         self._limits: dict[str, dict[str, tuple[float, float]]] = {}
         #: a release's object held where the fingers opened (:class:`Anchor`; set by the supervisor)
         self.anchor: Anchor | None = None
+
+    def _hand_change(self) -> tuple[str, str, str, RelativePoseTask] | None:
+        """``(receiving robot, holding robot, holding gripper, receiving task)`` when this segment is a grasp of an
+        object that a gripper of another robot holds; None otherwise.
+
+        The receiving arm's relative task ``T_gripper_object`` alone cannot close an error along a direction in
+        which that arm is singular (a stretched elbow at the end of its reach: the box flip's hand change); the
+        object, in the other hand, can be brought there. The holding robot therefore gets the same relative
+        task on its held object (:meth:`SegmentStack.add_carry`), stepped after the receiving robot's: it moves
+        the object by what the receiving gripper's damped step left of that tick's step.
+        """
+        roles = self.segment.roles
+        if self.segment.kind != "grasp" or roles.object is None:
+            return None
+        holders = [gripper for gripper, handle in roles.held_at_start if handle.split("/", 1)[0] == roles.object]
+        for task in self.servoed:
+            if task.frame_a.kind != "robot" or task.frame_b.kind != "measured" or task.frame_b.name != roles.object:
+                continue
+            for gripper in holders:
+                holder = gripper.split("/", 1)[0]
+                if holder != task.robot and holder in self.stacks:
+                    return task.robot, holder, gripper, task
+        return None
 
     def anchored(self, q_measured: np.ndarray) -> np.ndarray:
         """``q_measured`` with the anchored object at its :class:`Anchor` pose (unchanged without one)."""
@@ -323,7 +354,13 @@ class SegmentController:
         k = min(k, self.ticks - 2)
         joints = self.corrected(encoders, calibration)
         q_measured = self.anchored(q_measured)
-        for name, stack in self.stacks.items():
+        for name in self.order:
+            stack = self.stacks[name]
+            if self.hand_change is not None and name == self.hand_change[1]:
+                receiver, _, _, task = self.hand_change
+                receiving = self.stacks[receiver]
+                target = next(rel.target for rel in receiving.relative if rel.entry.name == task.name)
+                stack.carry(receiving.robot.world_pose(task.frame_a.name), target)
             stack.refresh_held(q_measured, self.pose)
             try:
                 stack.step(k, q_measured, self.pose, self.within_limits(name, joints[name]))

@@ -36,6 +36,19 @@ Gains: ``solver.solve(True)`` closes a task's error in one tick. A task with gai
 ``k`` (1/s) is given the target ``T*(t+dt) · exp((1 - k·dt) · log(T*(t)^-1 · T))``
 (joints: ``q*(t+dt) + (1 - k·dt)(q - q*(t))``): the reference's motion is fed forward and
 the error decays at rate ``k``.
+
+Singularities: a relative task is linearized by PlaCo as ``A·Δq = b`` (``b``: the step to the
+target, position in ``frame_a`` and ``log3(R* R^T)``); a scaled task makes it an equality,
+``A·Δq = s·b``. Near a singular arm (the box flip's hand change at a stretched elbow, smallest
+singular value of ``A`` 0.005-0.03) the part of ``b`` along the weak direction ``u`` needs
+``(u·b)/σ`` of joint motion: the QP ran the arm at its velocity limits along the weak joint
+direction, a first-order step that moved the hand off by second-order terms, tick after tick,
+with ``s`` near zero (trial 2: from 14.8 mm to 730 mm in 1.5 s). On a fixed base each tick's
+step is therefore filtered first, ``b' = U diag(σ²/(σ² + λ²)) Uᵀ b`` (``A = U Σ Vᵀ``, λ =
+:data:`SINGULAR_DAMPING`), and the target is set to the current pose moved by ``b'``: the damped
+least-squares step ``Δq = V diag(σ/(σ² + λ²)) Uᵀ b``, whose joint motion along a weak direction is
+at most ``|u·b| / 2λ``. Away from singularities (σ ≫ λ) the step is unchanged to within
+``(λ/σ)²``; near one the error along the weak direction closes more slowly as the arm moves out.
 """
 
 from __future__ import annotations
@@ -64,6 +77,10 @@ from taskc.errors import ArtifactError
 #: (time-optimal timing, projections clamp onto them); with a limit met exactly, PlaCo's
 #: hard limit constraint and a scaled task become nearly infeasible (scale ~1e-5).
 LIMIT_SLACK = 1e-6
+
+#: λ (m, rad) of the damped step of a relative-pose task (module docstring, Singularities): the joint
+#: motion along a direction of singular value σ is scaled by σ²/(σ² + λ²) of the undamped one.
+SINGULAR_DAMPING = 0.05
 
 #: Weight of a legged robot's CoM constraint on the ticks it is made soft (:meth:`SegmentStack._solve`).
 SOFT_COM_WEIGHT = 1e3
@@ -206,6 +223,24 @@ class _RelativeTask:
     frozen_value: pin.SE3 | None = None
     #: the robot's own gripper holding the measured object ``frame_b`` (PlaCo's frame is then held by it)
     carrier: str | None = None
+    #: PlaCo's error (position, orientation norms) to the last step's target before the singularity filter
+    error: tuple[float, float] | None = None
+    #: the last step's target before the singularity filter (``T*_a_b`` for ``t[k+1]``)
+    target: pin.SE3 | None = None
+
+
+@dataclass
+class _CarryTask:
+    """A hand change's other half, on the robot holding the object: its held frame ``frame_b`` (the object at
+    its grasp as measured each tick) relative to ``frame_a``, the receiving gripper as a measured frame
+    placed each tick where the receiving robot's stack has just moved it (:meth:`SegmentStack.carry`)."""
+
+    task: object  # placo.RelativeFrameTask
+    gripper: str  # the holding gripper
+    object: str
+    frame_a: str
+    frame_b: str
+    placement: tuple[pin.SE3, pin.SE3] | None = None  # (T_world_receiver, T*_a_b) for this tick
 
 
 class SegmentStack:
@@ -246,6 +281,12 @@ class SegmentStack:
         for entry in segment.tasks:
             self._add(entry)
         self.has_scaled = any(t.priority == "scaled" for t in self.tasks)
+        self.carried: _CarryTask | None = None
+        #: velocity columns of the joints the QP moves (a fixed base, fingers masked): the damped step's
+        fixed = any(isinstance(t, SystemTask) and t.type == "fixed_base" for t in self.tasks)
+        model = robot.wrapper.model
+        self.columns = [int(model.idx_vs[model.getJointId(j)]) for j in robot.joints
+                        if j not in robot.finger_joints] if fixed else None
 
     # ---------------------------------------------------------------- building
 
@@ -341,6 +382,7 @@ class SegmentStack:
         for rel in self.relative:
             if rel.entry.frame_b.kind == "held" or rel.carrier:
                 self._place_held(rel, measured_q, world_pose_of)
+        self._place_carried(measured_q, world_pose_of)
         self.robot.wrapper.update_kinematics()
         for rel in self.relative:
             if rel.frozen:
@@ -369,6 +411,19 @@ class SegmentStack:
         for rel in self.relative:
             if (rel.entry.frame_b.kind == "held" or rel.carrier) and rel.entry.measurement == "vision":
                 self._place_held(rel, measured_q, world_pose_of)
+        self._place_carried(measured_q, world_pose_of)
+
+    def _place_carried(self, measured_q: np.ndarray, world_pose_of) -> None:
+        """The carried object's held frame at its grasp as measured now, every tick: the receiving robot's task
+        sees the object in ``measured_q``; a grasp estimate of its own (the one at segment start) would differ
+        by the estimate's refinements, and two arms regulating one relative pose seen two ways drift together
+        at the gain times the difference."""
+        carried = self.carried
+        if carried is None:
+            return
+        T_world_gripper = world_pose_of(carried.gripper, measured_q)
+        T_gripper_object = T_world_gripper.actInv(world_pose_of(carried.object, measured_q))
+        self.robot.place_held(carried.frame_b, self._link_to_frame(carried.gripper) * T_gripper_object)
 
     def _link_to_frame(self, gripper: str) -> pin.SE3:
         frame_id = self.robot.wrapper.model.getFrameId(gripper)
@@ -397,7 +452,11 @@ class SegmentStack:
                 now, nxt = xyzquat_to_se3(rel.reference[k]), xyzquat_to_se3(rel.reference[k + 1])
                 left = _decay(rel.entry.gain, dt)
                 target = nxt * pin.exp6(left * pin.log6(now.actInv(current)).vector) if left > 0 else nxt
+            rel.target = target
             rel.task.T_a_b = target.homogeneous
+            if self.columns is not None:
+                self._damp(rel)
+        self._carry_step()
         if self.posture is not None:
             left = _decay(self.posture_gain, dt)
             targets = {}
@@ -407,6 +466,57 @@ class SegmentStack:
             self.posture.set_joints(targets)
         self._solve()
         self.robot.wrapper.update_kinematics()
+
+    def add_carry(self, entry: RelativePoseTask, gripper: str) -> None:
+        """Take a share of the receiving robot's relative task ``entry`` (its ``frame_b``, a measured object,
+        is held by this robot's ``gripper``): the object, carried by this arm, is brought to where the
+        receiving gripper needs it (:meth:`carry`). Same priority and weights as ``entry``."""
+        receiver, obj = entry.frame_a.name, entry.frame_b.name
+        frame_a, frame_b = f"measured/{receiver}", f"held/{gripper}/{obj}"
+        task = self.solver.add_relative_frame_task(frame_a, frame_b, np.eye(4))
+        task.configure(f"{entry.name}:carry", entry.priority, float(entry.weight), float(entry.orientation_weight))
+        self.carried = _CarryTask(task, gripper, obj, frame_a, frame_b)
+
+    def carry(self, T_world_receiver: pin.SE3, target: pin.SE3) -> None:
+        """This tick's receiving gripper (where its own stack has just commanded it) and the relative pose
+        ``T*_a_b`` it aims at: this robot moves the object by what the receiving arm left undone."""
+        self.carried.placement = (T_world_receiver, target)
+
+    def _carry_step(self) -> None:
+        """Set the carry task's target (:meth:`carry`), damped like a relative task; without a placement this
+        tick (none given) the task holds the object where it is relative to the receiving gripper."""
+        carried = self.carried
+        if carried is None:
+            return
+        if carried.placement is not None:
+            T_world_receiver, target = carried.placement
+            self.robot.place_measured(carried.frame_a, T_world_receiver)
+            self.robot.wrapper.update_kinematics()
+        else:
+            target = pin.SE3(self.robot.wrapper.get_T_a_b(carried.frame_a, carried.frame_b))
+        carried.task.T_a_b = target.homogeneous
+        if self.columns is not None:
+            self._damp_task(carried.task, carried.frame_a, carried.frame_b)
+        carried.placement = None
+
+    def _damp(self, rel: _RelativeTask) -> None:
+        """Replace the target of ``rel`` by the current pose moved by the damped step ``b'`` (module
+        docstring, Singularities); keep PlaCo's error to the undamped target (:meth:`errors`)."""
+        rel.error = self._damp_task(rel.task, rel.frame_a, rel.frame_b)
+
+    def _damp_task(self, task, frame_a: str, frame_b: str) -> tuple[float, float]:
+        """The damped step on a PlaCo relative frame task, from PlaCo's own ``A`` and ``b`` at the current
+        joints and frames; returns the norms of the undamped ``b`` (position, orientation)."""
+        position, orientation = task.position(), task.orientation()
+        position.update()
+        orientation.update()
+        A = np.vstack([position.A, orientation.A])[:, self.columns]
+        b = np.concatenate([position.b, orientation.b])
+        U, sigma, _ = np.linalg.svd(A, full_matrices=False)
+        step = U @ (sigma**2 / (sigma**2 + SINGULAR_DAMPING**2) * (U.T @ b))
+        current = pin.SE3(self.robot.wrapper.get_T_a_b(frame_a, frame_b))
+        task.T_a_b = pin.SE3(pin.exp3(step[3:]) @ current.rotation, current.translation + step[:3]).homogeneous
+        return float(np.linalg.norm(position.b)), float(np.linalg.norm(orientation.b))
 
     def _solve(self) -> None:
         """One QP. A legged robot's CoM constraint is hard; when the measured state already lies outside it
@@ -429,11 +539,13 @@ class SegmentStack:
     def errors(self) -> dict[str, tuple[float, float]]:
         """Each relative task's current error: norms of its position (m) and orientation (rad) parts.
 
-        The error is PlaCo's, between the task's target (set by the last :meth:`step`) and
-        the pose of ``frame_b`` in ``frame_a`` at the robot's current joints.
+        The error is PlaCo's, between the task's target (set by the last :meth:`step`, before the
+        singularity filter) and the pose of ``frame_b`` in ``frame_a`` at the robot's joints when it
+        was solved.
         """
-        return {rel.entry.name: (float(np.linalg.norm(rel.task.position().error())),
-                                 float(np.linalg.norm(rel.task.orientation().error())))
+        return {rel.entry.name: rel.error if rel.error is not None else
+                (float(np.linalg.norm(rel.task.position().error())),
+                 float(np.linalg.norm(rel.task.orientation().error())))
                 for rel in self.relative}
 
     def relative_poses(self) -> dict[str, tuple[pin.SE3, pin.SE3]]:

@@ -1,14 +1,16 @@
 """Trajectory quality of the example plans: executed duration against rest to rest, the extra
 compute, and the independent check of the timed path, per spec and seed.
 
-    python benchmarks/trajectory_bench.py [--seeds 10] [--specs NAME ...] [--timeout 120] [--json OUT]
+    python benchmarks/trajectory_bench.py [--seeds 10 | --seed-list N ...] [--specs NAME ...] [--timeout 120]
+                                          [--json OUT]
 
 Per plan: ``duration_s`` (chains of pieces without a required stop timed as one trajectory),
 ``rest_to_rest_duration_s`` (every piece rest to rest, same limits), the reduction, chains timed
 and left rest to rest, the lower bound on the duration of any trajectory through the same junctions
 with the same stops and limits (:mod:`taskc.plan.duration_bound`) and the reduction it allows, arm /
-TCP / object path lengths, ``optimize_time_s`` (detours, shortcut,
-straightening, timing), ``chain_timing_time_s`` (the timing across pieces alone: the extra
+TCP / object path lengths, the junctions re-chosen on their contact neighbour's branch
+(:mod:`taskc.plan.junctions`), ``optimize_time_s`` (detours, junctions, shortcut, straightening,
+timing), ``chain_timing_time_s`` (the timing across pieces alone: the extra
 compute over rest-to-rest timing; toppra's first import, about 1.5 s, is paid before the first
 plan) and whether ``taskc check`` passes on the stored timed samples.
 """
@@ -32,7 +34,7 @@ ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ("panda_pick_place", "hpp_panda_box", "dual_panda_box_flip", "talos_box_flip")
 
 
-def measure(name: str, seeds: range, timeout_s: float) -> list[dict]:
+def measure(name: str, seeds, timeout_s: float) -> list[dict]:
     import toppra  # noqa: F401  (its import, ~1.5 s, is not a plan's compute)
 
     spec = ROOT / "specs" / f"{name}.yaml"
@@ -54,6 +56,7 @@ def measure(name: str, seeds: range, timeout_s: float) -> list[dict]:
                      "reduction": 1.0 - m["duration_s"] / m["rest_to_rest_duration_s"],
                      "lower_bound_s": bound, "bound_reduction": 1.0 - bound / m["rest_to_rest_duration_s"],
                      "chains": m["chains"], "chains_rest_to_rest": m["chains_rest_to_rest"],
+                     "junctions_rechosen": m["junctions_rechosen"],
                      "segments": len(outcome.plan.segments),
                      "samples": sum(len(segment.times) for segment in outcome.plan.segments),
                      "arm_path_length_rad": m["arm_path_length_rad"],
@@ -66,25 +69,27 @@ def measure(name: str, seeds: range, timeout_s: float) -> list[dict]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--seeds", type=int, default=10, help="seeds 0 to N-1")
+    parser.add_argument("--seed-list", type=int, nargs="+", help="these seeds instead of --seeds")
     parser.add_argument("--specs", nargs="*", default=list(EXAMPLES))
     parser.add_argument("--json", type=Path)
     parser.add_argument("--timeout", type=float, default=120.0, help="search wall clock per plan (s)")
     args = parser.parse_args()
     report = {}
     for name in args.specs:
-        rows = measure(name, range(args.seeds), args.timeout)
+        rows = measure(name, args.seed_list or range(args.seeds), args.timeout)
         report[name] = rows
         ok = [r for r in rows if r["success"]]
         print(f"\n{name}: {len(ok)}/{len(rows)} planned, {sum(r['check_ok'] for r in ok)} pass taskc check")
         print("seed  segments  samples  duration s  rest-to-rest s  reduction  bound s (reduction)  chains (r2r)"
-              "  optimize ms  chain timing ms")
+              "  optimize ms  chain timing ms  junctions moved")
         for r in ok:
             print(f"{r['seed']:4d}  {r['segments']:8d}  {r['samples']:7d}  {r['duration_s']:10.3f}"
                   f"  {r['rest_to_rest_duration_s']:14.3f}"
                   f"  {100 * r['reduction']:8.1f}%  {r['lower_bound_s']:7.3f} ({100 * r['bound_reduction']:5.1f}%)"
                   f"  {r['chains']:10d} ({r['chains_rest_to_rest']})"
-                  f"  {1e3 * r['optimize_time_s']:11.0f}  {1e3 * r['chain_timing_time_s']:15.0f}")
+                  f"  {1e3 * r['optimize_time_s']:11.0f}  {1e3 * r['chain_timing_time_s']:15.0f}"
+                  f"  {r['junctions_rechosen']:15d}")
         if ok:
             print(f"median reduction {100 * statistics.median(r['reduction'] for r in ok):.1f}% "
                   f"(min {100 * min(r['reduction'] for r in ok):.1f}%; the bound allows at most "

@@ -113,17 +113,20 @@ def _rejoined(planner, before: Piece, after: Piece, q: np.ndarray, contact_left:
     if not leaf_b.holds(after.qs[-1]):
         return None
     old = after.qs[0]
-    first = straight_piece(planner, a, leaf_a, before.qs[0], q)
-    if first is None and not contact_left:
-        step = straight_piece(planner, a, leaf_a, old, q)
-        first = step and [before, step]
-    second = first and straight_piece(planner, b, leaf_b, q, after.qs[-1])
-    if first and second is None and contact_left:
-        step = straight_piece(planner, b, leaf_b, q, old)
-        second = step and [step, after]
-    if not (first and second):
-        return None
-    return (first if isinstance(first, list) else [first]), (second if isinstance(second, list) else [second])
+    if contact_left:
+        first = _valid(straight_piece(planner, a, leaf_a, before.qs[0], q))
+        second = first and (_valid(straight_piece(planner, b, leaf_b, q, after.qs[-1]))
+                            or _valid(straight_piece(planner, b, leaf_b, q, old), after))
+    else:
+        second = _valid(straight_piece(planner, b, leaf_b, q, after.qs[-1]))
+        first = second and (_valid(straight_piece(planner, a, leaf_a, before.qs[0], q))
+                            or _valid(before, straight_piece(planner, a, leaf_a, old, q)))
+    return (first, second) if first and second else None
+
+
+def _valid(*pieces: Piece | None) -> list[Piece] | None:
+    """``pieces`` as a list when none of them is None."""
+    return None if any(p is None for p in pieces) else list(pieces)
 
 
 def _candidate(planner, pieces, left: tuple[int, int], right: tuple[int, int], contact_left: bool):

@@ -284,8 +284,10 @@ class SegmentController:
         The receiving arm's relative task ``T_gripper_object`` alone cannot close an error along a direction in
         which that arm is singular (a stretched elbow at the end of its reach: the box flip's hand change); the
         object, in the other hand, can be brought there. The holding robot therefore gets the same relative
-        task on its held object (:meth:`SegmentStack.add_carry`), stepped after the receiving robot's: it moves
-        the object by what the receiving gripper's damped step left of that tick's step.
+        task on its held object (:meth:`SegmentStack.add_carry`), stepped after the receiving robot's, against
+        the receiving gripper where that robot's damped step aims it: the object moves with its plan plus what
+        the damping left out (nothing, away from a singularity). A step the receiving arm falls short of for
+        its velocity limits is not taken over (the object would be pushed off its plan towards the hand).
         """
         roles = self.segment.roles
         if self.segment.kind != "grasp" or roles.object is None:
@@ -349,8 +351,11 @@ class SegmentController:
                 calibration: dict | None = None) -> np.ndarray:
         """Position targets (encoder values) of the commanded joints for ``t[min(k + 1, N - 1)]``.
 
-        Past the last tick the final reference is held (``k`` is clamped to ``N - 2``).
+        Past the last tick the final reference is held (``k`` is clamped to ``N - 2``) and the measured frames
+        are no longer moved ahead along the plan (it has ended: a carrying arm would otherwise move the
+        object on by the last tick's planned motion at every tick of the settle phase).
         """
+        hold = k > self.ticks - 2
         k = min(k, self.ticks - 2)
         joints = self.corrected(encoders, calibration)
         q_measured = self.anchored(q_measured)
@@ -359,11 +364,14 @@ class SegmentController:
             if self.hand_change is not None and name == self.hand_change[1]:
                 receiver, _, _, task = self.hand_change
                 receiving = self.stacks[receiver]
-                target = next(rel.target for rel in receiving.relative if rel.entry.name == task.name)
-                stack.carry(receiving.robot.world_pose(task.frame_a.name), target)
+                rel = next(rel for rel in receiving.relative if rel.entry.name == task.name)
+                # where the receiving gripper aims this tick: the object (as that stack placed it) at the damped
+                # target; the carrying arm moves the object by what the damping left out of the full target
+                aimed = receiving.robot.world_pose(rel.frame_b) * pin.SE3(rel.task.T_a_b).inverse()
+                stack.carry(aimed, rel.target)
             stack.refresh_held(q_measured, self.pose)
             try:
-                stack.step(k, q_measured, self.pose, self.within_limits(name, joints[name]))
+                stack.step(k, q_measured, self.pose, self.within_limits(name, joints[name]), hold)
             except RuntimeError as error:  # PlaCo's QPError
                 raise InfeasibleStack(f"robot `{name}`, segment {self.segment.index} ({self.segment.transition})"
                                       f", tick {k}: {error}") from None

@@ -44,11 +44,13 @@ singular value of ``A`` 0.005-0.03) the part of ``b`` along the weak direction `
 ``(u·b)/σ`` of joint motion: the QP ran the arm at its velocity limits along the weak joint
 direction, a first-order step that moved the hand off by second-order terms, tick after tick,
 with ``s`` near zero (trial 2: from 14.8 mm to 730 mm in 1.5 s). On a fixed base each tick's
-step is therefore filtered first, ``b' = U diag(σ²/(σ² + λ²)) Uᵀ b`` (``A = U Σ Vᵀ``, λ =
+step is therefore filtered first, ``b' = U diag(σ⁴/(σ⁴ + λ⁴)) Uᵀ b`` (``A = U Σ Vᵀ``, λ =
 :data:`SINGULAR_DAMPING`), and the target is set to the current pose moved by ``b'``: the damped
-least-squares step ``Δq = V diag(σ/(σ² + λ²)) Uᵀ b``, whose joint motion along a weak direction is
-at most ``|u·b| / 2λ``. Away from singularities (σ ≫ λ) the step is unchanged to within
-``(λ/σ)²``; near one the error along the weak direction closes more slowly as the arm moves out.
+least-squares step ``Δq = V diag(σ/(σ² + μ²)) Uᵀ b`` with a damping ``μ² = λ⁴/σ²`` that grows as σ
+falls, whose joint motion along a weak direction is at most ``0.57 |u·b| / λ`` (at σ = 1.3 λ).
+Away from singularities the step is unchanged to within ``(λ/σ)⁴`` (0.2 % at σ = 0.25, 2 % at
+0.135 where the plain ``λ²`` damping took 12 %); near one the error along the weak direction
+closes more slowly as the arm moves out.
 """
 
 from __future__ import annotations
@@ -78,8 +80,8 @@ from taskc.errors import ArtifactError
 #: hard limit constraint and a scaled task become nearly infeasible (scale ~1e-5).
 LIMIT_SLACK = 1e-6
 
-#: λ (m, rad) of the damped step of a relative-pose task (module docstring, Singularities): the joint
-#: motion along a direction of singular value σ is scaled by σ²/(σ² + λ²) of the undamped one.
+#: λ (m, rad) of the damped step of a relative-pose task (module docstring, Singularities): the step
+#: along a direction of singular value σ is scaled by σ⁴/(σ⁴ + λ⁴).
 SINGULAR_DAMPING = 0.05
 
 #: Weight of a legged robot's CoM constraint on the ticks it is made soft (:meth:`SegmentStack._solve`).
@@ -233,7 +235,7 @@ class _RelativeTask:
 class _CarryTask:
     """A hand change's other half, on the robot holding the object: its held frame ``frame_b`` (the object at
     its grasp as measured each tick) relative to ``frame_a``, the receiving gripper as a measured frame
-    placed each tick where the receiving robot's stack has just moved it (:meth:`SegmentStack.carry`)."""
+    placed each tick where the receiving robot's stack aims it (:meth:`SegmentStack.carry`)."""
 
     task: object  # placo.RelativeFrameTask
     gripper: str  # the holding gripper
@@ -429,8 +431,10 @@ class SegmentStack:
         frame_id = self.robot.wrapper.model.getFrameId(gripper)
         return pin.SE3(self.robot.wrapper.model.frames[frame_id].placement)
 
-    def step(self, k: int, measured_q: np.ndarray, world_pose_of, encoders: dict | None = None) -> None:
-        """One control tick from ``t[k]`` to ``t[k+1]``."""
+    def step(self, k: int, measured_q: np.ndarray, world_pose_of, encoders: dict | None = None,
+             hold: bool = False) -> None:
+        """One control tick from ``t[k]`` to ``t[k+1]`` (``hold``: past the segment's end, the measured frames
+        are not predicted along the plan)."""
         if encoders is not None:
             self.robot.set_joints(encoders)
         dt = float(self.times[k + 1] - self.times[k])
@@ -443,7 +447,7 @@ class SegmentStack:
         self._measure(measured_q, world_pose_of)
         self.robot.wrapper.update_kinematics()
         currents = [pin.SE3(self.robot.wrapper.get_T_a_b(rel.frame_a, rel.frame_b)) for rel in self.relative]
-        self._measure(measured_q, world_pose_of, k)
+        self._measure(measured_q, world_pose_of, None if hold else k)
         self.robot.wrapper.update_kinematics()
         for rel, current in zip(self.relative, currents, strict=False):
             if rel.frozen:
@@ -478,8 +482,8 @@ class SegmentStack:
         self.carried = _CarryTask(task, gripper, obj, frame_a, frame_b)
 
     def carry(self, T_world_receiver: pin.SE3, target: pin.SE3) -> None:
-        """This tick's receiving gripper (where its own stack has just commanded it) and the relative pose
-        ``T*_a_b`` it aims at: this robot moves the object by what the receiving arm left undone."""
+        """This tick's receiving gripper (where its own stack aims it: the object at its damped target) and the
+        full target ``T*_a_b``: this robot moves the object by what the damping left out."""
         self.carried.placement = (T_world_receiver, target)
 
     def _carry_step(self) -> None:
@@ -513,7 +517,7 @@ class SegmentStack:
         A = np.vstack([position.A, orientation.A])[:, self.columns]
         b = np.concatenate([position.b, orientation.b])
         U, sigma, _ = np.linalg.svd(A, full_matrices=False)
-        step = U @ (sigma**2 / (sigma**2 + SINGULAR_DAMPING**2) * (U.T @ b))
+        step = U @ (sigma**4 / (sigma**4 + SINGULAR_DAMPING**4) * (U.T @ b))
         current = pin.SE3(self.robot.wrapper.get_T_a_b(frame_a, frame_b))
         task.T_a_b = pin.SE3(pin.exp3(step[3:]) @ current.rotation, current.translation + step[:3]).homogeneous
         return float(np.linalg.norm(position.b)), float(np.linalg.norm(orientation.b))

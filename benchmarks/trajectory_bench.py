@@ -56,7 +56,8 @@ def measure(name: str, seeds, timeout_s: float) -> list[dict]:
                      "reduction": 1.0 - m["duration_s"] / m["rest_to_rest_duration_s"],
                      "lower_bound_s": bound, "bound_reduction": 1.0 - bound / m["rest_to_rest_duration_s"],
                      "chains": m["chains"], "chains_rest_to_rest": m["chains_rest_to_rest"],
-                     "junctions_rechosen": m["junctions_rechosen"],
+                     # absent from the metrics of code before the junction pass (a bench of an older snapshot)
+                     "junctions_rechosen": m.get("junctions_rechosen", 0),
                      "segments": len(outcome.plan.segments),
                      "samples": sum(len(segment.times) for segment in outcome.plan.segments),
                      "arm_path_length_rad": m["arm_path_length_rad"],

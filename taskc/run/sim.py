@@ -51,6 +51,7 @@ from taskc.run.sim_bodies import (
     bullet_from_se3,
     frame_anchors,
     inertial_offset,
+    link_collision_filter,
     link_indices,
     load_object,
     load_obstacle,
@@ -177,7 +178,9 @@ class _Joint:
 
 @dataclass(frozen=True)
 class _Gripper:
-    """A spec gripper in PyBullet: its link, its fingers (rows of ``joint_names``), their values."""
+    """A spec gripper in PyBullet: its link, its fingers (rows of ``joint_names``), their values,
+    and the broadphase filter ``(group, mask)`` of each finger's link
+    (:meth:`Simulation._renew_contacts`)."""
 
     name: str
     body: int
@@ -185,6 +188,7 @@ class _Gripper:
     joints: tuple[int, ...]
     open: tuple[float, ...]
     closed: tuple[float, ...]
+    filters: tuple[tuple[int, int], ...]
 
 
 @dataclass(frozen=True)
@@ -350,8 +354,10 @@ class Simulation:
     def _map_grippers(self) -> dict[str, _Gripper]:
         position = {j.name: k for k, j in enumerate(self._joints)}
         grippers = {}
+        base_dir = self.world.document.base_dir
         for robot in self.world.spec.robots:
             loaded = self._bodies[robot.name]
+            urdf = resolve_path(robot.urdf, base_dir, robot.package_dirs, "URDF")
             for gripper in robot.grippers:
                 if gripper.link not in loaded.links:
                     raise SimulationError(
@@ -359,6 +365,12 @@ class Simulation:
                         "not in PyBullet's model of the URDF"
                     )
                 indices = tuple(position[f"{robot.name}/{j.joint}"] for j in gripper.joints)
+                # a joint's child link has the joint's index; getJointInfo[12] is its name
+                links = [
+                    pybullet.getJointInfo(loaded.body, self._joints[k].index,
+                                          physicsClientId=self.client)[12]
+                    for k in indices
+                ]
                 grippers[f"{robot.name}/{gripper.name}"] = _Gripper(
                     f"{robot.name}/{gripper.name}",
                     loaded.body,
@@ -366,6 +378,7 @@ class Simulation:
                     indices,
                     tuple(j.open for j in gripper.joints),
                     tuple(j.closed for j in gripper.joints),
+                    tuple(link_collision_filter(urdf, link.decode()) for link in links),
                 )
         return grippers
 
@@ -471,6 +484,8 @@ class Simulation:
         for k, value in zip(info.joints, values, strict=False):
             self._targets[k], self._target_velocities[k] = value, 0.0
         self._anchor_fingers(info, action == "close")
+        if action == "open":
+            self._renew_contacts(info)
         self._drive_fingers(info)
 
     def _anchor_fingers(self, gripper: _Gripper, anchored: bool) -> None:
@@ -480,11 +495,36 @@ class Simulation:
         point to both bodies: it keeps a squeezed grasp from creeping, and, left on while the fingers
         open, makes the object follow a finger (the box flip's releases slid the box 7-10 mm along
         the table at the finger's speed, then the retreat lifted it). A real pad pushes, never pulls.
+        Turning the flag off governs new points only: the points already kept are dropped by
+        :meth:`_renew_contacts`.
         """
         for k in gripper.joints:
             joint = self._joints[k]
             pybullet.changeDynamics(joint.body, joint.index, frictionAnchor=int(anchored),
                                     physicsClientId=self.client)
+
+    def _renew_contacts(self, gripper: _Gripper) -> None:
+        """Drop the contact points Bullet keeps for ``gripper``'s fingers: the next step finds them anew.
+
+        Bullet keeps up to four points per touching pair from step to step (its persistent
+        manifold). Each step it moves a kept point with both bodies but leaves the point's
+        normal in world axes as it was found, and an anchored point (:meth:`_anchor_fingers`) is
+        not even replaced by a new one while its friction stays inside the cone. A grasp carried
+        through a turn therefore holds by points whose normals no longer match the pads: after
+        the box flip's handover (the box turned over in the hand), a finger held the box through
+        points whose normal had a component along the finger's own opening motion, and, once
+        open, the finger pulled the box 7.6 mm along with it (campaign trial 10) or tipped it
+        3.8° (trial 1); a real pad pushes along its own normal only. Re-creating the finger
+        links' broadphase entries (``setCollisionFilterGroupMask`` with the links' own filter:
+        Bullet's ``refreshBroadphaseProxy``) discards their pairs and points; the collision
+        detection of the next step, which runs before its solver, finds every contact again from
+        the geometry, with its true normal. Nothing else changes: same bodies, filters,
+        friction.
+        """
+        for k, (group, mask) in zip(gripper.joints, gripper.filters, strict=True):
+            joint = self._joints[k]
+            pybullet.setCollisionFilterGroupMask(joint.body, joint.index, group, mask,
+                                                 physicsClientId=self.client)
 
     def _drive_fingers(self, gripper: _Gripper) -> None:
         """Send ``gripper``'s finger targets, the speed capped at the fingers' URDF limit and ``finger_speed``."""

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import re
 import tempfile
+import xml.etree.ElementTree as ElementTree
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -129,6 +130,25 @@ def load_urdf(
             )
         except pybullet.error as error:
             raise SimulationError(f"PyBullet could not load {urdf_path}: {error}") from None
+
+
+#: The broadphase filter PyBullet's URDF loader gives a moving link without ``group``/``mask``
+#: attributes on its ``<collision>`` (Bullet's ``DefaultFilter`` and ``AllFilter``).
+DEFAULT_COLLISION_FILTER = (1, -1)
+
+
+def link_collision_filter(urdf_path: Path, link: str) -> tuple[int, int]:
+    """``(group, mask)`` of ``link``'s collision in PyBullet: as its URDF sets them (Bullet reads
+    the ``group`` and ``mask`` attributes of ``<collision>``), or the loader's default for a moving
+    link."""
+    group, mask = DEFAULT_COLLISION_FILTER
+    for element in ElementTree.parse(urdf_path).getroot().iter("link"):
+        if element.get("name") != link:
+            continue
+        for collision in element.iter("collision"):
+            group = int(collision.get("group", group))
+            mask = int(collision.get("mask", mask))
+    return group, mask
 
 
 def principal_inertia(shape: Shape, mass: float) -> list[float] | None:

@@ -86,19 +86,19 @@ def test_a_release_fails_when_the_object_did_not_stay_put(pick_place_bundle):
     q = bundle.segment_data(index).q[0].copy()
     failures = []
     supervisor = SimpleNamespace(settings=SupervisorSettings(), estimate=SimpleNamespace(q_measured=q),
-                                 _fail=lambda *args: failures.append(args))
+                                 _fail=lambda *args: failures.append(args), released=None)
     check = Supervisor._stayed_put.__get__(supervisor)
     segment = bundle.segments[index]
     cube = world.objects["cube"].q_slice.start
 
-    controller.anchor = Anchor.measured("cube", None, q, controller.pose)
+    supervisor.released = Anchor.measured("cube", None, q, controller.pose)
     q[cube] += 0.006  # 6 mm: within the bound
     assert check(index, segment, controller) and not failures
     q[cube] += 0.006  # 12 mm from where the fingers opened
     assert not check(index, segment, controller)
     assert failures[0][1] == FailureCause.ERROR_BEYOND_BOUND and "while the gripper left it" in failures[0][2]
 
-    controller.anchor = Anchor.measured("cube", "panda/gripper", q, controller.pose)
+    supervisor.released = Anchor.measured("cube", "panda/gripper", q, controller.pose)
     q[cube] += 0.02
     assert check(index, segment, controller) and len(failures) == 1
 
@@ -155,3 +155,92 @@ def test_a_release_anchors_on_the_hand_that_still_holds_the_object(pick_place_bu
     assert anchor_of(segment([("panda/gripper", handle)]), controller).carrier == "panda/gripper"
     assert anchor_of(segment([]), controller).carrier is None
     assert anchor_of(SimpleNamespace(kind="put", roles=segment([]).roles), controller) is None
+
+
+def _release_from_a_slipped_grasp(world, bundle, retreat: bool) -> tuple[float, float]:
+    """The last release run kinematically, the cube resting 8 mm / 8° off the grasp the plan expects
+    (a slip in the hand, as the put left it): how far the gripper moves sideways (across its approach
+    axis) in the segment's first fifth, while the open fingers still surround the cube, and how far it
+    ends from the planned pregrasp relative to the cube (m)."""
+    from taskc.run.retreat import Retreat
+
+    index = max(s.index for s in bundle.segments if s.kind == "release")
+    names = [f"panda/{j}" for j in world.robot_joint_names["panda"]]
+    arm = tuple(j for j in names if "finger" not in j)
+    controller = SegmentController(world, bundle, index, build_robots(bundle), arm)
+    gripper, pose = controller.segment.roles.gripper, controller.pose
+    q = controller.reference(0).copy()
+    slip = pin.SE3(pin.utils.rpyToMatrix(0.0, np.radians(8.0), 0.0), np.array([0.008, 0.0, 0.0]))
+    world.set_object_pose(q, "cube", pose(gripper, q) * slip * pose(gripper, q).actInv(pose("cube", q)))
+    released = Anchor.measured("cube", None, q, pose)
+    references = controller.data.array(controller.servoed[0].reference.key)
+    plan = Retreat.measured(released, references, pose(gripper, q), pose("cube", q)) if retreat else None
+    controller.anchor = plan.anchor(0) if plan else released
+    start = pose(gripper, q)
+    rows = np.array([world.model.idx_qs[world.model.getJointId(j)] for j in arm])
+    fingers = {j.split("/", 1)[1]: float(q[world.model.idx_qs[world.model.getJointId(j)]])
+               for j in names if "finger" in j}
+    encoders = {"panda": {**{j.split("/", 1)[1]: float(v) for j, v in zip(arm, q[rows], strict=True)}, **fingers}}
+    controller.start(q, encoders)
+    sideways = 0.0
+    for k in range(controller.ticks - 1):
+        if plan:
+            controller.anchor = plan.anchor(k)
+        q[rows] = controller.targets(k, q, encoders)
+        encoders["panda"].update({j.split("/", 1)[1]: float(v) for j, v in zip(arm, q[rows], strict=True)})
+        if k < controller.ticks // 5:
+            moved = start.rotation.T @ (pose(gripper, q).translation - start.translation)  # start gripper frame
+            sideways = max(sideways, float(np.linalg.norm(moved[:2])))  # gripper z is the approach axis
+    final = pose(gripper, q).actInv(pose("cube", q)).actInv(pin.XYZQUATToSE3(references[-1]))
+    return sideways, float(np.linalg.norm(final.translation))
+
+
+def test_a_release_retreats_from_the_grasp_it_holds(pick_place_bundle):
+    """Box-flip trials 6 and 25: the fingers opened 12-18 mm / 9° off the planned grasp; regulated against
+    the box from the first tick, the hand closed that error with its open fingers and palm around the box,
+    struck it and knocked it out of the other hand (object_dropped). Along the :class:`Retreat` the
+    gripper starts where it is and makes the correction while it backs away: by the end it stands at the
+    planned pregrasp relative to the cube all the same."""
+    world, bundle = pick_place_bundle
+    chased_sideways, chased_final = _release_from_a_slipped_grasp(world, bundle, retreat=False)
+    kept_sideways, kept_final = _release_from_a_slipped_grasp(world, bundle, retreat=True)
+    print(f"sideways in the first fifth, fingers around the cube: {chased_sideways * 1e3:.1f} mm against the cube "
+          f"from the start, {kept_sideways * 1e3:.2f} mm along the retreat; off the planned pregrasp at the end "
+          f"{chased_final * 1e3:.2f} / {kept_final * 1e3:.2f} mm")
+    assert chased_sideways > 0.003  # the slip corrected at once, with the fingers around the cube
+    assert kept_sideways < 0.0015
+    assert kept_final < 0.002  # the last of the correction lags its reference by a tick or two
+
+
+def test_box_flip_hand_change_release_leaves_the_box_in_the_other_hand(tmp_path):
+    """Campaign trial 176 (seed 176 and its fault draw, ``box_flip_trial176_faults.yaml``), real planner,
+    PyBullet and PlaCo, oracle vision. The left hand carries the box through the flip (a turn of about
+    130°) with its fingers' contact points kept by Bullet (friction anchors), their normals still in
+    the world axes of the grasp. When the fingers opened for the change of hands, a point whose old
+    normal pointed along the finger's opening motion pulled the box out of the right hand: the release
+    ended 26.5 mm off (``error_beyond_bound``). With the fingers' contact points dropped at the opening
+    (``Simulation._renew_contacts``), the box stays in the right hand and the run succeeds."""
+    from pathlib import Path
+
+    from taskc.control import compile_bundle, write_bundle
+    from taskc.graph import build_graph
+    from taskc.plan.planner import plan_spec
+    from taskc.run.runner import RunOptions, run_bundle
+    from taskc.world import build_world
+
+    spec = Path(__file__).resolve().parent.parent / "specs" / "dual_panda_box_flip.yaml"
+    outcome = plan_spec(spec, tmp_path / "plan.json", seed=176)
+    assert outcome.success
+    world = build_world(spec)
+    bundle = write_bundle(compile_bundle(outcome.plan, build_graph(world), world=world), tmp_path / "bundle")
+    faults = Path(__file__).resolve().parent / "box_flip_trial176_faults.yaml"
+    result = run_bundle(bundle, RunOptions(vision="oracle", seed=176, faults_file=faults))
+    release = next(s for s in result.log.segments if s.kind == "release")  # the change of hands
+    assert release.ok, result.report.failure
+    in_hand = [world.frame_pose(q, "right/gripper").actInv(world.object_pose(q, "box"))
+               for t, q in result.log.trajectory if release.t_start <= t <= release.t_end]
+    moved = in_hand[0].actInv(in_hand[-1])
+    print(f"box in the right hand during the release: {np.linalg.norm(moved.translation) * 1e3:.2f} mm, "
+          f"{np.degrees(np.linalg.norm(pin.log3(moved.rotation))):.2f} deg; report {result.report.objects}")
+    assert np.linalg.norm(moved.translation) < 0.002
+    assert result.report.success, result.report.failure

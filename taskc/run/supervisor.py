@@ -63,6 +63,7 @@ from taskc.run.control import (
 )
 from taskc.run.estimation import Estimate, Estimator
 from taskc.run.report import FailureCause
+from taskc.run.retreat import Retreat
 from taskc.run.sim import JointCommand, JointMeasurement, Simulation, SimulationBlowUp
 from taskc.world import World
 
@@ -170,6 +171,8 @@ class Supervisor:
         self.estimate: Estimate | None = None
         #: commanded joints' offset from the plan that the last segment's visual servoing made (:meth:`_entry_ok`)
         self.servo_offset = np.zeros(len(sim.commanded_joints))
+        #: a release's object where the fingers opened (:meth:`_release_anchor`, :meth:`_stayed_put`)
+        self.released: Anchor | None = None
 
     def _finger_rows(self, gripper: str) -> np.ndarray:
         robot, name = gripper.split("/", 1)
@@ -213,9 +216,12 @@ class Supervisor:
         gap = self._joint_gap(self.bundle.segment_data(index).q[0])
         if not self._entry_ok(index, segment, gap):
             return False
-        # far off the plan (legitimately: _entry_ok), the posture joins it instead of snapping back
+        # far off the plan (legitimately: _entry_ok), the posture joins it instead of snapping back; so does
+        # a release's at any distance: snapping back at the posture gain swings the open fingers around the
+        # object they leave (box-flip trial 176: ±20 mm in 0.2 s after a hand-change grasp 0.18 rad off)
         far = np.abs(gap).max(initial=0.0) > segment.entry_condition.q_tolerance
-        join = Join(gap if far else np.zeros_like(gap), self.guard.velocity_limit * settings.join_speed_fraction)
+        join = Join(gap if far or segment.kind == "release" else np.zeros_like(gap),
+                    self.guard.velocity_limit * settings.join_speed_fraction)
         controller = SegmentController(self.world, self.bundle, index, self.robots, self.sim.commanded_joints,
                                        Pace(settings.relative_speed_m_s, settings.relative_angular_speed_rad_s,
                                             settings.max_time_stretch), join)
@@ -223,18 +229,24 @@ class Supervisor:
         if not self._gripper_actions(index, segment.gripper_actions.at_start, candidates):
             return False
         self._tick_estimate(candidates)
-        controller.anchor = self._release_anchor(segment, controller)
+        self.released = self._release_anchor(segment, controller)
+        retreat = self._retreat(segment, controller, self.released)
+        controller.anchor = retreat.anchor(0) if retreat is not None else self.released
         controller.start(self.estimate.q_measured, self._encoders(), self.estimate.calibration)
         last_measured = {task.name: self.sim.time for task in controller.servoed}
         for k in range(controller.ticks - 1):
             if self.on_tick is not None:
                 self.on_tick(index, k // controller.stretch)  # the bundle's tick
+            if retreat is not None:
+                controller.anchor = retreat.anchor(k)
             self._control_tick(controller, k, candidates, log)
             if not self._held_ok(index):
                 return False
             if vs and not self._vision_ok(index, controller, last_measured):
                 return False
         settle_end = self.sim.time + self.settings.settle_s
+        if retreat is not None:
+            controller.anchor = retreat.anchor(controller.ticks - 1)
         end = segment.end_condition
         while True:
             errors = controller.task_errors()
@@ -403,11 +415,25 @@ class Supervisor:
                         and self.world.handles[handle].object == obj), None)
         return Anchor.measured(obj, carrier, self.estimate.q_measured, controller.pose)
 
+    def _retreat(self, segment: BundleSegment, controller: SegmentController,
+                 released: Anchor | None) -> Retreat | None:
+        """The release's retreat from the grasp the gripper holds (:mod:`taskc.run.retreat`); None without
+        an object, or without a task regulating the leaving gripper against it."""
+        if released is None:
+            return None
+        task = next((t for t in controller.servoed
+                     if (t.frame_a.name, t.frame_b.name) == (segment.roles.gripper, released.object)), None)
+        if task is None:
+            return None
+        q, pose = self.estimate.q_measured, controller.pose
+        return Retreat.measured(released, controller.data.array(task.reference.key), pose(task.frame_a.name, q),
+                                released.pose(q, pose))
+
     def _stayed_put(self, index: int, segment: BundleSegment, controller: SegmentController) -> bool:
         """After a release onto a surface: the object (as measured) within the error bound of where the
         fingers opened. (Released into another hand, a grasp that moved is re-measured by that hand's
         next servoed segment: not a failure here.)"""
-        anchor = controller.anchor
+        anchor = self.released
         if anchor is None or anchor.carrier is not None:
             return True
         moved, turned = anchor.drift(self.estimate.q_measured, controller.pose)

@@ -207,6 +207,12 @@ def _planar(T: pin.SE3) -> pin.SE3:
     return pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, yaw), np.array([T.translation[0], T.translation[1], 0.0]))
 
 
+def pose_error(T_current: pin.SE3, T_reference: pin.SE3) -> tuple[float, float]:
+    """Norms of the position (m) and orientation (rad) parts of ``log6(T_current^-1 T_reference)``."""
+    error = pin.log6(T_current.actInv(T_reference)).vector
+    return float(np.linalg.norm(error[:3])), float(np.linalg.norm(error[3:]))
+
+
 def _decay(gain: float | None, dt: float) -> float:
     """Fraction of the error left after one tick (0: dead-beat)."""
     if gain is None:
@@ -225,7 +231,9 @@ class _RelativeTask:
     frozen_value: pin.SE3 | None = None
     #: the robot's own gripper holding the measured object ``frame_b`` (PlaCo's frame is then held by it)
     carrier: str | None = None
-    #: PlaCo's error (position, orientation norms) to the last step's target before the singularity filter
+    #: the error the last step measured (position, orientation norms of ``log6(T^-1 T_ref)``): the pose of
+    #: ``frame_b`` in ``frame_a`` at ``t[k]`` against the reference at ``t[k]`` (the frozen value if frozen;
+    #: the final reference when holding past the segment's end)
     error: tuple[float, float] | None = None
     #: the last step's target before the singularity filter (``T*_a_b`` for ``t[k+1]``)
     target: pin.SE3 | None = None
@@ -387,8 +395,10 @@ class SegmentStack:
         self._place_carried(measured_q, world_pose_of)
         self.robot.wrapper.update_kinematics()
         for rel in self.relative:
+            current = pin.SE3(self.robot.wrapper.get_T_a_b(rel.frame_a, rel.frame_b))
             if rel.frozen:
-                rel.frozen_value = pin.SE3(self.robot.wrapper.get_T_a_b(rel.frame_a, rel.frame_b))
+                rel.frozen_value = current
+            rel.error = pose_error(current, rel.frozen_value if rel.frozen else xyzquat_to_se3(rel.reference[0]))
         for frame, task, _ in self.feet:
             # held where they stand: the bundle's placement, up to what the soles settled or slid since
             # (a hard task on a millimetre's error would be closed in one tick, beyond the velocity limits)
@@ -452,8 +462,10 @@ class SegmentStack:
         for rel, current in zip(self.relative, currents, strict=False):
             if rel.frozen:
                 target = rel.frozen_value
+                rel.error = pose_error(current, target)
             else:
                 now, nxt = xyzquat_to_se3(rel.reference[k]), xyzquat_to_se3(rel.reference[k + 1])
+                rel.error = pose_error(current, nxt if hold else now)  # holding: the final reference
                 left = _decay(rel.entry.gain, dt)
                 target = nxt * pin.exp6(left * pin.log6(now.actInv(current)).vector) if left > 0 else nxt
             rel.target = target
@@ -505,12 +517,12 @@ class SegmentStack:
 
     def _damp(self, rel: _RelativeTask) -> None:
         """Replace the target of ``rel`` by the current pose moved by the damped step ``b'`` (module
-        docstring, Singularities); keep PlaCo's error to the undamped target (:meth:`errors`)."""
-        rel.error = self._damp_task(rel.task, rel.frame_a, rel.frame_b)
+        docstring, Singularities)."""
+        self._damp_task(rel.task, rel.frame_a, rel.frame_b)
 
-    def _damp_task(self, task, frame_a: str, frame_b: str) -> tuple[float, float]:
+    def _damp_task(self, task, frame_a: str, frame_b: str) -> None:
         """The damped step on a PlaCo relative frame task, from PlaCo's own ``A`` and ``b`` at the current
-        joints and frames; returns the norms of the undamped ``b`` (position, orientation)."""
+        joints and frames."""
         position, orientation = task.position(), task.orientation()
         position.update()
         orientation.update()
@@ -520,7 +532,6 @@ class SegmentStack:
         step = U @ (sigma**4 / (sigma**4 + SINGULAR_DAMPING**4) * (U.T @ b))
         current = pin.SE3(self.robot.wrapper.get_T_a_b(frame_a, frame_b))
         task.T_a_b = pin.SE3(pin.exp3(step[3:]) @ current.rotation, current.translation + step[:3]).homogeneous
-        return float(np.linalg.norm(position.b)), float(np.linalg.norm(orientation.b))
 
     def _solve(self) -> None:
         """One QP. A legged robot's CoM constraint is hard; when the measured state already lies outside it
@@ -541,16 +552,18 @@ class SegmentStack:
             self.soft_ticks += 1
 
     def errors(self) -> dict[str, tuple[float, float]]:
-        """Each relative task's current error: norms of its position (m) and orientation (rad) parts.
+        """Each relative task's error to its reference: norms of the position (m) and orientation (rad)
+        parts of ``log6(T_a_b^-1 T*_ref)``, with ``T_a_b`` measured at the last :meth:`step`'s tick ``t[k]``
+        and ``T*_ref`` the segment's reference at ``t[k]`` (the frozen value of a frozen task, the final reference
+        past the segment's end); before
+        any step, at :meth:`start` against the reference's first pose.
 
-        The error is PlaCo's, between the task's target (set by the last :meth:`step`, before the
-        singularity filter) and the pose of ``frame_b`` in ``frame_a`` at the robot's joints when it
-        was solved.
+        This is what the supervisor's settle and error-bound checks compare with their tolerances. It is
+        not PlaCo's task error, which is measured against the tick's decayed target ``T*_{k+1}``: one
+        tick's step, ``1 - exp(-gain dt)`` of the error (4 % at 20/s and 2 ms), with which a servoed
+        grasp 25 cm off read 1 cm and ended its settle phase at once.
         """
-        return {rel.entry.name: rel.error if rel.error is not None else
-                (float(np.linalg.norm(rel.task.position().error())),
-                 float(np.linalg.norm(rel.task.orientation().error())))
-                for rel in self.relative}
+        return {rel.entry.name: rel.error for rel in self.relative}
 
     def relative_poses(self) -> dict[str, tuple[pin.SE3, pin.SE3]]:
         """Each relative task's ``(T_a_b now, T*_a_b target)`` at the robot's current joints."""

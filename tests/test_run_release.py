@@ -103,12 +103,9 @@ def test_a_release_fails_when_the_object_did_not_stay_put(pick_place_bundle):
     assert check(index, segment, controller) and len(failures) == 1
 
 
-@pytest.mark.slow
-def test_box_flip_release_leaves_the_box_where_it_was_put(tmp_path):
-    """Campaign trial 0 (seed 0 and its fault draw, in ``box_flip_trial0_faults.yaml``), real planner,
-    PyBullet and PlaCo, oracle vision. With the Panda URDF's friction anchors left on while the
-    fingers opened, the last release slid the box 8.6 mm along the table at the finger's speed and
-    turned it 5°: 6.65 mm / 5.3° at the end, a failure. Anchors dropped at the opening: a success."""
+def _box_flip_trial(tmp_path, seed: int):
+    """A box-flip campaign trial in PyBullet: seed ``seed`` planned and compiled (real planner and compiler),
+    run with oracle vision on its fault draw ``box_flip_trial<seed>_faults.yaml``; ``(world, run result)``."""
     from pathlib import Path
 
     from taskc.control import compile_bundle, write_bundle
@@ -118,12 +115,21 @@ def test_box_flip_release_leaves_the_box_where_it_was_put(tmp_path):
     from taskc.world import build_world
 
     spec = Path(__file__).resolve().parent.parent / "specs" / "dual_panda_box_flip.yaml"
-    outcome = plan_spec(spec, tmp_path / "plan.json", seed=0)
+    outcome = plan_spec(spec, tmp_path / "plan.json", seed=seed)
     assert outcome.success
     world = build_world(spec)
     bundle = write_bundle(compile_bundle(outcome.plan, build_graph(world), world=world), tmp_path / "bundle")
-    faults = Path(__file__).resolve().parent / "box_flip_trial0_faults.yaml"
-    result = run_bundle(bundle, RunOptions(vision="oracle", seed=0, faults_file=faults))
+    faults = Path(__file__).resolve().parent / f"box_flip_trial{seed}_faults.yaml"
+    return world, run_bundle(bundle, RunOptions(vision="oracle", seed=seed, faults_file=faults))
+
+
+@pytest.mark.slow
+def test_box_flip_release_leaves_the_box_where_it_was_put(tmp_path):
+    """Campaign trial 0 (seed 0 and its fault draw, in ``box_flip_trial0_faults.yaml``), real planner,
+    PyBullet and PlaCo, oracle vision. With the Panda URDF's friction anchors left on while the
+    fingers opened, the last release slid the box 8.6 mm along the table at the finger's speed and
+    turned it 5°: 6.65 mm / 5.3° at the end, a failure. Anchors dropped at the opening: a success."""
+    world, result = _box_flip_trial(tmp_path, 0)
     assert result.report.success, result.report.failure
     release = max(s.index for s in result.report.segments if s.kind == "release")
     start, end = (result.log.segments[release].t_start, result.log.segments[release].t_end)
@@ -220,21 +226,7 @@ def test_box_flip_hand_change_release_leaves_the_box_in_the_other_hand(tmp_path)
     normal pointed along the finger's opening motion pulled the box out of the right hand: the release
     ended 26.5 mm off (``error_beyond_bound``). With the fingers' contact points dropped at the opening
     (``Simulation._renew_contacts``), the box stays in the right hand and the run succeeds."""
-    from pathlib import Path
-
-    from taskc.control import compile_bundle, write_bundle
-    from taskc.graph import build_graph
-    from taskc.plan.planner import plan_spec
-    from taskc.run.runner import RunOptions, run_bundle
-    from taskc.world import build_world
-
-    spec = Path(__file__).resolve().parent.parent / "specs" / "dual_panda_box_flip.yaml"
-    outcome = plan_spec(spec, tmp_path / "plan.json", seed=176)
-    assert outcome.success
-    world = build_world(spec)
-    bundle = write_bundle(compile_bundle(outcome.plan, build_graph(world), world=world), tmp_path / "bundle")
-    faults = Path(__file__).resolve().parent / "box_flip_trial176_faults.yaml"
-    result = run_bundle(bundle, RunOptions(vision="oracle", seed=176, faults_file=faults))
+    world, result = _box_flip_trial(tmp_path, 176)
     release = next(s for s in result.log.segments if s.kind == "release")  # the change of hands
     assert release.ok, result.report.failure
     in_hand = [world.frame_pose(q, "right/gripper").actInv(world.object_pose(q, "box"))

@@ -471,7 +471,7 @@ class SegmentStack:
             rel.target = target
             rel.task.T_a_b = target.homogeneous
             if self.columns is not None:
-                self._damp(rel)
+                self._damp(rel.task, rel.frame_a, rel.frame_b)
         self._carry_step()
         if self.posture is not None:
             left = _decay(self.posture_gain, dt)
@@ -512,17 +512,13 @@ class SegmentStack:
             target = pin.SE3(self.robot.wrapper.get_T_a_b(carried.frame_a, carried.frame_b))
         carried.task.T_a_b = target.homogeneous
         if self.columns is not None:
-            self._damp_task(carried.task, carried.frame_a, carried.frame_b)
+            self._damp(carried.task, carried.frame_a, carried.frame_b)
         carried.placement = None
 
-    def _damp(self, rel: _RelativeTask) -> None:
-        """Replace the target of ``rel`` by the current pose moved by the damped step ``b'`` (module
-        docstring, Singularities)."""
-        self._damp_task(rel.task, rel.frame_a, rel.frame_b)
-
-    def _damp_task(self, task, frame_a: str, frame_b: str) -> None:
-        """The damped step on a PlaCo relative frame task, from PlaCo's own ``A`` and ``b`` at the current
-        joints and frames."""
+    def _damp(self, task, frame_a: str, frame_b: str) -> None:
+        """Replace ``task``'s target by the current ``T_frame_a_frame_b`` moved by the damped step ``b'``
+        (module docstring, Singularities), from PlaCo's own ``A`` and ``b`` at the current joints and
+        frames."""
         position, orientation = task.position(), task.orientation()
         position.update()
         orientation.update()

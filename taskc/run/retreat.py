@@ -53,8 +53,9 @@ class Retreat:
     def anchor(self, k: int) -> Anchor:
         """The object pose the stacks regulate against at tick ``k`` (held at the last tick after it)."""
         last = len(self.references) - 1
-        tau = min(max(k, 0), last) / last if last > 0 else 1.0
+        tick = min(max(k, 0), last)
+        tau = tick / last if last > 0 else 1.0
         remaining = 1.0 - (3.0 * tau**2 - 2.0 * tau**3)
-        reference = pin.XYZQUATToSE3(self.references[min(max(k, 0), last)])
+        reference = pin.XYZQUATToSE3(self.references[tick])
         shift = reference.inverse() * pin.exp6(pin.Motion(remaining * self.error)) * reference
         return Anchor(self.released.object, self.released.carrier, self.released.T * shift)

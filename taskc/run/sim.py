@@ -45,13 +45,14 @@ import pinocchio as pin
 import pybullet
 
 from taskc.run.sim_bodies import (
+    DEFAULT_COLLISION_FILTER,
     FrameAnchor,
     LoadedBody,
     SimulationError,
     bullet_from_se3,
+    collision_filters,
     frame_anchors,
     inertial_offset,
-    link_collision_filter,
     link_indices,
     load_object,
     load_obstacle,
@@ -357,7 +358,7 @@ class Simulation:
         base_dir = self.world.document.base_dir
         for robot in self.world.spec.robots:
             loaded = self._bodies[robot.name]
-            urdf = resolve_path(robot.urdf, base_dir, robot.package_dirs, "URDF")
+            filters = collision_filters(resolve_path(robot.urdf, base_dir, robot.package_dirs, "URDF"))
             for gripper in robot.grippers:
                 if gripper.link not in loaded.links:
                     raise SimulationError(
@@ -378,7 +379,7 @@ class Simulation:
                     indices,
                     tuple(j.open for j in gripper.joints),
                     tuple(j.closed for j in gripper.joints),
-                    tuple(link_collision_filter(urdf, link.decode()) for link in links),
+                    tuple(filters.get(link.decode(), DEFAULT_COLLISION_FILTER) for link in links),
                 )
         return grippers
 

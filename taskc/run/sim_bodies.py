@@ -137,18 +137,18 @@ def load_urdf(
 DEFAULT_COLLISION_FILTER = (1, -1)
 
 
-def link_collision_filter(urdf_path: Path, link: str) -> tuple[int, int]:
-    """``(group, mask)`` of ``link``'s collision in PyBullet: as its URDF sets them (Bullet reads
-    the ``group`` and ``mask`` attributes of ``<collision>``), or the loader's default for a moving
-    link."""
-    group, mask = DEFAULT_COLLISION_FILTER
+def collision_filters(urdf_path: Path) -> dict[str, tuple[int, int]]:
+    """``(group, mask)`` of every link's collision in PyBullet, by link name: as the URDF sets them
+    (Bullet reads the ``group`` and ``mask`` attributes of ``<collision>``), or the loader's default
+    for a moving link (:data:`DEFAULT_COLLISION_FILTER`)."""
+    filters = {}
     for element in ElementTree.parse(urdf_path).getroot().iter("link"):
-        if element.get("name") != link:
-            continue
+        group, mask = DEFAULT_COLLISION_FILTER
         for collision in element.iter("collision"):
             group = int(collision.get("group", group))
             mask = int(collision.get("mask", mask))
-    return group, mask
+        filters[element.get("name")] = (group, mask)
+    return filters
 
 
 def principal_inertia(shape: Shape, mass: float) -> list[float] | None:

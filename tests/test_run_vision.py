@@ -398,3 +398,42 @@ def test_noise_settings_are_checked():
         VisionNoise(dropout=1.5)
     with pytest.raises(SimulationError, match="position_sigma_m must be >= 0"):
         VisionNoise(position_sigma_m=-1.0)
+
+
+# The box flip's left arm near its first configuration (offsets from the spec's initial joints, rad):
+# its camera sees table tags 21 and 22 from 0.55-0.6 m, 40 px wide, 10-25 deg off head-on, where
+# one tag's IPPE fit picks the mirrored pose (23.5 deg and 23.6 deg off, found by a search over
+# such offsets); campaign trials 1 and 3 began with such an image and its camera pose, 38-41 mm off,
+# locked the joint calibration for the whole run.
+@pytest.mark.parametrize(
+    "offsets",
+    [[0.01, -0.03, -0.05, 0.05, 0.0, -0.02, 0.0], [-0.01, -0.02, 0.01, 0.02, 0.02, 0.06, 0.01]],
+)
+def test_tags_of_one_body_are_solved_together(offsets):
+    """The table's tags seen in one image give one pose: the camera pose it measures (what the
+    joint calibration reads) is within 12 mm / 1 deg (measured 4.0 and 9.2 mm, 0.4 and 0.9 deg),
+    where tag 21 alone put it 24 cm / 23.5 deg off."""
+    world = build_world(BOX_FLIP)
+    q = world.initial_configuration()
+    q[:7] += offsets
+    with Simulation(world) as sim:
+        sim.reset(q)
+        alone, together = RenderedVision(sim, joint_pnp=False), RenderedVision(sim)
+        camera = together.cameras[0]
+        assert camera.frame == "left/wrist_camera"
+        image = together.render(camera)
+        T_world_camera = together.camera_pose(camera)
+
+        def camera_errors(vision):
+            found = {tag: T for tag, T in vision.detect(camera, image) if tag >= 20}
+            assert sorted(found) == [21, 22]
+            return [
+                pose_error(sim.frame_pose(f"env/table/tag{tag}") * T.inverse(), T_world_camera)
+                for tag, T in found.items()
+            ]
+
+        errors_alone, errors_together = camera_errors(alone), camera_errors(together)
+        print("camera pose errors (m, rad), tags alone:", errors_alone, "together:", errors_together)
+        assert max(angle for _, angle in errors_alone) > math.radians(10)
+        for position, angle in errors_together:
+            assert position < 0.012 and angle < math.radians(1), (position, angle)

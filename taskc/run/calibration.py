@@ -16,6 +16,16 @@ Prior ``δ ~ N(0, σ0² I)``; ``R = diag(σ_p² I3, σ_θ² I3)``, one image's c
 noise and its lever arm); ``Q = σ_q² I`` keeps the filter able to follow a slowly varying error.
 An image whose ``zᵀ S⁻¹ z`` exceeds the gate (χ²₆ at 99.9 %) is rejected (a misdetection).
 
+A detection that says how uncertain it is (rendered vision: the PnP's covariance ``Σ`` of
+``ξ = (v, ω)`` in ``T_camera_tag = exp(ξ) · T_true``, camera axes; :mod:`taskc.run.vision`) adds
+it to ``R`` for its image: the measured camera pose is ``T_world_tag · T_camera_tag⁻¹ =
+T_world_camera · exp(-ξ)``, so ``z ≈ -diag(R_wc, R_wc) ξ`` and the image's noise is
+``R + B Σ Bᵀ``, ``B = diag(R_wc, R_wc)``. A 4 cm tag 0.6 m away measures its tilt to degrees,
+hence the camera's position to centimetres; taken at the fixed ``R`` (4 mm), the first such
+image of a run (box flip trials 1 and 3: 38-41 mm off) pulled the offsets up to 49-64 mrad wrong and
+the gate then rejected every good image after it. The oracle's observations carry no
+covariance: ``R`` alone, as before.
+
 One image constrains 6 of the n offsets; what it leaves unobserved stays at the prior (0), so
 the corrected kinematics are exact where the arm has seen the environment and degrade towards
 the uncorrected ones elsewhere. A relative pose measured through one camera (eq. 7) does not
@@ -73,11 +83,13 @@ class JointCalibration:
         return {name: float(v) for name, v in zip(self.names, self.offsets, strict=True)}
 
     def update(self, model: pin.Model, data: pin.Data, q_raw: np.ndarray, frame_id: int,
-               T_measured: pin.SE3) -> bool:
+               T_measured: pin.SE3, extra_noise: np.ndarray | None = None) -> bool:
         """One EKF step: frame ``frame_id`` (a camera of this robot) seen at ``T_measured``.
 
         ``q_raw``: the world configuration at the image's time with the robot's joints at their
-        encoders (no correction). Returns False when the image was rejected by the gate.
+        encoders (no correction). ``extra_noise``: a 6 x 6 covariance in the axes of ``z`` added to
+        ``R`` for this image (what the detector knows of its own error; module docstring).
+        Returns False when the image was rejected by the gate.
         """
         q = np.array(q_raw, dtype=float)
         self.apply(q)
@@ -87,7 +99,8 @@ class JointCalibration:
         z = np.concatenate([T_measured.translation - predicted.translation,
                             pin.log3(T_measured.rotation @ predicted.rotation.T)])
         P = self.covariance
-        S = J @ P @ J.T + self._R
+        R = self._R if extra_noise is None else self._R + extra_noise
+        S = J @ P @ J.T + R
         S_inv_z = np.linalg.solve(S, z)
         if float(z @ S_inv_z) > GATE:
             self.rejected += 1
@@ -95,7 +108,7 @@ class JointCalibration:
         K = P @ J.T @ np.linalg.inv(S)
         self.offsets = self.offsets + K @ z
         A = np.eye(len(self.offsets)) - K @ J
-        self.covariance = A @ P @ A.T + K @ self._R @ K.T + np.eye(len(self.offsets)) * self.settings.drift_rad ** 2
+        self.covariance = A @ P @ A.T + K @ R @ K.T + np.eye(len(self.offsets)) * self.settings.drift_rad ** 2
         self.updates += 1
         return True
 

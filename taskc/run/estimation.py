@@ -20,7 +20,10 @@ environment tag (its world pose is in the spec) is one measurement of that camer
 ``T_world_envtag · T_camera_envtag⁻¹``; an extended Kalman filter per robot folds them into an
 estimate of the joint offsets, and the corrected joints ``encoders + δ̂`` are what the
 estimate publishes (:attr:`Estimate.calibration`) and what the controller's models are set to
-(:mod:`taskc.run.control`). A relative pose measured through one camera (a grasp servoed by the
+(:mod:`taskc.run.control`). A detection that carries its covariance (rendered vision) weighs its
+image by it: the image's noise is the filter's ``R`` plus that covariance carried to the camera
+pose (:func:`_camera_noise`), so a far view's centimetres of camera position count as such;
+the oracle's carry none. A relative pose measured through one camera (a grasp servoed by the
 wrist camera, eq. 7) does not depend on the correction; a put servoed on the table's tags
 measures the object against the table through the image, and the posture-tracked segments in
 between follow the plan with the corrected joints instead of the miscalibrated ones.
@@ -257,17 +260,18 @@ class Estimator:
 
     def _calibrate(self, robot: str, camera: str, q_raw: np.ndarray, items: list) -> None:
         """One calibration step of ``robot`` from the environment tags of an image (module docstring)."""
-        cameras = [self.owners[o.tag_id].T_owner_tag * o.T_camera_tag.inverse() for o in items
-                   if self.owners[o.tag_id].object is None]
+        env = [o for o in items if self.owners[o.tag_id].object is None]
+        cameras = [self.owners[o.tag_id].T_owner_tag * o.T_camera_tag.inverse() for o in env]
         if not cameras:
             return
+        measured = _mean_pose(cameras)
         calibration = self.calibrations.get(robot)
         if calibration is None:
             names, q_index, v_index = revolute_joints(self.world.model, robot)
             calibration = self.calibrations[robot] = JointCalibration(names, q_index, v_index,
                                                                       self.calibration_settings)
         calibration.update(self.world.model, self.scratch.data, q_raw, self.world.model.getFrameId(camera),
-                           _mean_pose(cameras))
+                           measured, _camera_noise(env, measured))
 
     def _project(self, q: np.ndarray, candidates: Sequence[str]) -> None:
         """Keep the candidate state whose projection of ``q`` is closest (a state ``q`` satisfies: distance 0)."""
@@ -287,6 +291,20 @@ class Estimator:
                 best = (distance, name, result.q)
         if best is not None:
             self.distance, self.state, self.q_projected = best[0], best[1], best[2]
+
+
+def _camera_noise(observations: list, T_world_camera: pin.SE3) -> np.ndarray | None:
+    """The detectors' own covariance of an image's camera pose, in the calibration's ``z`` axes
+    (world): ``B Σ̄ Bᵀ``, ``B = diag(R_wc, R_wc)``, ``Σ̄`` the mean of the tags' covariances
+    (:mod:`taskc.run.calibration`); None unless every observation carries one (the oracle's
+    carry none). The mean, not the information sum: tags of one body seen in one image were
+    solved together (:mod:`taskc.run.vision`) and carry the same pose and covariance, and for
+    separate ones it errs on the side of caution."""
+    covariances = [getattr(o, "covariance", None) for o in observations]
+    if any(c is None for c in covariances):
+        return None
+    B = np.kron(np.eye(2), T_world_camera.rotation)
+    return B @ np.mean(covariances, axis=0) @ B.T
 
 
 def _robot_of(frame: str) -> str:

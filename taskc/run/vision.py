@@ -1,9 +1,10 @@
 """Vision: the spec's cameras see AprilTags and publish their poses (noise, latency, dropout).
 
-Output message: :class:`TagObservation` ``(t, camera, tag_id, T_camera_tag)``: the pose of
-a tag's frame (:mod:`taskc.run.tags`: z out of the face) in the *OpenCV camera frame*
+Output message: :class:`TagObservation` ``(t, camera, tag_id, T_camera_tag, covariance)``: the
+pose of a tag's frame (:mod:`taskc.run.tags`: z out of the face) in the *OpenCV camera frame*
 (z along the optical axis, x right, y down in the image) at ``t``, the time the image was
-taken. It is published ``latency_s`` later.
+taken, and what the source knows of its error (rendered: the PnP's covariance; oracle: None).
+It is published ``latency_s`` later.
 
 Two sources with that output, named as such wherever they are used:
 
@@ -24,6 +25,20 @@ principal point at the spec's ``(cx, cy)``: TinyRenderer's symmetric frustum cen
 ``(W/2 + 1/2, H/2 - 1/2)`` in OpenCV pixel coordinates, so the frustum is shifted by the
 difference. The detector's tag frame (x right, y down, z into the tag) is the spec's
 turned by π about x.
+
+Pose from corners (rendered). A tag alone on its body in an image: IPPE's two poses of its
+square, the better reprojection refined by Levenberg-Marquardt. Several tags of one rigid body
+(an object, a gripper, an obstacle: :func:`rigid_bodies`) in one image: one pose
+``T_camera_body`` fitted to all their corners, ``c_ik ↦ T_body_i · c_ik`` with ``T_body_i`` the
+spec's placement of tag ``i`` relative to the body's first tag, then ``T_camera_i =
+T_camera_body · T_body_i`` for each (:meth:`RenderedVision._body_pose`). One 4 cm tag 0.6 m away
+is 40 px wide: its tilt moves its corners by a fraction of a pixel (the planar ambiguity), and
+IPPE's best fit was measured 2-40 deg off (box flip, table tags); the same tilt over tags
+10-20 cm apart moves corners by pixels. Covariance: ``Σ = σ² (JᵀJ)⁻¹`` for ``ξ = (v, ω)`` in
+``T_measured = exp(ξ) · T_true`` (camera axes), ``J`` the Jacobian of the corners' projections in
+``ξ`` at the fitted pose, ``σ = corner_sigma_px`` per pixel coordinate (:func:`pose_covariance`);
+the estimator's joint calibration weighs each image's camera pose by it
+(:mod:`taskc.run.calibration`).
 
 Noise (:class:`VisionNoise`), in camera axes, per (camera, tag): a measured pose ``(p, R)``
 becomes ``(p + b_p + w_p, exp(b_r + w_r) R)`` where ``w`` is white (a new draw per image)
@@ -64,12 +79,16 @@ class TagObservation:
     """Tag ``tag_id`` seen by ``camera`` (frame ``<robot>/<camera>``) in an image taken at ``t``.
 
     ``T_camera_tag``: the tag frame in the OpenCV camera frame (z forward, x right, y down).
+    ``covariance``: what the detector knows of its own error, the 6 x 6 covariance of ``ξ`` in
+    ``T_camera_tag = exp(ξ) · T_true`` (``ξ = (v, ω)``, camera axes: module docstring); None when
+    the source does not say (the oracle).
     """
 
     t: float
     camera: str
     tag_id: int
     T_camera_tag: pin.SE3
+    covariance: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -268,14 +287,13 @@ class _Vision:
             noise_model = self._noise_models[k]
             if noise_model.drop_image():
                 continue
-            for tag_id, T_camera_tag in self.observe(camera):
+            for tag_id, T_camera_tag, covariance in self.observations(camera):
                 placement = self.placements[tag_id]
                 noisy = noise_model.perturb(
                     t, tag_id, T_camera_tag, placement.size, camera.spec.intrinsics.fx
                 )
-                self._pending.append(
-                    (t + self.noise.latency_s, TagObservation(t, camera.frame, tag_id, noisy))
-                )
+                observation = TagObservation(t, camera.frame, tag_id, noisy, covariance)
+                self._pending.append((t + self.noise.latency_s, observation))
         published = []
         while self._pending and self._pending[0][0] <= t + 1e-12:
             published.append(self._pending.popleft()[1])
@@ -284,6 +302,10 @@ class _Vision:
     def observe(self, camera: CameraModel) -> list[tuple[int, pin.SE3]]:
         """The tags ``camera`` sees now, ``(tag_id, T_camera_tag)``, without noise or latency."""
         raise NotImplementedError
+
+    def observations(self, camera: CameraModel) -> list[tuple[int, pin.SE3, np.ndarray | None]]:
+        """:meth:`observe` with each pose's covariance (:class:`TagObservation`); None here."""
+        return [(tag_id, T_camera_tag, None) for tag_id, T_camera_tag in self.observe(camera)]
 
     def true_tag_pose(self, camera: CameraModel, tag_id: int) -> pin.SE3:
         """True ``T_camera_tag`` of ``tag_id`` in ``camera`` now (ground truth: oracle, tests)."""
@@ -331,6 +353,88 @@ def window_camera(camera: Camera, window: Window) -> Camera:
     return camera.model_copy(update={"intrinsics": intrinsics})
 
 
+@dataclass(frozen=True)
+class _TagView:
+    """One decoded tag of an image: its corners (px, detector order), its square in the
+    detector's tag frame, and its IPPE poses ``T_camera_detector``, best reprojection first."""
+
+    tag_id: int
+    corners: np.ndarray
+    square: np.ndarray
+    solutions: list[pin.SE3]
+
+
+def _detector_square(size: float) -> np.ndarray:
+    """The corners of a black square of edge ``size`` in the detector's tag frame, in its order."""
+    half = size / 2
+    return np.array(
+        [[-half, half, 0.0], [half, half, 0.0], [half, -half, 0.0], [-half, -half, 0.0]]
+    )
+
+
+def _se3(rvec: np.ndarray, tvec: np.ndarray) -> pin.SE3:
+    return pin.SE3(cv2.Rodrigues(rvec)[0], np.asarray(tvec, dtype=float).reshape(3))
+
+
+def _act(T: pin.SE3, points: np.ndarray) -> np.ndarray:
+    return points @ T.rotation.T + T.translation
+
+
+def _reprojection(points: np.ndarray, pixels: np.ndarray, K: np.ndarray, T: pin.SE3) -> float:
+    """RMS distance (px) between ``pixels`` and ``points`` seen from ``T = T_camera_points``."""
+    camera = _act(T, points)
+    if np.any(camera[:, 2] <= 0):
+        return math.inf
+    projected = camera @ K.T
+    projected = projected[:, :2] / projected[:, 2:]
+    return float(np.sqrt(np.mean(np.sum((projected - pixels) ** 2, axis=1))))
+
+
+def _refined(view: _TagView, K: np.ndarray) -> pin.SE3:
+    """A tag alone: its best IPPE pose refined by Levenberg-Marquardt, in the spec's tag frame."""
+    best = view.solutions[0]
+    rvec, tvec = cv2.solvePnPRefineLM(
+        view.square, view.corners, K, None, cv2.Rodrigues(best.rotation)[0],
+        best.translation.reshape(3, 1).copy(),
+    )
+    return _se3(rvec, tvec) * DETECTOR_TAG_FROM_SPEC
+
+
+def pose_covariance(points: np.ndarray, K: np.ndarray, sigma_px: float) -> np.ndarray:
+    """Covariance of a pose fitted to ``points`` (camera frame, m) seen through ``K``, each
+    pixel coordinate with an independent error of ``sigma_px``: ``σ² (JᵀJ)⁻¹``, ``J`` the
+    Jacobian of the points' projections with respect to ``ξ = (v, ω)`` in ``exp(ξ) · T`` (camera
+    axes): per point ``P = (x, y, z)``, ``∂π/∂P · [I₃, -[P]ₓ]`` with ``∂π/∂P = [[fx/z, 0, -fx x/z²],
+    [0, fy/z, -fy y/z²]]``. A small tag seen head-on leaves its tilt nearly unconstrained (the
+    planar ambiguity): the covariance says so, degrees of tilt and centimetres of camera
+    position at 0.6 m, where it is a tenth of a degree at 0.15 m."""
+    fx, fy = K[0, 0], K[1, 1]
+    J = np.zeros((2 * len(points), 6))
+    for k, (x, y, z) in enumerate(points):
+        d_pixel = np.array([[fx / z, 0.0, -fx * x / z**2], [0.0, fy / z, -fy * y / z**2]])
+        J[2 * k : 2 * k + 2] = d_pixel @ np.hstack([np.eye(3), -pin.skew(np.array([x, y, z]))])
+    return sigma_px**2 * np.linalg.inv(J.T @ J)
+
+
+def rigid_bodies(world, placements: list[TagPlacement]) -> dict[int, tuple[str, pin.SE3]]:
+    """Per tag id: its body (the frame name before ``/tag<id>``: an object, a gripper,
+    ``env/<obstacle>``) and ``T_body_tag``, its pose relative to the body's first tag (lowest id),
+    from the world model (the spec's placements; rigid, so any configuration gives them)."""
+    data = world.new_data().data
+    pin.framesForwardKinematics(world.model, data, world.initial_configuration())
+    poses = {
+        p.tag_id: pin.SE3(data.oMf[world.model.getFrameId(p.frame)]) for p in placements
+    }
+    body_of = {p.tag_id: p.frame.rpartition("/tag")[0] for p in placements}
+    reference: dict[str, int] = {}
+    for tag_id in sorted(body_of):
+        reference.setdefault(body_of[tag_id], tag_id)
+    return {
+        tag_id: (body, poses[reference[body]].actInv(poses[tag_id]))
+        for tag_id, body in body_of.items()
+    }
+
+
 class RenderedVision(_Vision):
     """Tags detected by pupil-apriltags in images rendered by PyBullet's TinyRenderer.
 
@@ -341,6 +445,13 @@ class RenderedVision(_Vision):
     detection: with 0.2 the pick-and-place's rendered trials 11 and 18 (of 20) succeed instead
     of ending 32-42 mm off, but seed 4 with a 1.2 cm slip drops the cube 0.2 s into the lift,
     which it does not without the rule (docs/results.md); the net effect is not measured.
+
+    ``joint_pnp`` (default): tags of one rigid body seen in one image are solved as one pose
+    (module docstring); False: each tag on its own. ``corner_sigma_px``: the corner error the
+    published covariances assume, 0.5 px: on 125 rendered detections of the box flip (30
+    configurations of both arms near their start, tags at 0.4-0.7 m) the normalised errors
+    ``ξᵀ Σ⁻¹ ξ`` had a median of 0.39 and none reached the χ²₆ 99.9 % gate (22.5); with 0.2 px,
+    7 % did. It is on the cautious side: a far view must not outweigh a near one.
 
     ``crop`` (default): render and search only the window where a tag can appear, the
     bounding box of every tag facing the camera (its whole image, quiet zone included) padded
@@ -360,6 +471,8 @@ class RenderedVision(_Vision):
         crop_margin_px: int = 16,
         max_ambiguity: float = 1.0,
         ambiguous_angle_rad: float = math.radians(5.0),
+        joint_pnp: bool = True,
+        corner_sigma_px: float = 0.5,
     ):
         super().__init__(sim, noise, extrinsic_errors)
         if not self.cameras:
@@ -375,6 +488,8 @@ class RenderedVision(_Vision):
         self.max_hamming, self.min_decision_margin = max_hamming, min_decision_margin
         self.crop, self.crop_margin_px = crop, crop_margin_px
         self.max_ambiguity, self.ambiguous_angle_rad = max_ambiguity, ambiguous_angle_rad
+        self.joint_pnp, self.corner_sigma_px = joint_pnp, corner_sigma_px
+        self.bodies = rigid_bodies(sim.world, list(self.placements.values()))
 
     def render(self, camera: CameraModel, window: Window | None = None) -> np.ndarray:
         """The grey image now (``H x W`` uint8; ``window`` only if given), tags in place."""
@@ -434,18 +549,26 @@ class RenderedVision(_Vision):
         """Known tags found in ``image`` (the ``window`` if given): ``(tag_id, T_camera_tag)``.
 
         Poses are of the spec's tag frame in the OpenCV camera frame. pupil-apriltags finds
-        the corners; the pose is OpenCV's IPPE for squares (both solutions of the planar
-        ambiguity, the better reprojection kept, none when they fit alike:
-        :meth:`_ambiguous`) refined by Levenberg-Marquardt on the reprojection error.
+        the corners; each tag's pose is OpenCV's IPPE for squares (both solutions of the planar
+        ambiguity, none kept when they fit alike: :meth:`_ambiguous`). A tag alone on its body
+        in the image keeps the better reprojection, refined by Levenberg-Marquardt on its four
+        corners. Tags of one rigid body seen together are solved as one (:meth:`_body_pose`).
         (pupil-apriltags' own pose estimate prints to standard output when it meets the
         ambiguity, which would corrupt a run's JSON output.)
         """
+        return [(tag, T) for tag, T, _ in self.detect_with_covariance(camera, image, window)]
+
+    def detect_with_covariance(
+        self, camera: CameraModel, image: np.ndarray, window: Window | None = None
+    ) -> list[tuple[int, pin.SE3, np.ndarray]]:
+        """:meth:`detect`, each pose with its covariance: :func:`pose_covariance` of the corners
+        it was fitted to (its own, or its body's in that image), ``corner_sigma_px`` each."""
         K = (
             camera
             if window is None
             else CameraModel(camera.frame, window_camera(camera.spec, window))
         ).K
-        found = []
+        views: list[_TagView] = []
         for detection in self.detector.detect(image, estimate_tag_pose=False):
             placement = self.placements.get(detection.tag_id)
             if (
@@ -455,10 +578,7 @@ class RenderedVision(_Vision):
             ):
                 continue
             corners = np.asarray(detection.corners, dtype=np.float64)
-            half = placement.size / 2
-            square = np.array(
-                [[-half, half, 0.0], [half, half, 0.0], [half, -half, 0.0], [-half, -half, 0.0]]
-            )
+            square = _detector_square(placement.size)
             count, rvecs, tvecs, errors = cv2.solvePnPGeneric(
                 square, corners, K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE
             )
@@ -469,11 +589,53 @@ class RenderedVision(_Vision):
                 np.ravel(errors)[order], [rvecs[k] for k in order[:2]]
             ):
                 continue
-            best = order[0]
-            rvec, tvec = cv2.solvePnPRefineLM(square, corners, K, None, rvecs[best], tvecs[best])
-            T_camera_detector = pin.SE3(cv2.Rodrigues(rvec)[0], tvec.reshape(3))
-            found.append((detection.tag_id, T_camera_detector * DETECTOR_TAG_FROM_SPEC))
-        return found
+            solutions = [_se3(rvecs[k], tvecs[k]) for k in order]
+            views.append(_TagView(detection.tag_id, corners, square, solutions))
+        poses: dict[int, tuple[pin.SE3, np.ndarray]] = {}
+        for body in dict.fromkeys(self.bodies[v.tag_id][0] for v in views):
+            group = [v for v in views if self.bodies[v.tag_id][0] == body]
+            if self.joint_pnp and len(group) > 1:
+                poses.update(self._body_pose(group, K))
+                continue
+            for view in group:
+                T_camera_tag = _refined(view, K)
+                points = _act(T_camera_tag * DETECTOR_TAG_FROM_SPEC, view.square)
+                poses[view.tag_id] = (T_camera_tag, self._covariance(points, K))
+        return [(v.tag_id, *poses[v.tag_id]) for v in views]
+
+    def _covariance(self, points: np.ndarray, K: np.ndarray) -> np.ndarray:
+        return pose_covariance(points, K, self.corner_sigma_px)
+
+    def _body_pose(
+        self, group: list[_TagView], K: np.ndarray
+    ) -> dict[int, tuple[pin.SE3, np.ndarray]]:
+        """``T_camera_tag`` of tags of one rigid body seen in one image, from one PnP.
+
+        Every corner ``c`` of every tag ``i`` is a point of the body, ``T_body_i · c`` (the
+        spec's relative placements, :func:`rigid_bodies`): one pose ``T_camera_body`` is fitted
+        to all of them. It starts from whichever IPPE solution of whichever tag, carried to the
+        body (``T_camera_i · T_body_i⁻¹``), reprojects all the corners best, and is refined by
+        Levenberg-Marquardt on all of them; each tag's pose is then ``T_camera_body · T_body_i``.
+        The points span the body (tags 10-20 cm apart on a table, or on faces at right angles),
+        not one tag's 4 cm square, so a mirrored pose that fits one tag's corners within a
+        fraction of a pixel does not fit the others, and the out-of-plane rotation an IPPE fit
+        of one small tag misses by 2-40 deg at 0.6 m is fixed by the whole spread.
+        """
+        T_body = {v.tag_id: self.bodies[v.tag_id][1] * DETECTOR_TAG_FROM_SPEC for v in group}
+        points = np.vstack([_act(T_body[v.tag_id], v.square) for v in group])
+        pixels = np.vstack([v.corners for v in group])
+        starts = [s * T_body[v.tag_id].inverse() for v in group for s in v.solutions]
+        start = min(starts, key=lambda T: _reprojection(points, pixels, K, T))
+        rvec, tvec = cv2.solvePnPRefineLM(
+            points, pixels, K, None, cv2.Rodrigues(start.rotation)[0],
+            start.translation.reshape(3, 1).copy(),
+        )
+        T_camera_body = _se3(rvec, tvec)
+        covariance = self._covariance(_act(T_camera_body, points), K)
+        return {
+            v.tag_id: (T_camera_body * T_body[v.tag_id] * DETECTOR_TAG_FROM_SPEC, covariance)
+            for v in group
+        }
 
     def _ambiguous(self, errors: np.ndarray, rvecs: list[np.ndarray]) -> bool:
         """Whether the planar pose ambiguity leaves the tag's orientation undecided.
@@ -492,12 +654,17 @@ class RenderedVision(_Vision):
 
     def observe(self, camera: CameraModel) -> list[tuple[int, pin.SE3]]:
         """The tags detected in ``camera``'s image now (see the class docstring for ``crop``)."""
+        return [(tag_id, T) for tag_id, T, _ in self.observations(camera)]
+
+    def observations(self, camera: CameraModel) -> list[tuple[int, pin.SE3, np.ndarray]]:
+        """:meth:`observe` with the covariances of the poses (:meth:`detect_with_covariance`)."""
         if not self.crop:
-            return self.detect(camera, self.render(camera))
+            return self.detect_with_covariance(camera, self.render(camera))
         window = self.tag_window(camera)
         if window is None or min(window.width, window.height) < MIN_DETECTION_WINDOW_PX:
             return []  # nothing a detector can decode (and pupil-apriltags crashes on slivers of images)
-        return self.detect(camera, np.ascontiguousarray(self.render(camera, window)), window)
+        image = np.ascontiguousarray(self.render(camera, window))
+        return self.detect_with_covariance(camera, image, window)
 
 
 #: Smallest image window handed to the detector (px): a tag narrower than this is not decoded.

@@ -6,6 +6,7 @@ import math
 import re
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pinocchio as pin
 import pybullet
@@ -25,6 +26,8 @@ from taskc.run.vision import (
     OracleVision,
     RenderedVision,
     VisionNoise,
+    _detector_square,
+    pose_covariance,
     projection_matrix,
     view_matrix,
 )
@@ -437,3 +440,29 @@ def test_tags_of_one_body_are_solved_together(offsets):
         assert max(angle for _, angle in errors_alone) > math.radians(10)
         for position, angle in errors_together:
             assert position < 0.012 and angle < math.radians(1), (position, angle)
+
+
+def test_pose_covariance_is_the_spread_of_fits_to_noisy_corners():
+    """``pose_covariance``'s ``σ² (JᵀJ)⁻¹``, in the convention the calibration reads (``ξ`` in
+    ``T_fit = exp(ξ) · T_true``, camera axes), against 400 Levenberg-Marquardt fits of a 4 cm
+    tag 0.6 m away, 20 deg off head-on (a table tag of the box flip), to corners moved by
+    0.5 px of white noise: the predicted standard deviations are within 15 % of the measured
+    ones (measured within 7 %: 3.2 deg of tilt, 3.4 cm of position with it)."""
+    K = np.array([[600.0, 0.0, 320.5], [0.0, 600.0, 239.5], [0.0, 0.0, 1.0]])
+    square = _detector_square(0.04)
+    T_true = pin.SE3(pin.exp3(np.array([math.radians(20), 0.0, 0.0])), np.array([0.05, -0.03, 0.6]))
+    points = square @ T_true.rotation.T + T_true.translation
+    pixels = points @ K.T
+    pixels = pixels[:, :2] / pixels[:, 2:]
+    rng = np.random.default_rng(3)
+    rvec0, tvec0 = cv2.Rodrigues(T_true.rotation)[0], T_true.translation.reshape(3, 1)
+    errors = []
+    for _ in range(400):
+        noisy = pixels + 0.5 * rng.standard_normal(pixels.shape)
+        rvec, tvec = cv2.solvePnPRefineLM(square, noisy, K, None, rvec0.copy(), tvec0.copy())
+        T_fit = pin.SE3(cv2.Rodrigues(rvec)[0], tvec.reshape(3))
+        errors.append(pin.log6(T_fit * T_true.inverse()).vector)
+    measured = np.std(errors, axis=0)
+    predicted = np.sqrt(np.diag(pose_covariance(points, K, 0.5)))
+    assert predicted[3] > math.radians(1) and predicted[1] > 0.01  # tilt about x, its lever arm
+    np.testing.assert_allclose(measured, predicted, rtol=0.15)

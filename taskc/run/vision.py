@@ -442,9 +442,12 @@ class RenderedVision(_Vision):
     detector's confidence below which a detection is dropped; ``max_ambiguity`` and
     ``ambiguous_angle_rad``: when a detection's pose is ambiguous and dropped
     (:meth:`_ambiguous`; the oracle's noise has no such flips). 1.0, the default, keeps every
-    detection: with 0.2 the pick-and-place's rendered trials 11 and 18 (of 20) succeed instead
-    of ending 32-42 mm off, but seed 4 with a 1.2 cm slip drops the cube 0.2 s into the lift,
-    which it does not without the rule (docs/results.md); the net effect is not measured.
+    detection. With 0.2 the pick-and-place's rendered trials 11 and 18 (of 20) succeeded
+    instead of ending 32-42 mm off, and seed 4 with a 1.2 cm slip dropped the cube 0.2 s into
+    the lift: the rule removed its first image, the next (one table tag) locked the joint
+    calibration 52 mrad off. Since detections carry their covariance into the calibration
+    (``corner_sigma_px``) that run succeeds with the rule too (0.21 mm; VP's replay); the rule
+    stays off, its effect on a campaign not measured.
 
     ``joint_pnp`` (default): tags of one rigid body seen in one image are solved as one pose
     (module docstring); False: each tag on its own. ``corner_sigma_px``: the corner error the

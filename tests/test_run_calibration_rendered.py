@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from taskc.graph import build_graph
 from taskc.run.estimation import Estimator
 from taskc.run.sim import SimSettings, Simulation
 from taskc.run.vision import RenderedVision
@@ -50,8 +51,6 @@ def _camera_error_m(world, sim, estimator) -> float:
 @pytest.fixture(scope="module")
 def scene(pick_place_spec):
     world = build_world(pick_place_spec)
-    from taskc.graph import build_graph
-
     return world, build_graph(world)
 
 

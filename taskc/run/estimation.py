@@ -300,7 +300,7 @@ def _camera_noise(observations: list, T_world_camera: pin.SE3) -> np.ndarray | N
     carry none). The mean, not the information sum: tags of one body seen in one image were
     solved together (:mod:`taskc.run.vision`) and carry the same pose and covariance, and for
     separate ones it errs on the side of caution."""
-    covariances = [getattr(o, "covariance", None) for o in observations]
+    covariances = [o.covariance for o in observations]
     if any(c is None for c in covariances):
         return None
     B = np.kron(np.eye(2), T_world_camera.rotation)

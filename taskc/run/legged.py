@@ -57,7 +57,7 @@ import pybullet
 
 from taskc.control.bundle import Bundle, load_bundle
 from taskc.run.estimation import Estimator
-from taskc.run.placo_stack import SegmentStack, build_placo_robot
+from taskc.run.placo_stack import SegmentStack, build_placo_robot, pose_error
 from taskc.run.replay import world_pose_function
 from taskc.run.sim_bodies import (
     LoadedBody,
@@ -429,8 +429,7 @@ class LeggedRunner:
             for config in (q, q_true):
                 T_a = self.pose(rel.entry.frame_a.name, config)
                 T_b = self.pose(rel.entry.frame_b.name, config)
-                error = pin.log6(T_a.actInv(T_b).actInv(target)).vector
-                values += [float(np.linalg.norm(error[:3])), float(np.linalg.norm(error[3:]))]
+                values += pose_error(T_a.actInv(T_b), target)
             if worst is None or values[0] > worst[0]:
                 worst = tuple(values)
         return worst

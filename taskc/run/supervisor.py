@@ -62,6 +62,7 @@ from taskc.run.control import (
     build_robots,
 )
 from taskc.run.estimation import Estimate, Estimator
+from taskc.run.placo_stack import pose_error
 from taskc.run.report import FailureCause
 from taskc.run.retreat import Retreat
 from taskc.run.sim import JointCommand, JointMeasurement, Simulation, SimulationBlowUp
@@ -351,8 +352,7 @@ class Supervisor:
         worst = None
         for task in controller.servoed:
             target = pin.XYZQUATToSE3(controller.data.array(task.reference.key)[-1])
-            error = pin.log6(self._relative(task, truth).actInv(target)).vector
-            value = (float(np.linalg.norm(error[:3])), float(np.linalg.norm(error[3:])))
+            value = pose_error(self._relative(task, truth), target)
             if worst is None or value[0] > worst[0]:
                 worst = value
         return worst
